@@ -1,0 +1,56 @@
+# ZPT Workbook. Two commands set everything up on a fresh machine:
+#   make demo   creates .venv, installs, runs the main job (writes to out/)
+#   make test   the test command (unit tests, then every notebook under nbval); .ci/run calls it
+# Other targets: make lab (JupyterLab with the course), make data, make bench, make clean.
+
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+PIP    := $(PY) -m pip
+PROFILE ?= quick
+
+# Headless rendering (REFERENCE.md): pyvista reads these at import time.
+export PYVISTA_OFF_SCREEN ?= true
+export PYVISTA_JUPYTER_BACKEND ?= static
+export VTK_DEFAULT_OPENGL_WINDOW ?= vtkEGLRenderWindow
+export ANNY_CACHE_DIR ?= $(CURDIR)/.cache/anny
+export MPLBACKEND ?= Agg
+
+.PHONY: demo test unit notebooks lab data bench clean
+
+$(VENV)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PIP) install --upgrade pip
+	# torch first, pinned to the CPU build that lies on disk here, so no multi-GB CUDA download
+	$(PIP) install "torch==2.13.0"
+	$(PIP) install -e ".[dev]"
+	touch $@
+
+$(VENV)/.bench: $(VENV)/.installed
+	$(PIP) install -e ".[dev,bench]"
+	touch $@
+
+data/$(PROFILE)/manifest.json: $(VENV)/.installed
+	$(PY) -m data_gen build --profile $(PROFILE) --out data/$(PROFILE)
+
+data: data/$(PROFILE)/manifest.json
+
+demo: data/$(PROFILE)/manifest.json
+	$(PY) -m data_gen show --data data/$(PROFILE) --out out/dataset.png
+
+unit: $(VENV)/.installed
+	$(PY) -m pytest tests
+
+notebooks: data/quick/manifest.json
+	ZPT_PROFILE=quick $(PY) -m pytest --nbval notebooks -p no:cacheprovider
+
+test: unit notebooks
+
+lab: data/$(PROFILE)/manifest.json
+	PYVISTA_OFF_SCREEN=false PYVISTA_JUPYTER_BACKEND=trame $(VENV)/bin/jupyter lab notebooks
+
+bench: $(VENV)/.bench
+	$(PY) benchmarks/occupancy.py
+
+clean:
+	rm -rf out data .pytest_cache

@@ -1,0 +1,229 @@
+"""``python -m data_gen build``: write the bodies, clips and poses of a profile, with a manifest.
+
+Layout of ``--out DIR`` (every array file is ``.npz``):
+
+    manifest.json             seeds, counts, versions, and a content hash of every file
+    bodies/{train,test}/body_XXX.npz   T-posed normalised Anny bodies with their GT rig and
+                              occupancy samples (points, inside) for the shape module
+    clips/{train,test}/MOTION_SEED.npz  motion clips (Euler degrees per joint and frame)
+    poses/{train,test}.npz    single poses: random limit-aware poses and frames of the clips
+    preview.png               the bodies, parts coloured, and a few posed (when pyvista is there)
+
+Training pairs (body x pose -> posed mesh) are made on the fly by later modules, so the files
+stay small. The whole folder is built beside ``DIR`` and renamed into place at the end: an
+interrupted build leaves the previous one untouched. Re-running gives identical content hashes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from data_gen import bodies as body_lib
+from data_gen import poses as pose_lib
+from zpt_lib.parts import PART_NAMES
+
+#: Base seeds: train and test bodies draw from disjoint seed ranges.
+TRAIN_BODY_SEED, TEST_BODY_SEED = 10_000, 20_000
+
+
+@dataclass(frozen=True)
+class Profile:
+    train_bodies: int
+    test_bodies: int
+    clips_per_motion_train: int
+    clips_per_motion_test: int
+    random_poses_train: int
+    random_poses_test: int
+    occupancy_points: int
+
+
+PROFILES = {
+    "quick": Profile(6, 3, 1, 1, 200, 50, 20_000),
+    "full": Profile(40, 10, 8, 2, 5_000, 500, 100_000),
+}
+
+
+def _array_hash(arrays: dict) -> str:
+    h = hashlib.sha256()
+    for key in sorted(arrays):
+        a = np.ascontiguousarray(arrays[key])
+        h.update(key.encode())
+        h.update(str(a.dtype).encode() + str(a.shape).encode())
+        h.update(a.tobytes())
+    return h.hexdigest()[:16]
+
+
+def _save(path: Path, root: Path, files: dict, **arrays) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(path, **arrays)
+    files[str(path.relative_to(root))] = _array_hash(arrays)
+
+
+def body_arrays(body, occupancy_points: int, seed: int) -> dict:
+    """What a body file holds (see the module docstring)."""
+    from zpt_lib.geometry import sample_occupancy
+
+    rng = np.random.default_rng(seed)
+    points, inside = sample_occupancy(body.vertices, body.faces, occupancy_points, rng)
+    weights = body.skin_weights
+    top = np.argsort(-weights, axis=1)[:, :7]  # Anny binds at most 7 bones per vertex
+    return {
+        "vertices": body.vertices, "faces": body.faces.astype(np.int32), "parts": body.parts.astype(np.int8),
+        "weight_index": top.astype(np.int8), "weight_value": np.take_along_axis(weights, top, 1),
+        "joints": body.joints, "joint_parents": body.joint_parents.astype(np.int8),
+        "occupancy_points": points, "occupancy_inside": inside,
+        "transform_scale": np.float64(body.transform.scale), "transform_offset": body.transform.offset,
+    }
+
+
+def load_body(path):
+    """Read a body file back into a :class:`~zpt_lib.character.Character` with its GT rig."""
+    from zpt_lib.character import Character
+    from zpt_lib.geometry import Similarity
+
+    with np.load(path) as z:
+        n, j = len(z["vertices"]), len(z["joints"])
+        weights = np.zeros((n, j), np.float32)
+        np.put_along_axis(weights, z["weight_index"].astype(np.int64), z["weight_value"], axis=1)
+        return Character(
+            z["vertices"], z["faces"], name=Path(path).stem,
+            transform=Similarity(float(z["transform_scale"]), z["transform_offset"],
+                                 body_lib.UP_AXIS_ROTATIONS["z"]),
+            parts=z["parts"].astype(np.int64), skin_weights=weights, joints=z["joints"],
+            joint_names=list(pose_lib.JOINT_NAMES), joint_parents=z["joint_parents"].astype(np.int64),
+            meta={"occupancy_points": z["occupancy_points"], "occupancy_inside": z["occupancy_inside"]})
+
+
+def load_clip(path) -> "pose_lib.Clip":
+    with np.load(path) as z:
+        return pose_lib.Clip(str(z["motion"]), int(z["seed"]), z["euler"], z["root_offset"], float(z["fps"]))
+
+
+def _versions() -> dict:
+    import importlib.metadata as md
+
+    out = {}
+    for pkg in ("zpt-workbook", "anny", "torch", "numpy", "libigl", "trimesh"):
+        try:
+            out[pkg] = md.version(pkg)
+        except md.PackageNotFoundError:
+            out[pkg] = None
+    return out
+
+
+def build(out, profile: str = "quick", preview: bool = True, progress: bool = True,
+          spec: Profile | None = None) -> dict:
+    """Build the dataset of ``profile`` (or of a custom ``spec``) into ``out``; return the manifest."""
+    from tqdm.auto import tqdm
+
+    if spec is None and profile not in PROFILES:
+        raise ValueError(f"unknown profile {profile!r}: use one of {', '.join(PROFILES)}")
+    spec = spec or PROFILES[profile]
+    out = Path(out)
+    staging = out.with_name(out.name + ".building")
+    shutil.rmtree(staging, ignore_errors=True)
+    staging.mkdir(parents=True)
+    files: dict = {}
+    manifest = {"profile": profile, "spec": spec.__dict__, "versions": _versions(),
+                "part_names": PART_NAMES, "joint_names": pose_lib.JOINT_NAMES,
+                "seeds": {"train_bodies": TRAIN_BODY_SEED, "test_bodies": TEST_BODY_SEED,
+                          "test_clips_from": pose_lib.TEST_SEED_START},
+                "bodies": {}, "clips": {}, "poses": {}}
+
+    body_lib.anny_model()  # build Anny (and its cache) before anything else
+    jobs = [(split, i, base + i) for split, count, base in
+            (("train", spec.train_bodies, TRAIN_BODY_SEED), ("test", spec.test_bodies, TEST_BODY_SEED))
+            for i in range(count)]
+    made = {"train": [], "test": []}
+    for split, i, seed in tqdm(jobs, desc="bodies", disable=not progress):
+        params = body_lib.sample_body_params(seed)
+        body = body_lib.make_body(params, name=f"{split}_body_{i:03d}")
+        _save(staging / "bodies" / split / f"body_{i:03d}.npz", staging, files,
+              **body_arrays(body, spec.occupancy_points, seed))
+        manifest["bodies"].setdefault(split, []).append({"file": f"bodies/{split}/body_{i:03d}.npz",
+                                                         "n_vertices": body.n_vertices, **params.to_dict()})
+        made[split].append(body)
+
+    clip_jobs = [(split, motion, seed) for split, per in (("train", spec.clips_per_motion_train),
+                                                          ("test", spec.clips_per_motion_test))
+                 for motion in pose_lib.MOTIONS for seed in pose_lib.clip_seeds(split, per)]
+    clip_frames = {"train": [], "test": []}
+    for split, motion, seed in tqdm(clip_jobs, desc="clips", disable=not progress):
+        clip = pose_lib.make_clip(motion, seed)
+        name = f"clips/{split}/{motion}_{seed}.npz"
+        _save(staging / name, staging, files, euler=clip.euler, root_offset=clip.root_offset,
+              fps=np.float32(clip.fps), motion=np.str_(motion), seed=np.int64(seed))
+        manifest["clips"].setdefault(split, []).append({"file": name, "motion": motion, "seed": seed,
+                                                        "frames": clip.n_frames})
+        clip_frames[split].append(clip.euler[::5])
+
+    for split, count, seed in (("train", spec.random_poses_train, 1), ("test", spec.random_poses_test, 2)):
+        rng = np.random.default_rng([seed, 7])
+        random = pose_lib.random_pose(rng, count)
+        frames = np.concatenate(clip_frames[split])
+        euler = np.concatenate([random, frames]).astype(np.float32)
+        source = np.array(["random"] * len(random) + ["clip"] * len(frames))
+        _save(staging / "poses" / f"{split}.npz", staging, files, euler=euler, source=source)
+        manifest["poses"][split] = {"file": f"poses/{split}.npz", "random": len(random), "clip_frames": len(frames)}
+
+    manifest["files"] = files
+    (staging / "manifest.json").write_text(json.dumps(manifest, indent=1, sort_keys=True))
+    if preview:
+        _preview(staging / "preview.png", made["train"][:4] + made["test"][:2])
+    shutil.rmtree(out, ignore_errors=True)
+    staging.rename(out)
+    return manifest
+
+
+def _preview(path: Path, bodies) -> None:
+    """A picture of some bodies at rest and in a few clip poses (skipped without pyvista)."""
+    try:
+        from zpt_lib import viz
+    except ImportError:
+        return
+    from zpt_lib.skeleton import pose_character
+
+    items, titles = [], []
+    for b in bodies:
+        items.append((b.vertices, b.faces, b.parts))
+        titles.append(b.name)
+    for motion, body in zip(("walk", "jump", "wave", "kick", "sit", "dance"), bodies):
+        clip = pose_lib.make_clip(motion, 0)
+        f = clip.n_frames // 2
+        items.append((pose_character(body, clip.rotations()[f], clip.root_offset[f]), body.faces, body.parts))
+        titles.append(motion)
+    viz.gallery(items, path, titles=titles, columns=max(1, (len(items) + 1) // 2))
+
+
+def summary(manifest: dict, out) -> str:
+    b, c, p = manifest["bodies"], manifest["clips"], manifest["poses"]
+    lines = [f"dataset ({manifest['profile']} profile) written to {out}",
+             f"  bodies: {len(b.get('train', []))} train, {len(b.get('test', []))} test "
+             f"({b['train'][0]['n_vertices']} vertices each, {len(PART_NAMES)} parts)",
+             f"  clips:  {len(c.get('train', []))} train, {len(c.get('test', []))} test "
+             f"over {len(pose_lib.MOTIONS)} motions ({', '.join(pose_lib.MOTIONS)})",
+             f"  poses:  {p['train']['random'] + p['train']['clip_frames']} train, "
+             f"{p['test']['random'] + p['test']['clip_frames']} test",
+             f"  files:  {len(manifest['files'])} (+ manifest.json"
+             + (", preview.png)" if (Path(out) / 'preview.png').exists() else ")")]
+    return "\n".join(lines)
+
+
+def show(data, out) -> str:
+    """Render the bodies of a built dataset (rest pose and a few clip poses) to the PNG ``out``."""
+    data = Path(data)
+    manifest_path = data / "manifest.json"
+    if not manifest_path.is_file():
+        raise FileNotFoundError(f"{data}: no manifest.json; build it first with "
+                                f"'python -m data_gen build --out {data}'")
+    manifest = json.loads(manifest_path.read_text())
+    entries = manifest["bodies"]["train"][:4] + manifest["bodies"]["test"][:2]
+    bodies = [load_body(data / e["file"]) for e in entries]
+    _preview(Path(out), bodies)
+    return summary(manifest, data) + f"\n  picture: {out}"

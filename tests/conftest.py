@@ -1,0 +1,36 @@
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
+os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+
+REPO = Path(__file__).resolve().parent.parent
+REALDATA = REPO.parent / "shared" / "realdata"
+
+
+@pytest.fixture(scope="session")
+def realdata():
+    if not REALDATA.is_dir():
+        pytest.skip("../shared/realdata is not there")
+    return REALDATA
+
+
+@pytest.fixture(scope="session")
+def bodies():
+    """Three Anny bodies (train seeds) and one test body, built once per session."""
+    from data_gen.bodies import make_body, sample_body_params
+    from data_gen.build import TEST_BODY_SEED, TRAIN_BODY_SEED
+
+    seeds = [TRAIN_BODY_SEED, TRAIN_BODY_SEED + 1, TRAIN_BODY_SEED + 2, TEST_BODY_SEED]
+    return [make_body(sample_body_params(s), name=f"b{s}") for s in seeds]
+
+
+@pytest.fixture
+def sphere():
+    import trimesh
+
+    m = trimesh.creation.icosphere(subdivisions=4, radius=0.5)
+    return np.asarray(m.vertices, np.float32), np.asarray(m.faces, np.int64)

@@ -1,0 +1,54 @@
+"""The K body parts and the one table that merges skeleton bones into them.
+
+The paper's part labels come from a body model's skinning; ours merge the 31 bones of Anny's
+CMU-style rig into K = 20 SMPL-like parts (fingers and toes merge into hand and foot, as the
+paper treats hands as rigid). A vertex's GT part is the argmax of its skin weights summed per
+part (design section 5). Later issues add the bone-name maps of other rigs here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+PART_NAMES = [
+    "pelvis", "abdomen", "spine", "chest", "neck", "head",
+    "left_shoulder", "left_upper_arm", "left_lower_arm", "left_hand",
+    "right_shoulder", "right_upper_arm", "right_lower_arm", "right_hand",
+    "left_upper_leg", "left_lower_leg", "left_foot",
+    "right_upper_leg", "right_lower_leg", "right_foot",
+]
+K = len(PART_NAMES)
+
+#: Anny ``cmu_mb`` bone -> part (the merge table).
+CMU_BONE_TO_PART = {
+    "Hips": "pelvis", "LHipJoint": "pelvis", "RHipJoint": "pelvis",
+    "LowerBack": "abdomen", "Spine": "spine", "Spine1": "chest",
+    "Neck": "neck", "Neck1": "neck", "Head": "head",
+    "LeftShoulder": "left_shoulder", "LeftArm": "left_upper_arm",
+    "LeftForeArm": "left_lower_arm", "LeftHand": "left_hand", "LThumb": "left_hand",
+    "LeftFingerBase": "left_hand", "LeftHandFinger1": "left_hand",
+    "RightShoulder": "right_shoulder", "RightArm": "right_upper_arm",
+    "RightForeArm": "right_lower_arm", "RightHand": "right_hand", "RThumb": "right_hand",
+    "RightFingerBase": "right_hand", "RightHandFinger1": "right_hand",
+    "LeftUpLeg": "left_upper_leg", "LeftLeg": "left_lower_leg",
+    "LeftFoot": "left_foot", "LeftToeBase": "left_foot",
+    "RightUpLeg": "right_upper_leg", "RightLeg": "right_lower_leg",
+    "RightFoot": "right_foot", "RightToeBase": "right_foot",
+}
+
+
+def bone_part_matrix(bone_names, bone_to_part=CMU_BONE_TO_PART) -> np.ndarray:
+    """(J, K) 0/1 matrix sending each bone to its part; unknown bones raise with their names."""
+    missing = [b for b in bone_names if b not in bone_to_part]
+    if missing:
+        raise KeyError(f"no part for bones: {', '.join(missing)}")
+    matrix = np.zeros((len(bone_names), K), dtype=np.float32)
+    for j, bone in enumerate(bone_names):
+        matrix[j, PART_NAMES.index(bone_to_part[bone])] = 1
+    return matrix
+
+
+def parts_from_weights(skin_weights: np.ndarray, bone_names, bone_to_part=CMU_BONE_TO_PART):
+    """GT part per vertex: argmax over the skin weights merged into the K parts."""
+    merged = np.asarray(skin_weights, np.float32) @ bone_part_matrix(bone_names, bone_to_part)
+    return merged.argmax(axis=1).astype(np.int64)

@@ -1,0 +1,75 @@
+"""Pictures: part colours, pyvista scenes, off-screen gallery images.
+
+pyvista is imported inside each function. Set ``PYVISTA_OFF_SCREEN=true`` (and
+``VTK_DEFAULT_OPENGL_WINDOW=vtkEGLRenderWindow`` on a machine without a display) in the
+environment before Python starts; the Makefile and CI do.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from zpt_lib.parts import K
+
+
+def part_colors(n: int = K) -> np.ndarray:
+    """``n`` distinct RGB colours (uint8), stable across runs, for part labels."""
+    import matplotlib
+
+    cmap = matplotlib.colormaps["tab20"]
+    return (np.array([cmap(i % 20)[:3] for i in range(n)]) * 255).astype(np.uint8)
+
+
+def to_polydata(vertices, faces):
+    import pyvista as pv
+
+    faces = np.asarray(faces, dtype=np.int64)
+    cells = np.hstack([np.full((len(faces), 1), 3), faces]).ravel()
+    return pv.PolyData(np.asarray(vertices, dtype=np.float32), cells)
+
+
+def add_character(plotter, vertices, faces, parts=None, offset=(0.0, 0.0, 0.0), color="#d9c3a5",
+                  scalars=None, **kwargs):
+    """Add a mesh to ``plotter``, coloured by part label when ``parts`` is given."""
+    mesh = to_polydata(np.asarray(vertices) + np.asarray(offset, np.float32), faces)
+    if parts is not None:
+        mesh.point_data["rgb"] = part_colors()[np.asarray(parts) % K]
+        plotter.add_mesh(mesh, scalars="rgb", rgb=True, smooth_shading=True, **kwargs)
+    elif scalars is not None:
+        mesh.point_data["value"] = np.asarray(scalars)
+        plotter.add_mesh(mesh, scalars="value", smooth_shading=True, **kwargs)
+    else:
+        plotter.add_mesh(mesh, color=color, smooth_shading=True, **kwargs)
+    return mesh
+
+
+def gallery(items, path=None, spacing: float = 1.1, titles=None, columns: int | None = None,
+            tile=(300, 420)):
+    """Lay meshes out in a grid, front view, and save a PNG to ``path`` if given.
+
+    items: list of ``(vertices, faces, parts_or_None)``. Returns the plotter (for notebooks).
+    """
+    import pyvista as pv
+
+    columns = columns or len(items)
+    rows = -(-len(items) // columns)
+    plotter = pv.Plotter(off_screen=path is not None,
+                         window_size=[tile[0] * columns, tile[1] * rows])
+    plotter.set_background("white")
+    for i, (vertices, faces, parts) in enumerate(items):
+        row, col = divmod(i, columns)
+        offset = (col * spacing, -row * 1.25, 0.0)
+        add_character(plotter, vertices, faces, parts, offset=offset)
+        if titles:
+            plotter.add_point_labels([np.array(offset) + (0, 1.08, 0)], [titles[i]], font_size=14,
+                                     shape=None, show_points=False, text_color="black")
+    plotter.camera_position = "xy"
+    plotter.reset_camera(bounds=(-0.55, (columns - 1) * spacing + 0.55, -(rows - 1) * 1.25 - 0.02,
+                                 1.15, -0.5, 0.5))
+    plotter.camera.zoom(1.6)
+    if path is not None:
+        from zpt_lib.io import atomic_path
+
+        with atomic_path(path) as tmp:
+            plotter.screenshot(str(tmp))
+    return plotter
