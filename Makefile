@@ -14,7 +14,6 @@ export PYVISTA_OFF_SCREEN ?= true
 export PYVISTA_JUPYTER_BACKEND ?= static
 export VTK_DEFAULT_OPENGL_WINDOW ?= vtkEGLRenderWindow
 export ANNY_CACHE_DIR ?= $(CURDIR)/.cache/anny
-export MPLBACKEND ?= Agg
 
 .PHONY: demo test unit notebooks lab data bench clean
 

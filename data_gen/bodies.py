@@ -60,6 +60,15 @@ def anny_model():
 
         os.environ.setdefault("ANNY_CACHE_DIR", str(cache_dir("anny")))
         try:
+            import warp
+
+            # no start-up banner or kernel-load timings in outputs (the notebooks compare them)
+            warp.config.quiet = True
+            if hasattr(warp, "LOG_WARNING"):
+                warp.config.log_level = warp.LOG_WARNING
+        except ImportError:
+            pass
+        try:
             import anny
         except ImportError as err:  # pragma: no cover - depends on the environment
             raise ImportError("data_gen needs the Anny body model: pip install anny") from err

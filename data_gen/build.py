@@ -210,8 +210,7 @@ def summary(manifest: dict, out) -> str:
              f"over {len(pose_lib.MOTIONS)} motions ({', '.join(pose_lib.MOTIONS)})",
              f"  poses:  {p['train']['random'] + p['train']['clip_frames']} train, "
              f"{p['test']['random'] + p['test']['clip_frames']} test",
-             f"  files:  {len(manifest['files'])} (+ manifest.json"
-             + (", preview.png)" if (Path(out) / 'preview.png').exists() else ")")]
+             f"  files:  {len(manifest['files'])} data files and manifest.json"]
     return "\n".join(lines)
 
 

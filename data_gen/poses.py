@@ -355,3 +355,18 @@ def random_pose(rng: np.random.Generator, n: int = 1, spread: float = 0.5) -> np
     arms = [JOINT_NAMES.index(n) for n in ("LeftArm", "RightArm")]
     euler[:, arms, 2] += np.array([-1, 1]) * rng.uniform(20, 60, size=(n, 1))
     return clamp_to_limits(euler).astype(np.float32)
+
+
+def mirror_pose(euler: np.ndarray) -> np.ndarray:
+    """The left-right mirror image of poses (..., J, 3): swap each Left joint with its Right
+    twin, then mirror the angles (x, -y, -z). Mirroring twice gives the pose back."""
+    swap = [JOINT_NAMES.index(_mirror_name(n)) if _mirror_name(n) != n
+            else JOINT_NAMES.index(_unmirror_name(n)) for n in JOINT_NAMES]
+    return mirror_euler(np.asarray(euler)[..., swap, :])
+
+
+def _unmirror_name(name: str) -> str:
+    for a, b in (("Right", "Left"), ("RThumb", "LThumb"), ("RHip", "LHip")):
+        if name.startswith(a):
+            return b + name[len(a):]
+    return name

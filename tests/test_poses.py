@@ -45,3 +45,12 @@ def test_clip_rotations_are_rotations():
     r = P.make_clip("walk", 0).rotations()
     eye = r @ r.transpose(-1, -2)
     assert np.allclose(eye.numpy(), np.eye(3), atol=1e-6)
+
+
+def test_mirror_pose_exercise_check(bodies, capsys):
+    from zpt_lib.exercises import check_mirror_pose
+
+    check_mirror_pose(P.mirror_pose, bodies[0])
+    assert capsys.readouterr().out.startswith("Correct!")
+    check_mirror_pose(lambda e: e, bodies[0])  # "mirroring" by doing nothing must fail
+    assert capsys.readouterr().out.startswith("Not yet")
