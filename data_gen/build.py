@@ -101,8 +101,17 @@ def load_body(path):
 
 
 def load_clip(path) -> "pose_lib.Clip":
-    with np.load(path) as z:
-        return pose_lib.Clip(str(z["motion"]), int(z["seed"]), z["euler"], z["root_offset"], float(z["fps"]))
+    """Read a clip file; a file without Euler angles of shape (frames, 31, 3) is a clear error."""
+    try:
+        with np.load(path) as z:
+            euler, offset = z["euler"], z["root_offset"]
+            clip = pose_lib.Clip(str(z["motion"]), int(z["seed"]), euler, offset, float(z["fps"]))
+    except (OSError, KeyError, ValueError) as err:
+        raise ValueError(f"{path}: not a clip file ({err})") from err
+    if euler.ndim != 3 or euler.shape[1:] != (pose_lib.J, 3) or offset.shape != (len(euler), 3):
+        raise ValueError(f"{path}: expected euler (frames, {pose_lib.J}, 3) and root_offset (frames, 3), "
+                         f"got {euler.shape} and {offset.shape}")
+    return clip
 
 
 def _versions() -> dict:
@@ -203,7 +212,7 @@ def _preview(path: Path, bodies) -> None:
 
 def summary(manifest: dict, out) -> str:
     b, c, p = manifest["bodies"], manifest["clips"], manifest["poses"]
-    lines = [f"dataset ({manifest['profile']} profile) written to {out}",
+    lines = [f"dataset ({manifest['profile']} profile) in {out}",
              f"  bodies: {len(b.get('train', []))} train, {len(b.get('test', []))} test "
              f"({b['train'][0]['n_vertices']} vertices each, {len(PART_NAMES)} parts)",
              f"  clips:  {len(c.get('train', []))} train, {len(c.get('test', []))} test "

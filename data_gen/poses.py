@@ -125,7 +125,7 @@ class _Pose:
     def __init__(self, t: int):
         self.euler = np.zeros((t, J, 3))
 
-    def set(self, name, x=0.0, y=0.0, z=0.0, mirror_to=None):
+    def set(self, name, x=0.0, y=0.0, z=0.0):
         self.euler[:, JOINT_NAMES.index(name)] += np.stack(np.broadcast_arrays(x, y, z, subok=True), -1)
         return self
 
@@ -195,23 +195,17 @@ def jump(phase, r):
 
 
 def wave(phase, r):
+    """One arm raised to the side and twisted so the elbow bends upward; the forearm swings."""
     s = 2 * np.pi * phase * r.integers(2, 4)
     p = _Pose(len(phase))
-    _arms_down(p, 75)
-    # the waving arm: raised to the side, twisted so the elbow bends upward, forearm swinging
-    raise_ = r.uniform(0, 30) * np.ones_like(phase)
-    lift = np.clip(phase * 6, 0, 1) * np.clip((1 - phase) * 6, 0, 1)
-    arm = ((-80 * lift), 0 * phase, (75 + raise_) * lift - 75)
-    fore = (20 * np.sin(s) * lift, (-90 + 25 * np.sin(s)) * lift - 10 * (1 - lift), 0 * phase)
+    lift = np.clip(phase * 6, 0, 1) * np.clip((1 - phase) * 6, 0, 1)  # raise, wave, lower
+    raise_ = r.uniform(0, 30)
+    wave_arm = (-80 * lift, 0 * phase, (75 + raise_) * lift - 75)
+    wave_fore = (20 * np.sin(s) * lift, (-90 + 25 * np.sin(s)) * lift - 10 * (1 - lift), 0 * phase)
+    rest_arm, rest_fore = (0 * phase, 0 * phase, -75 + 0 * phase), (0 * phase, -10 + 0 * phase, 0 * phase)
     left = r.random() < 0.5
-    name_arm, name_fore = ("LeftArm", "LeftForeArm") if left else ("RightArm", "RightForeArm")
-    mirror = np.array([1.0, 1.0, 1.0]) if left else np.array([1.0, -1.0, -1.0])
-    a = np.stack(arm, -1) * mirror
-    f = np.stack(fore, -1) * mirror
-    p.euler[:, JOINT_NAMES.index(name_arm)] = [0, 0, 0]
-    p.euler[:, JOINT_NAMES.index(name_fore)] = [0, 0, 0]
-    p.euler[:, JOINT_NAMES.index(name_arm)] += a
-    p.euler[:, JOINT_NAMES.index(name_fore)] += f
+    p.side("LeftArm", *((wave_arm, rest_arm) if left else (rest_arm, wave_arm)))
+    p.side("LeftForeArm", *((wave_fore, rest_fore) if left else (rest_fore, wave_fore)))
     p.set("Head", y=10 * (1 if left else -1) * lift, z=5 * np.sin(s / 2))
     return p.euler, np.zeros((len(phase), 3))
 

@@ -70,3 +70,25 @@ def test_build_rejects_unknown_profile(tmp_path):
 
     with pytest.raises(ValueError, match="unknown profile"):
         D.build(tmp_path / "x", profile="huge")
+
+
+def test_bad_clip_files_are_clear_errors(tmp_path):
+    import pytest
+
+    bad = tmp_path / "bad_clip.npz"
+    np.savez(bad, euler=np.zeros((10, 24, 3)), root_offset=np.zeros((10, 3)), fps=30.0,
+             motion="walk", seed=0)
+    with pytest.raises(ValueError, match=r"bad_clip.npz.*\(frames, 31, 3\)"):
+        D.load_clip(bad)
+    (tmp_path / "junk.npz").write_bytes(b"junk")
+    with pytest.raises(ValueError, match="junk.npz: not a clip file"):
+        D.load_clip(tmp_path / "junk.npz")
+
+
+def test_unknown_bones_are_listed():
+    import pytest
+
+    from zpt_lib.parts import parts_from_weights
+
+    with pytest.raises(KeyError, match="mixamorig:Hips, Tail"):
+        parts_from_weights(np.ones((3, 2)) / 2, ["mixamorig:Hips", "Tail"])

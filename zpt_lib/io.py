@@ -130,6 +130,9 @@ def atomic_path(path):
         os.close(fd)
         try:
             yield Path(tmp)
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600 files; give the usual mode
             os.replace(tmp, target)
         finally:
             if os.path.exists(tmp):
@@ -426,7 +429,10 @@ class _GltfReader:
         if not positions:
             raise MeshError(f"{self.path}: the glTF holds no triangle mesh")
         width = max(a.shape[1] for a in sj)
-        pad = lambda arrs: np.concatenate([np.pad(a, ((0, 0), (0, width - a.shape[1]))) for a in arrs])
+
+        def pad(arrs):  # primitives may carry different numbers of JOINTS_n/WEIGHTS_n sets
+            return np.concatenate([np.pad(a, ((0, 0), (0, width - a.shape[1]))) for a in arrs])
+
         rig = GltfRig(
             path=str(self.path), node_names=[nd.name or f"node{i}" for i, nd in enumerate(nodes)],
             node_parents=parents, node_trs=trs, faces=np.concatenate(faces),
