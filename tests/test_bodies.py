@@ -92,3 +92,19 @@ def test_unknown_bones_are_listed():
 
     with pytest.raises(KeyError, match="mixamorig:Hips, Tail"):
         parts_from_weights(np.ones((3, 2)) / 2, ["mixamorig:Hips", "Tail"])
+
+
+def test_pairs_on_the_fly_follow_the_posed_mesh(bodies):
+    from data_gen.pairs import sample_pairs
+    from data_gen.poses import make_clip
+
+    pool = make_clip("kick", 0).euler
+    pairs = sample_pairs(bodies[:2], pool, n_pairs=3, n_points=500, rng=np.random.default_rng(0))
+    assert pairs.rest.shape == pairs.posed.shape == (3, 500, 3)
+    assert np.abs(pairs.offsets).max() > 0.05  # the pose moved something
+    still = sample_pairs(bodies[:1], np.zeros((1, 31, 3)), 1, 200, np.random.default_rng(1))
+    assert np.abs(still.offsets).max() < 1e-5  # rest pose: zero offsets
+    # every rest point lies on its body's surface: the nearest vertex is close
+    body = bodies[pairs.body_index[0]]
+    d = np.linalg.norm(pairs.rest[0][:, None] - body.vertices[None, ::7], axis=-1).min(1)
+    assert np.median(d) < 0.02
