@@ -4,7 +4,8 @@ For each mesh (an Anny body, a 20k-face ellipsoid, a realdata character with sev
 ``../shared/realdata`` is there) and 10,000 query points (half uniform in the box, half near the
 surface), time ``zpt_lib.geometry.occupancy`` (libigl fast winding numbers) and ``mesh_to_sdf``
 (the paper's tool: virtual laser scans, sign by normals) in the same process, and compare both
-with exact winding numbers. Target: at least 100x faster, at least 99.5% agreement.
+with exact winding numbers. Target: at least 100x faster, at least 99.5% agreement. Both timings
+are the best of several runs (5 of ours, 3 of the peer's).
 
     python benchmarks/occupancy.py        (needs the [bench] extra: pip install -e ".[bench]")
 """
@@ -72,7 +73,7 @@ def main():
         ours, t_ours = timed(lambda: occupancy(v, f, q), repeat=5)
         mesh = trimesh.Trimesh(v, f, process=False)
         sdf, t_peer = timed(lambda: mesh_to_sdf.mesh_to_sdf(mesh, q, surface_point_method="scan",
-                                                            sign_method="normal"))
+                                                            sign_method="normal"), repeat=3)
         peer = sdf < 0
         rows[name] = {
             "faces": int(len(f)), "points": N_POINTS,

@@ -5,6 +5,9 @@ Layout of ``--out DIR`` (every array file is ``.npz``):
     manifest.json             seeds, counts, versions, and a content hash of every file
     bodies/{train,test}/body_XXX.npz   T-posed normalised Anny bodies with their GT rig and
                               occupancy samples (points, inside) for the shape module
+    stylized/{train,test}/char_XXX.npz stylized characters (same fields; the train pool's labels
+                              are for evaluation only, never for training)
+    clothed/test/char_XXX.npz clothed humans (test only)
     clips/{train,test}/MOTION_SEED.npz  motion clips (Euler degrees per joint and frame)
     poses/{train,test}.npz    single poses: random limit-aware poses and frames of the clips
     preview.png               the bodies, parts coloured, and a few posed (when pyvista is there)
@@ -25,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from data_gen import bodies as body_lib
+from data_gen import clothed, stylized
 from data_gen import poses as pose_lib
 from zpt_lib.parts import PART_NAMES
 
@@ -41,11 +45,14 @@ class Profile:
     random_poses_train: int
     random_poses_test: int
     occupancy_points: int
+    stylized_train: int = 0
+    stylized_test: int = 0
+    clothed_test: int = 0
 
 
 PROFILES = {
-    "quick": Profile(6, 3, 1, 1, 200, 50, 20_000),
-    "full": Profile(40, 10, 8, 2, 5_000, 500, 100_000),
+    "quick": Profile(6, 3, 1, 1, 200, 50, 20_000, stylized_train=12, stylized_test=12, clothed_test=4),
+    "full": Profile(40, 10, 8, 2, 5_000, 500, 100_000, stylized_train=300, stylized_test=40, clothed_test=20),
 }
 
 
@@ -65,8 +72,8 @@ def _save(path: Path, root: Path, files: dict, **arrays) -> None:
     files[str(path.relative_to(root))] = _array_hash(arrays)
 
 
-def body_arrays(body, occupancy_points: int, seed: int) -> dict:
-    """What a body file holds (see the module docstring)."""
+def character_arrays(body, occupancy_points: int, seed: int) -> dict:
+    """What a character file (body, stylized or clothed) holds (see the module docstring)."""
     from zpt_lib.geometry import sample_occupancy
 
     rng = np.random.default_rng(seed)
@@ -79,11 +86,12 @@ def body_arrays(body, occupancy_points: int, seed: int) -> dict:
         "joints": body.joints, "joint_parents": body.joint_parents.astype(np.int8),
         "occupancy_points": points, "occupancy_inside": inside,
         "transform_scale": np.float64(body.transform.scale), "transform_offset": body.transform.offset,
+        "transform_rotation": body.transform.rotation,
     }
 
 
-def load_body(path):
-    """Read a body file back into a :class:`~zpt_lib.character.Character` with its GT rig."""
+def load_character_file(path):
+    """Read a character file back into a :class:`~zpt_lib.character.Character` with its GT rig."""
     from zpt_lib.character import Character
     from zpt_lib.geometry import Similarity
 
@@ -93,8 +101,7 @@ def load_body(path):
         np.put_along_axis(weights, z["weight_index"].astype(np.int64), z["weight_value"], axis=1)
         return Character(
             z["vertices"], z["faces"], name=Path(path).stem,
-            transform=Similarity(float(z["transform_scale"]), z["transform_offset"],
-                                 body_lib.UP_AXIS_ROTATIONS["z"]),
+            transform=Similarity(float(z["transform_scale"]), z["transform_offset"], z["transform_rotation"]),
             parts=z["parts"].astype(np.int64), skin_weights=weights, joints=z["joints"],
             joint_names=list(pose_lib.JOINT_NAMES), joint_parents=z["joint_parents"].astype(np.int64),
             meta={"occupancy_points": z["occupancy_points"], "occupancy_inside": z["occupancy_inside"]})
@@ -142,7 +149,11 @@ def build(out, profile: str = "quick", preview: bool = True, progress: bool = Tr
     manifest = {"profile": profile, "spec": spec.__dict__, "versions": _versions(),
                 "part_names": PART_NAMES, "joint_names": pose_lib.JOINT_NAMES,
                 "seeds": {"train_bodies": TRAIN_BODY_SEED, "test_bodies": TEST_BODY_SEED,
-                          "test_clips_from": pose_lib.TEST_SEED_START},
+                          "test_clips_from": pose_lib.TEST_SEED_START,
+                          "stylized_train": stylized.POOL_SEEDS["train"], "stylized_test": stylized.POOL_SEEDS["test"],
+                          "clothed_test": clothed.CLOTHED_SEED},
+                "accessory_kinds": {"train": stylized.TRAIN_KINDS,
+                                    "test": stylized.TRAIN_KINDS + stylized.TEST_ONLY_KINDS},
                 "bodies": {}, "clips": {}, "poses": {}}
 
     body_lib.anny_model()  # build Anny (and its cache) before anything else
@@ -154,10 +165,12 @@ def build(out, profile: str = "quick", preview: bool = True, progress: bool = Tr
         params = body_lib.sample_body_params(seed)
         body = body_lib.make_body(params, name=f"{split}_body_{i:03d}")
         _save(staging / "bodies" / split / f"body_{i:03d}.npz", staging, files,
-              **body_arrays(body, spec.occupancy_points, seed))
+              **character_arrays(body, spec.occupancy_points, seed))
         manifest["bodies"].setdefault(split, []).append({"file": f"bodies/{split}/body_{i:03d}.npz",
                                                          "n_vertices": body.n_vertices, **params.to_dict()})
         made[split].append(body)
+
+    _build_characters(staging, spec, files, manifest, progress)
 
     clip_jobs = [(split, motion, seed) for split, per in (("train", spec.clips_per_motion_train),
                                                           ("test", spec.clips_per_motion_test))
@@ -190,6 +203,30 @@ def build(out, profile: str = "quick", preview: bool = True, progress: bool = Tr
     return manifest
 
 
+def _build_characters(staging: Path, spec: Profile, files: dict, manifest: dict, progress: bool):
+    """The stylized pools (train: rest pose only, test: with unseen accessory kinds) and the
+    clothed test pool."""
+    from tqdm.auto import tqdm
+
+    jobs = [("stylized", pool, seed) for pool, count in (("train", spec.stylized_train), ("test", spec.stylized_test))
+            for seed in stylized.pool_seeds(pool, count)]
+    jobs += [("clothed", "test", clothed.CLOTHED_SEED + i) for i in range(spec.clothed_test)]
+    counters: dict = {}
+    for family, pool, seed in tqdm(jobs, desc="characters", disable=not progress):
+        if family == "stylized":
+            character = stylized.make_stylized(stylized.sample_recipe(seed, pool))
+            extra = {"accessories": character.meta["accessories"], "recipe": character.meta["recipe"]}
+        else:
+            character = clothed.make_clothed(clothed.sample_clothed_recipe(seed))
+            extra = {"garments": character.meta["garments"], "mode": character.meta["mode"],
+                     "n_body_vertices": character.meta["n_body_vertices"], "recipe": character.meta["recipe"]}
+        i = counters[(family, pool)] = counters.get((family, pool), -1) + 1
+        name = f"{family}/{pool}/char_{i:03d}.npz"
+        _save(staging / name, staging, files, **character_arrays(character, spec.occupancy_points, seed))
+        manifest.setdefault(family, {}).setdefault(pool, []).append(
+            {"file": name, "seed": seed, "n_vertices": character.n_vertices, **extra})
+
+
 def _preview(path: Path, bodies) -> None:
     """A picture of some bodies at rest and in a few clip poses (skipped without pyvista)."""
     try:
@@ -212,6 +249,7 @@ def _preview(path: Path, bodies) -> None:
 
 def summary(manifest: dict, out) -> str:
     b, c, p = manifest["bodies"], manifest["clips"], manifest["poses"]
+    sty, clo = manifest.get("stylized", {}), manifest.get("clothed", {})
     lines = [f"dataset ({manifest['profile']} profile) in {out}",
              f"  bodies: {len(b.get('train', []))} train, {len(b.get('test', []))} test "
              f"({b['train'][0]['n_vertices']} vertices each, {len(PART_NAMES)} parts)",
@@ -219,6 +257,9 @@ def summary(manifest: dict, out) -> str:
              f"over {len(pose_lib.MOTIONS)} motions ({', '.join(pose_lib.MOTIONS)})",
              f"  poses:  {p['train']['random'] + p['train']['clip_frames']} train, "
              f"{p['test']['random'] + p['test']['clip_frames']} test",
+             f"  stylized characters: {len(sty.get('train', []))} train (rest pose, unlabelled for training), "
+             f"{len(sty.get('test', []))} test",
+             f"  clothed humans: {len(clo.get('test', []))} test",
              f"  files:  {len(manifest['files'])} data files and manifest.json"]
     return "\n".join(lines)
 
@@ -232,6 +273,6 @@ def show(data, out) -> str:
                                 f"'python -m data_gen build --out {data}'")
     manifest = json.loads(manifest_path.read_text())
     entries = manifest["bodies"]["train"][:4] + manifest["bodies"]["test"][:2]
-    bodies = [load_body(data / e["file"]) for e in entries]
+    bodies = [load_character_file(data / e["file"]) for e in entries]
     _preview(Path(out), bodies)
     return summary(manifest, data) + f"\n  picture: {out}"

@@ -45,7 +45,8 @@ def test_train_and_test_bodies_never_overlap():
 
 
 TINY = D.Profile(train_bodies=2, test_bodies=1, clips_per_motion_train=1, clips_per_motion_test=1,
-                 random_poses_train=10, random_poses_test=5, occupancy_points=2000)
+                 random_poses_train=10, random_poses_test=5, occupancy_points=2000,
+                 stylized_train=1, stylized_test=1, clothed_test=1)
 
 
 def test_build_writes_splits_and_is_deterministic(tmp_path):
@@ -56,13 +57,18 @@ def test_build_writes_splits_and_is_deterministic(tmp_path):
     assert len(manifest["bodies"]["train"]) == 2 and len(manifest["bodies"]["test"]) == 1
     assert {c["motion"] for c in manifest["clips"]["test"]} >= {"walk", "run", "dance"}
     assert manifest["versions"]["anny"]
-    body = D.load_body(tmp_path / "a" / manifest["bodies"]["train"][0]["file"])
+    body = D.load_character_file(tmp_path / "a" / manifest["bodies"]["train"][0]["file"])
     assert body.skin_weights.shape == (body.n_vertices, 31) and body.parts is not None
     inside = body.meta["occupancy_inside"]
     assert 0.05 < inside.mean() < 0.6
     clip = D.load_clip(tmp_path / "a" / manifest["clips"]["train"][0]["file"])
     assert clip.euler.shape[1:] == (31, 3)
     assert not (tmp_path / "a.building").exists()
+    entry = manifest["stylized"]["test"][0]
+    assert entry["accessories"] and entry["n_vertices"] > 0
+    styl = D.load_character_file(tmp_path / "a" / entry["file"])
+    assert styl.n_vertices == entry["n_vertices"] and styl.parts.max() < 20
+    assert manifest["clothed"]["test"][0]["garments"]
 
 
 def test_build_rejects_unknown_profile(tmp_path):

@@ -63,13 +63,23 @@ def gallery(items, path=None, spacing: float = 1.1, titles=None, columns: int | 
         if titles:
             plotter.add_point_labels([np.array(offset) + (0, 1.08, 0)], [titles[i]], font_size=14,
                                      shape=None, show_points=False, text_color="black")
-    plotter.camera_position = "xy"
-    plotter.reset_camera(bounds=(-0.55, (columns - 1) * spacing + 0.55, -(rows - 1) * 1.25 - 0.02,
-                                 1.15, -0.5, 0.5))
-    plotter.camera.zoom(1.6)
+    _frame_front(plotter, columns, rows, spacing, tile)
     if path is not None:
         from zpt_lib.io import atomic_path
 
         with atomic_path(path) as tmp:
             plotter.screenshot(str(tmp))
     return plotter
+
+
+def _frame_front(plotter, columns, rows, spacing, tile):
+    """Orthographic front view that fills the window with the grid of characters."""
+    x0, x1 = -0.6, (columns - 1) * spacing + 0.6
+    y0, y1 = -(rows - 1) * 1.25 - 0.05, 1.15
+    centre = ((x0 + x1) / 2, (y0 + y1) / 2, 0.0)
+    plotter.enable_parallel_projection()
+    plotter.camera.focal_point = centre
+    plotter.camera.position = (centre[0], centre[1], 10.0)
+    plotter.camera.up = (0.0, 1.0, 0.0)
+    aspect = (tile[0] * columns) / (tile[1] * rows)
+    plotter.camera.parallel_scale = 0.52 * max(y1 - y0, (x1 - x0) / aspect)
