@@ -19,11 +19,14 @@ def main(argv=None) -> int:
     s = sub.add_parser("show", help="render a picture of a built dataset (bodies at rest and posed)")
     s.add_argument("--data", required=True, help="a folder written by 'build'")
     s.add_argument("--out", default="out/dataset.png", help="PNG to write (default out/dataset.png)")
+    s.add_argument("--what", default="bodies",
+                   choices=["bodies", "stylized-train", "stylized-test", "clothed-test"],
+                   help="what to draw (default: bodies at rest and posed)")
     args = parser.parse_args(argv)
     if args.command == "show":
         from data_gen.build import show
 
-        print(show(args.data, args.out))
+        print(show(args.data, args.out, args.what))
         return 0
 
     from zpt_lib.config import default_data_dir, profile

@@ -264,15 +264,32 @@ def summary(manifest: dict, out) -> str:
     return "\n".join(lines)
 
 
-def show(data, out) -> str:
-    """Render the bodies of a built dataset (rest pose and a few clip poses) to the PNG ``out``."""
+SHOW_CHOICES = ("bodies", "stylized-train", "stylized-test", "clothed-test")
+
+
+def show(data, out, what: str = "bodies") -> str:
+    """Render part of a built dataset to the PNG ``out``: ``bodies`` (some at rest and in clip
+    poses), or 12 characters of a pool (``stylized-train``, ``stylized-test``, ``clothed-test``)."""
+    from zpt_lib import viz
+
     data = Path(data)
     manifest_path = data / "manifest.json"
     if not manifest_path.is_file():
         raise FileNotFoundError(f"{data}: no manifest.json; build it first with "
                                 f"'python -m data_gen build --out {data}'")
+    if what not in SHOW_CHOICES:
+        raise ValueError(f"what must be one of {', '.join(SHOW_CHOICES)}, got {what!r}")
     manifest = json.loads(manifest_path.read_text())
-    entries = manifest["bodies"]["train"][:4] + manifest["bodies"]["test"][:2]
-    bodies = [load_character_file(data / e["file"]) for e in entries]
-    _preview(Path(out), bodies)
-    return summary(manifest, data) + f"\n  picture: {out}"
+    if what == "bodies":
+        entries = manifest["bodies"]["train"][:4] + manifest["bodies"]["test"][:2]
+        _preview(Path(out), [load_character_file(data / e["file"]) for e in entries])
+    else:
+        family, pool = what.split("-")
+        entries = manifest.get(family, {}).get(pool, [])[:12]
+        if not entries:
+            raise ValueError(f"{data}: the dataset has no {family} {pool} characters")
+        chars = [load_character_file(data / e["file"]) for e in entries]
+        titles = [", ".join(e.get("accessories") or e.get("garments")) for e in entries]
+        viz.gallery([(c.vertices, c.faces, c.parts) for c in chars], out, titles=titles,
+                    columns=min(6, len(chars)))
+    return summary(manifest, data) + f"\n  picture ({what}): {out}"

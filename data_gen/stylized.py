@@ -350,10 +350,12 @@ def make_accessory(spec: dict, anatomy: Anatomy) -> Piece:
     if kind == "wings":
         parts = []
         for side in (-1, 1):
-            uu, vv = np.meshgrid(np.linspace(0, 1, 10), np.linspace(-1, 1, 8), indexing="ij")
-            span, height = 0.35 * size, 0.28 * size
+            uu, vv = np.meshgrid(np.linspace(0, 1, 12), np.linspace(-1, 1, 8), indexing="ij")
+            span, height = 0.3 * size, 0.2 * size
             x = side * (0.03 + span * uu)
-            y = chest_y + 0.05 + height * vv * (1 - 0.6 * uu) + 0.12 * uu
+            # an elliptic outline that sweeps up toward the tip, with a scalloped trailing edge
+            outline = np.sqrt(np.clip(1 - uu ** 2, 0.02, None)) * (1 + 0.15 * np.sin(9 * uu) * (vv < 0))
+            y = chest_y + 0.08 + 0.2 * uu ** 1.5 + height * vv * outline
             z = back_z - (0.04 if detached else 0.0) - 0.08 * uu
             grid = np.stack([x, y, z], -1)
             parts.append(_slab(grid, np.broadcast_to([0, 0, -0.012], grid.shape)))

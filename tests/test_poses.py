@@ -48,7 +48,7 @@ def test_clip_rotations_are_rotations():
 
 
 def test_mirror_pose_exercise_check(bodies, capsys):
-    from zpt_lib.exercises import check_mirror_pose
+    from data_gen.exercises import check_mirror_pose
 
     check_mirror_pose(P.mirror_pose, bodies[0])
     assert capsys.readouterr().out.startswith("Correct!")
