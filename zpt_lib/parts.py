@@ -37,6 +37,46 @@ CMU_BONE_TO_PART = {
 }
 
 
+#: Bone names of other rigs -> part: the Quaternius humanoids (``UpperArm.L``) and the Khronos
+#: CesiumMan. Bones not listed here (fingers, toes, helpers) take the part of their nearest listed
+#: ancestor (see :func:`rig_bone_to_part`); the root and IK helpers ("Root", "Bone", "PoleTarget")
+#: fall back to the pelvis.
+OTHER_RIG_BONE_TO_PART = {
+    # Quaternius (KnightCharacter, Adventurer_male, Witch_female)
+    "Hips": "pelvis", "Body": "pelvis", "Abdomen": "abdomen", "Torso": "spine", "Chest": "chest",
+    "Neck": "neck", "Head": "head",
+    "Shoulder.L": "left_shoulder", "UpperArm.L": "left_upper_arm", "LowerArm.L": "left_lower_arm",
+    "Hand.L": "left_hand", "Palm.L": "left_hand", "Fist.L": "left_hand",
+    "Shoulder.R": "right_shoulder", "UpperArm.R": "right_upper_arm", "LowerArm.R": "right_lower_arm",
+    "Hand.R": "right_hand", "Palm.R": "right_hand", "Fist.R": "right_hand",
+    "UpperLeg.L": "left_upper_leg", "LowerLeg.L": "left_lower_leg", "Foot.L": "left_foot",
+    "UpperLeg.R": "right_upper_leg", "LowerLeg.R": "right_lower_leg", "Foot.R": "right_foot",
+    # Khronos CesiumMan
+    "Skeleton_torso_joint_1": "pelvis", "Skeleton_torso_joint_2": "spine", "torso_joint_3": "chest",
+    "Skeleton_neck_joint_1": "neck", "Skeleton_neck_joint_2": "head",
+    "Skeleton_arm_joint_L__4_": "left_upper_arm", "Skeleton_arm_joint_L__3_": "left_lower_arm",
+    "Skeleton_arm_joint_L__2_": "left_hand",
+    "Skeleton_arm_joint_R": "right_upper_arm", "Skeleton_arm_joint_R__2_": "right_lower_arm",
+    "Skeleton_arm_joint_R__3_": "right_hand",
+    "leg_joint_L_1": "left_upper_leg", "leg_joint_L_2": "left_lower_leg", "leg_joint_L_3": "left_foot",
+    "leg_joint_L_5": "left_foot",
+    "leg_joint_R_1": "right_upper_leg", "leg_joint_R_2": "right_lower_leg", "leg_joint_R_3": "right_foot",
+    "leg_joint_R_5": "right_foot",
+}
+
+
+def rig_bone_to_part(names, parents, table=OTHER_RIG_BONE_TO_PART) -> dict:
+    """A part for every bone of a rig: its own entry in ``table``, else its nearest listed
+    ancestor's, else the pelvis (roots and IK helpers)."""
+    out = {}
+    for j, name in enumerate(names):
+        k = j
+        while k >= 0 and names[k] not in table:
+            k = int(parents[k])
+        out[name] = table[names[k]] if k >= 0 else "pelvis"
+    return out
+
+
 def bone_part_matrix(bone_names, bone_to_part=CMU_BONE_TO_PART) -> np.ndarray:
     """(J, K) 0/1 matrix sending each bone to its part; unknown bones raise with their names."""
     missing = [b for b in bone_names if b not in bone_to_part]

@@ -1,0 +1,114 @@
+import numpy as np
+import pytest
+import torch
+
+from zpt_lib import shape as S
+from zpt_lib.checkpoints import CheckpointError
+
+TINY = S.ShapeConfig(code_dim=8, hidden=32, embed_dim=16, layers=2, n_frequencies=2)
+
+
+def _sphere_data(sphere, rng):
+    from zpt_lib.geometry import sample_occupancy
+
+    v, f = sphere
+    return sample_occupancy(v + [0, 0.5, 0], f, 3000, rng)
+
+
+def test_fit_on_a_tiny_decoder_reduces_the_loss(sphere):
+    torch.manual_seed(0)
+    model = S.build_model(TINY)
+    points, inside = _sphere_data(sphere, np.random.default_rng(0))
+    code, history = S.fit_code(model, points, inside, S.FitSchedule(steps=60, batch=1000, lr=5e-2))
+    assert code.shape == (8,)
+    assert np.mean(history[-5:]) < np.mean(history[:5])
+    assert all(p.requires_grad for p in model.parameters())  # the decoder is unfrozen afterwards
+
+
+def test_losses_switch_off_and_parts_only_on_labelled():
+    torch.manual_seed(0)
+    model = S.build_model(TINY)
+    x = torch.rand(2, 10, 3)
+    codes = torch.zeros(2, 8)
+    out = model(x, codes)
+    inside = torch.tensor([[1] * 5 + [-1] * 5, [0] * 5 + [-1] * 5])
+    parts = torch.tensor([[-1] * 5 + [3] * 5, [-1] * 5 + [4] * 5])
+    labelled = torch.tensor([True, False])
+    terms = S.shape_loss(out, x, inside, parts, labelled, codes, TINY)
+    assert set(terms) == {"occupancy", "parts", "inverse", "code", "total"}
+    no_inv = S.shape_loss(out, x, inside, parts, labelled, codes, S.ShapeConfig(**{**TINY.to_dict(), "w_inverse": 0}))
+    assert "inverse" not in no_inv
+    none_labelled = S.shape_loss(out, x, inside, parts, torch.tensor([False, False]), codes, TINY)
+    assert "parts" not in none_labelled
+
+
+def test_checkpoint_round_trip_is_strict_and_identical(tmp_path):
+    torch.manual_seed(0)
+    model = S.build_model(TINY)
+    codes = torch.randn(3, 8)
+    path = S.save_shape(tmp_path / "shape.pt", model, codes, {"n_codes": 3})
+    loaded, loaded_codes, info = S.load_shape(path)
+    x = torch.rand(1, 50, 3)
+    with torch.no_grad():
+        a = model(x, codes[:1])["occupancy"]
+        b = loaded(x, loaded_codes[:1])["occupancy"]
+    assert torch.equal(a, b) and torch.equal(codes, loaded_codes)
+    assert info["config"]["hidden"] == 32 and info["commit"]
+
+
+def test_checkpoint_of_another_architecture_names_the_keys(tmp_path):
+    import json
+
+    model = S.build_model(TINY)
+    path = S.save_shape(tmp_path / "shape.pt", model, torch.zeros(2, 8), {"n_codes": 2})
+    info = json.loads(path.with_suffix(".json").read_text())
+    info["config"]["hidden"] = 64
+    info["config"]["layers"] = 3
+    path.with_suffix(".json").write_text(json.dumps(info))
+    with pytest.raises(CheckpointError, match=r"another architecture[\s\S]*decoder\.first_x\.weight"):
+        S.load_shape(path)
+    with pytest.raises(CheckpointError, match="no such checkpoint"):
+        S.load_shape(tmp_path / "missing.pt")
+
+
+def test_parts_cover_every_vertex_and_reconstruction(sphere):
+    model = S.build_model(TINY)
+    v, f = sphere
+    parts = S.predict_parts(model, torch.zeros(8), v)
+    assert parts.shape == (len(v),) and parts.min() >= 0 and parts.max() < TINY.n_parts
+
+
+def test_reconstruct_a_trained_sphere(sphere):
+    torch.manual_seed(0)
+    model = S.build_model(TINY)
+    points, inside = _sphere_data(sphere, np.random.default_rng(1))
+    code = torch.zeros(8, requires_grad=True)
+    opt = torch.optim.Adam(list(model.parameters()) + [code], lr=1e-2)
+    x, y = torch.as_tensor(points)[None], torch.as_tensor(inside, dtype=torch.float32)
+    for _ in range(300):  # overfit the decoder to one sphere
+        loss = torch.nn.functional.binary_cross_entropy_with_logits(model(x, code[None])["occupancy"][0], y)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    assert S.occupancy_iou(model, code.detach(), points, inside) > 0.8
+    verts, faces = S.reconstruct(model, code.detach(), resolution=32)
+    radius = np.linalg.norm(verts - [0, 0.5, 0], axis=1)
+    assert len(faces) > 100 and abs(np.median(radius) - 0.5) < 0.08
+
+
+def test_train_shape_on_a_tiny_dataset(tmp_path):
+    from data_gen import build as D
+    from zpt_lib.train import ShapeTrainConfig, load_shape_data, train_shape
+
+    spec = D.Profile(train_bodies=2, test_bodies=1, clips_per_motion_train=1, clips_per_motion_test=1,
+                     random_poses_train=5, random_poses_test=5, occupancy_points=2000, stylized_train=2)
+    D.build(tmp_path / "data", spec=spec, preview=False, progress=False)
+    data = load_shape_data(tmp_path / "data", surface_points=500)
+    assert data.labelled.tolist() == [True, True, False, False]
+    assert (data.surface_parts[2] == -1).all()  # stylized labels are never read
+    cfg = ShapeTrainConfig(steps=30, characters_per_step=4, occupancy_points=256, surface_points=128, log_every=5)
+    record = train_shape(data, TINY, cfg, out=tmp_path / "ck" / "shape.pt", progress=False)
+    assert record["losses"][-1]["total"] < record["losses"][0]["total"]
+    assert (tmp_path / "ck" / "shape.json").is_file() and (tmp_path / "ck" / "shape.loss.png").is_file()
+    model, codes, info = S.load_shape(tmp_path / "ck" / "shape.pt")
+    assert codes.shape == (4, 8) and info["n_codes"] == 4

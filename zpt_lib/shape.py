@@ -1,0 +1,316 @@
+"""Shape understanding (paper Sec. 3.1; design 4.1): an occupancy auto-decoder with parts.
+
+For a query point ``x`` and a character's shape code ``s``:
+
+* ``F([x, s]) -> e``: the point's embedding;
+* ``O(e) -> occupancy`` (a logit), ``P(e) -> K part logits``;
+* ``Q([s, e]) -> x``: the *inverse constraint*, which makes ``e`` keep where the point is, so that
+  unlabelled stylized characters cannot collapse to "same occupancy, same embedding".
+
+Training (:func:`shape_loss`) uses occupancy BCE on every character, part cross-entropy on the
+labelled bodies only, and inverse reconstruction on every character; each term has a weight in
+:class:`ShapeConfig` (0 switches it off, e.g. for the "without inverse constraint" ablation).
+Codes are auto-decoded (DeepSDF): one learnt vector per training character, initialised small
+and regularised. A new character is fitted by :func:`fit_code`: the decoder frozen, only its
+code optimised against occupancy samples.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from zpt_lib.parts import K
+
+
+@dataclass
+class ShapeConfig:
+    code_dim: int = 64
+    hidden: int = 256
+    embed_dim: int = 128
+    layers: int = 4
+    n_parts: int = K
+    n_frequencies: int = 6
+    w_occupancy: float = 1.0
+    w_parts: float = 1.0
+    w_inverse: float = 1.0
+    w_code: float = 1e-4
+    code_init_std: float = 0.01
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def positional_encoding(x, n_frequencies: int):
+    """``[x, sin(2^k pi x), cos(2^k pi x)]`` for k < n_frequencies (Fourier features)."""
+    import torch
+
+    feats = [x]
+    for k in range(n_frequencies):
+        feats += [torch.sin((2.0 ** k) * np.pi * x), torch.cos((2.0 ** k) * np.pi * x)]
+    return torch.cat(feats, dim=-1)
+
+
+def _mlp(sizes, torch_nn, first_activation=False):
+    layers = [torch_nn.SiLU()] if first_activation else []
+    for i in range(len(sizes) - 1):
+        layers.append(torch_nn.Linear(sizes[i], sizes[i + 1]))
+        if i < len(sizes) - 2:
+            layers.append(torch_nn.SiLU())
+    return torch_nn.Sequential(*layers)
+
+
+def build_model(config: ShapeConfig):
+    """The decoder F, O, P, Q as one torch module (codes live outside it)."""
+    import torch
+    from torch import nn
+
+    class ShapeDecoder(nn.Module):
+        def __init__(self, cfg: ShapeConfig):
+            super().__init__()
+            self.config = cfg
+            pe_dim = 3 * (1 + 2 * cfg.n_frequencies)
+            self.first_x = nn.Linear(pe_dim, cfg.hidden)
+            self.first_s = nn.Linear(cfg.code_dim, cfg.hidden, bias=False)
+            self.F = _mlp([cfg.hidden] * cfg.layers + [cfg.embed_dim], nn, first_activation=True)
+            half = cfg.hidden // 2
+            self.O = _mlp([cfg.embed_dim, half, 1], nn, first_activation=True)
+            self.P = _mlp([cfg.embed_dim, half, cfg.n_parts], nn, first_activation=True)
+            self.Q = _mlp([cfg.embed_dim + cfg.code_dim, half, 3], nn, first_activation=True)
+
+        def point_term(self, x):
+            """The code-independent part of F's first layer, computed once per point set."""
+            return self.first_x(positional_encoding(x, self.config.n_frequencies))
+
+        def embed(self, x, s, point_term=None):
+            """e = F([x, s]); x (B, N, 3), s (B, d); ``point_term`` may be precomputed."""
+            h = (self.point_term(x) if point_term is None else point_term) + self.first_s(s)[:, None, :]
+            return self.F(h)
+
+        def forward(self, x, s, point_term=None):
+            e = self.embed(x, s, point_term)
+            s_n = s[:, None, :].expand(-1, e.shape[1], -1)
+            return {"embedding": e, "occupancy": self.O(e)[..., 0], "parts": self.P(e),
+                    "inverse": self.Q(torch.cat([s_n, e], dim=-1))}
+
+    return ShapeDecoder(config)
+
+
+def shape_loss(out: dict, points, inside, parts, labelled, codes, config: ShapeConfig) -> dict:
+    """The training loss terms (each already weighted) and their sum under ``"total"``.
+
+    points (B, N, 3); inside (B, N) bool or -1 where unknown (surface points); parts (B, N) long,
+    -1 where unlabelled; labelled (B,) bool; codes (B, d).
+    """
+    import torch
+    import torch.nn.functional as Fn
+
+    terms = {}
+    has_occ = inside >= 0
+    if config.w_occupancy > 0:
+        terms["occupancy"] = config.w_occupancy * Fn.binary_cross_entropy_with_logits(
+            out["occupancy"][has_occ], inside[has_occ].float())
+    label_mask = (parts >= 0) & labelled[:, None]
+    if config.w_parts > 0 and label_mask.any():
+        terms["parts"] = config.w_parts * Fn.cross_entropy(out["parts"][label_mask], parts[label_mask])
+    if config.w_inverse > 0:
+        terms["inverse"] = config.w_inverse * ((out["inverse"] - points) ** 2).sum(-1).mean()
+    terms["code"] = config.w_code * (codes ** 2).sum(-1).mean()
+    terms["total"] = sum(terms.values())
+    return terms
+
+
+# ---------------------------------------------------------------------------------------------
+# A new character: fit its code with the decoder frozen, then read its parts
+# ---------------------------------------------------------------------------------------------
+
+@dataclass
+class FitSchedule:
+    """How a new code is fitted: ``steps`` Adam steps of ``batch`` points, lr cosine-decayed."""
+
+    steps: int = 150
+    batch: int = 4000
+    lr: float = 3e-2
+    final_lr_share: float = 0.05
+    n_points: int = 10_000
+
+
+PAPER_SCHEDULE = FitSchedule(steps=2000, batch=2000, lr=5e-3, final_lr_share=1.0, n_points=10_000)
+
+
+def fit_code(model, points, inside, schedule: FitSchedule = FitSchedule(), init=None, seed: int = 0):
+    """Optimise one shape code (d,) against occupancy samples; the decoder stays frozen.
+
+    The first layer's point term is computed once for all samples (the decoder does not change),
+    so each step costs the rest of the network only. Returns ``(code, loss_history)``.
+    """
+    import torch
+    import torch.nn.functional as Fn
+
+    cfg = model.config
+    gen = torch.Generator().manual_seed(seed)
+    x = torch.as_tensor(points, dtype=torch.float32)[None]
+    y = torch.as_tensor(inside, dtype=torch.float32)
+    for p in model.parameters():
+        p.requires_grad_(False)
+    code = (torch.zeros(cfg.code_dim) if init is None else torch.as_tensor(init, dtype=torch.float32).clone())
+    code = code[None].requires_grad_(True)
+    opt = torch.optim.Adam([code], lr=schedule.lr)
+    lr_at = lambda step: schedule.lr * (schedule.final_lr_share + (1 - schedule.final_lr_share) *  # noqa: E731
+                                        0.5 * (1 + np.cos(np.pi * step / max(1, schedule.steps))))
+    with torch.no_grad():
+        point_term = model.point_term(x)
+    history = []
+    n = x.shape[1]
+    for step in range(schedule.steps):
+        for group in opt.param_groups:
+            group["lr"] = lr_at(step)
+        idx = torch.randint(n, (min(schedule.batch, n),), generator=gen)
+        e = model.F(point_term[:, idx] + model.first_s(code)[:, None, :])
+        logit = model.O(e)[0, :, 0]
+        loss = Fn.binary_cross_entropy_with_logits(logit, y[idx]) + cfg.w_code * (code ** 2).sum()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        history.append(float(loss))
+    for p in model.parameters():
+        p.requires_grad_(True)
+    return code.detach()[0], history
+
+
+def predict(model, code, points, chunk: int = 32768) -> dict:
+    """Occupancy probability (N,) and part logits (N, K) at ``points`` for one code."""
+    import torch
+
+    code = torch.as_tensor(code, dtype=torch.float32)[None]
+    occ, parts = [], []
+    with torch.no_grad():
+        for start in range(0, len(points), chunk):
+            x = torch.as_tensor(np.asarray(points[start:start + chunk]), dtype=torch.float32)[None]
+            e = model.embed(x, code)
+            occ.append(torch.sigmoid(model.O(e)[0, :, 0]))
+            parts.append(model.P(e)[0])
+    return {"occupancy": torch.cat(occ).numpy(), "parts": torch.cat(parts).numpy()}
+
+
+def predict_parts(model, code, vertices) -> np.ndarray:
+    """A part label (N,) for every vertex of a character's own mesh."""
+    return predict(model, code, vertices)["parts"].argmax(1).astype(np.int64)
+
+
+def occupancy_iou(model, code, points, inside) -> float:
+    """IoU of predicted (p > 1/2) and true occupancy over the given points."""
+    pred = predict(model, code, points)["occupancy"] > 0.5
+    inside = np.asarray(inside, bool)
+    union = (pred | inside).sum()
+    return float((pred & inside).sum() / union) if union else 1.0
+
+
+def reconstruct(model, code, resolution: int = 64, lo=(-0.6, -0.05, -0.6), hi=(0.6, 1.05, 0.6)):
+    """The surface the code describes: marching cubes on the predicted occupancy at 1/2."""
+    from skimage.measure import marching_cubes
+
+    axes = [np.linspace(a, b, resolution) for a, b in zip(lo, hi)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3).astype(np.float32)
+    occ = predict(model, code, grid)["occupancy"].reshape(resolution, resolution, resolution)
+    if occ.max() < 0.5 or occ.min() > 0.5:
+        raise ValueError("the code describes no surface (occupancy never crosses 1/2 in the box)")
+    spacing = [(b - a) / (resolution - 1) for a, b in zip(lo, hi)]
+    verts, faces, _, _ = marching_cubes(occ, level=0.5, spacing=spacing)
+    return (verts + np.asarray(lo)).astype(np.float32), faces.astype(np.int64)
+
+
+@dataclass
+class CharacterFit:
+    """What fitting a character yields: its code, a part per vertex, and how long it took."""
+
+    code: np.ndarray
+    parts: np.ndarray
+    seconds: float
+    final_loss: float
+    meta: dict = field(default_factory=dict)
+
+
+def mesh_hash(vertices, faces) -> str:
+    h = hashlib.sha1()
+    h.update(np.ascontiguousarray(vertices, np.float32).tobytes())
+    h.update(np.ascontiguousarray(faces, np.int64).tobytes())
+    return h.hexdigest()[:16]
+
+
+def model_hash(model) -> str:
+    h = hashlib.sha1()
+    for k, v in sorted(model.state_dict().items()):
+        h.update(k.encode())
+        h.update(v.detach().cpu().numpy().tobytes())
+    return h.hexdigest()[:16]
+
+
+def fit_character(model, character, schedule: FitSchedule = FitSchedule(), init=None, seed: int = 0,
+                  cache: bool = True) -> CharacterFit:
+    """Occupancy samples, code fit and a part per vertex, for one character; cached on disk by
+    mesh and decoder hash (``.cache/shape_fits``), since it runs once per character."""
+    from zpt_lib.config import cache_dir
+    from zpt_lib.geometry import sample_occupancy
+
+    key = f"{mesh_hash(character.vertices, character.faces)}-{model_hash(model)}-{schedule.steps}-{seed}"
+    path = cache_dir("shape_fits") / f"{key}.npz"
+    if cache and path.is_file():
+        with np.load(path) as z:
+            return CharacterFit(z["code"], z["parts"], float(z["seconds"]), float(z["final_loss"]), {"cached": True})
+    start = time.perf_counter()
+    points, inside = sample_occupancy(character.vertices, character.faces, schedule.n_points,
+                                      np.random.default_rng(seed))
+    code, history = fit_code(model, points, inside, schedule, init=init, seed=seed)
+    parts = predict_parts(model, code, character.vertices)
+    seconds = time.perf_counter() - start
+    fit = CharacterFit(code.numpy(), parts, seconds, history[-1], {"cached": False})
+    if cache:
+        from zpt_lib.io import atomic_path
+
+        with atomic_path(path) as tmp:
+            with open(tmp, "wb") as fh:
+                np.savez(fh, code=fit.code, parts=parts, seconds=seconds, final_loss=fit.final_loss)
+    return fit
+
+
+# ---------------------------------------------------------------------------------------------
+# Checkpoints
+# ---------------------------------------------------------------------------------------------
+
+def save_shape(path, model, codes, info: dict):
+    """Save the decoder and the training codes (``codes`` (n, d) tensor) with ``info``."""
+    from zpt_lib.checkpoints import save_checkpoint
+
+    state = {f"decoder.{k}": v for k, v in model.state_dict().items()}
+    state["codes"] = codes.detach().cpu()
+    return save_checkpoint(path, state, {"config": model.config.to_dict(), **info})
+
+
+def load_shape(path):
+    """Load a shape checkpoint: returns ``(decoder, codes (n, d) tensor, info)``."""
+    import torch
+
+    from zpt_lib.checkpoints import CheckpointError, load_state, read_info
+
+    info = read_info(path)
+    try:
+        config = ShapeConfig(**info["config"])
+    except TypeError as err:
+        raise CheckpointError(f"{path}: its config does not describe a shape decoder ({err})") from err
+    model = build_model(config)
+    n_codes = int(info.get("n_codes", 0))
+
+    class _Holder(torch.nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.decoder = model
+            self.register_buffer("codes", torch.zeros(n_codes, config.code_dim))
+
+    holder = _Holder()
+    load_state(holder, path)
+    model.eval()
+    return model, holder.codes.clone(), info
