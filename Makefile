@@ -15,7 +15,7 @@ export PYVISTA_JUPYTER_BACKEND ?= static
 export VTK_DEFAULT_OPENGL_WINDOW ?= vtkEGLRenderWindow
 export ANNY_CACHE_DIR ?= $(CURDIR)/.cache/anny
 
-.PHONY: demo test unit notebooks lab data bench clean
+.PHONY: demo test unit notebooks lab data bench train clean
 
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -50,6 +50,15 @@ lab: data/$(PROFILE)/manifest.json
 
 bench: $(VENV)/.bench
 	$(PY) benchmarks/occupancy.py
+	$(PY) benchmarks/shape_fit.py
+	$(PY) benchmarks/shape_eval.py
+
+# The shipped shape checkpoints (about 25 min each on 2 CPU cores; both run at once, 1 thread each).
+train: $(VENV)/.installed
+	$(PY) -m data_gen build --profile full --out data/full
+	$(PY) -m zpt_lib.cli train shape --profile full --data data/full --out checkpoints/shape_human.pt --threads 1 & \
+	$(PY) -m zpt_lib.cli train shape --profile full --data data/full --out checkpoints/shape_human_no_inverse.pt \
+		--no-inverse --threads 1; wait
 
 clean:
 	rm -rf out data .pytest_cache

@@ -112,3 +112,20 @@ def test_train_shape_on_a_tiny_dataset(tmp_path):
     assert (tmp_path / "ck" / "shape.json").is_file() and (tmp_path / "ck" / "shape.loss.png").is_file()
     model, codes, info = S.load_shape(tmp_path / "ck" / "shape.pt")
     assert codes.shape == (4, 8) and info["n_codes"] == 4
+
+
+def test_fit_character_is_cached(sphere, tmp_path, monkeypatch):
+    from zpt_lib.character import Character
+
+    monkeypatch.setenv("ZPT_CACHE_DIR", str(tmp_path))
+    v, f = sphere
+    c = Character(v + [0, 0.5, 0], f, name="ball")
+    model = S.build_model(TINY)
+    schedule = S.FitSchedule(steps=5, batch=500, n_points=1000)
+    first = S.fit_character(model, c, schedule)
+    again = S.fit_character(model, c, schedule)
+    assert not first.meta["cached"] and again.meta["cached"]
+    assert np.array_equal(first.parts, again.parts) and np.allclose(first.code, again.code)
+    assert first.parts.shape == (c.n_vertices,)
+    other = S.fit_character(model, c, schedule, init=np.ones(8, np.float32))
+    assert not other.meta["cached"]

@@ -29,8 +29,8 @@ from zpt_lib.parts import K
 @dataclass
 class ShapeConfig:
     code_dim: int = 64
-    hidden: int = 256
-    embed_dim: int = 128
+    hidden: int = 128
+    embed_dim: int = 64
     layers: int = 4
     n_parts: int = K
     n_frequencies: int = 6
@@ -256,7 +256,9 @@ def fit_character(model, character, schedule: FitSchedule = FitSchedule(), init=
     from zpt_lib.config import cache_dir
     from zpt_lib.geometry import sample_occupancy
 
-    key = f"{mesh_hash(character.vertices, character.faces)}-{model_hash(model)}-{schedule.steps}-{seed}"
+    settings = hashlib.sha1(repr((sorted(schedule.__dict__.items()), seed,
+                                  None if init is None else np.asarray(init, np.float32).tobytes())).encode())
+    key = f"{mesh_hash(character.vertices, character.faces)}-{model_hash(model)}-{settings.hexdigest()[:10]}"
     path = cache_dir("shape_fits") / f"{key}.npz"
     if cache and path.is_file():
         with np.load(path) as z:

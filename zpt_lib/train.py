@@ -17,10 +17,10 @@ import numpy as np
 
 @dataclass
 class ShapeTrainConfig:
-    steps: int = 20_000
+    steps: int = 12_000
     characters_per_step: int = 8
-    occupancy_points: int = 2048
-    surface_points: int = 1024
+    occupancy_points: int = 1024
+    surface_points: int = 512
     lr: float = 1e-3
     final_lr_share: float = 0.05
     seed: int = 0

@@ -1,0 +1,101 @@
+"""Part accuracy and occupancy IoU of the shape module on characters it never saw.
+
+Suites (design section 5; paper Table 2 and Table 4's "without inverse constraint"):
+
+* ``stylized``: the generated stylized test pool (zero-shot: its seeds and three of its accessory
+  kinds never occur in training), GT parts from the GT rig (a hat belongs to the head);
+* ``stylized_without_inverse``: the same characters with the decoder trained without the inverse
+  constraint (checkpoints/shape_human_no_inverse.pt);
+* ``clothed``: the clothed test pool;
+* ``real``: the humanoids of ../shared/realdata whose skin weights give GT parts (bone names mapped
+  by ``zpt_lib.parts.OTHER_RIG_BONE_TO_PART``), when that folder is there.
+
+Each character is fitted with the fast schedule (decoder frozen, code only), then every vertex of
+its own mesh gets a part. Writes benchmarks/results/parts.json. Target: stylized at least 86.9%.
+
+    python benchmarks/shape_eval.py [--stylized 40] [--clothed 20]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+import numpy as np  # noqa: E402
+
+REAL = ["quaternius/KnightCharacter.glb", "quaternius/Adventurer_male.glb", "quaternius/Witch_female.glb",
+        "khronos/CesiumMan.glb"]
+
+
+def characters(n_stylized: int, n_clothed: int):
+    from data_gen import clothed, stylized
+
+    sty = [stylized.make_stylized(stylized.sample_recipe(s, "test")) for s in stylized.pool_seeds("test", n_stylized)]
+    clo = [clothed.make_clothed(clothed.sample_clothed_recipe(clothed.CLOTHED_SEED + i)) for i in range(n_clothed)]
+    real = []
+    realdata = ROOT.parent / "shared" / "realdata"
+    if realdata.is_dir():
+        from zpt_lib.io import load_character
+        from zpt_lib.parts import parts_from_weights, rig_bone_to_part
+
+        for name in REAL:
+            c = load_character(realdata / name)
+            c.parts = parts_from_weights(c.skin_weights, c.joint_names, rig_bone_to_part(c.joint_names, c.joint_parents))
+            real.append(c)
+    return {"stylized": sty, "clothed": clo, "real": real}
+
+
+def evaluate(model, init, chars, seed=0):
+    from zpt_lib.geometry import sample_occupancy
+    from zpt_lib.shape import fit_character, occupancy_iou
+
+    rows = []
+    for c in chars:
+        fit = fit_character(model, c, init=init, seed=seed, cache=False)
+        held_out = sample_occupancy(c.vertices, c.faces, 20_000, np.random.default_rng(seed + 1))
+        rows.append({"character": c.name, "vertices": c.n_vertices,
+                     "part_accuracy_pct": 100 * float((fit.parts == c.parts).mean()),
+                     "iou": occupancy_iou(model, fit.code, *held_out), "seconds": fit.seconds})
+    return rows
+
+
+def summarise(rows):
+    return {"part_accuracy_pct": float(np.mean([r["part_accuracy_pct"] for r in rows])),
+            "iou": float(np.mean([r["iou"] for r in rows])), "characters": len(rows), "per_character": rows}
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--stylized", type=int, default=40)
+    parser.add_argument("--clothed", type=int, default=20)
+    args = parser.parse_args()
+    import torch
+
+    from zpt_lib.shape import load_shape
+
+    torch.set_num_threads(2)
+    chars = characters(args.stylized, args.clothed)
+    suites = {}
+    for tag, ck in (("", "shape_human.pt"), ("_without_inverse", "shape_human_no_inverse.pt")):
+        model, codes, info = load_shape(ROOT / "checkpoints" / ck)
+        for suite, members in chars.items():
+            if not members or (tag and suite != "stylized"):
+                continue
+            suites[suite + tag] = summarise(evaluate(model, codes.mean(0), members))
+            s = suites[suite + tag]
+            print(f"{suite + tag:26s} part accuracy {s['part_accuracy_pct']:5.1f}%  IoU {s['iou']:.3f}  "
+                  f"({s['characters']} characters, {ck})")
+    metrics = {"part_accuracy_pct": {k: v["part_accuracy_pct"] for k, v in suites.items()},
+               "iou": {k: v["iou"] for k, v in suites.items()},
+               "targets": {"stylized": ">= 86.9 (paper Table 2, Mixamo)"}, "suites": suites}
+    from _record import record
+
+    print("written", record("parts", metrics))
+
+
+if __name__ == "__main__":
+    main()
