@@ -65,17 +65,7 @@ def sample_recipe(seed: int, pool: str) -> Recipe:
         raise ValueError(f"pool must be 'train' or 'test', got {pool!r}")
     rng = np.random.default_rng([seed, 17])
     body = body_lib.sample_body_params(seed)
-    belly = rng.random() < 0.5
-    proportions = {
-        "head": round(float(rng.uniform(1.0, 2.5) if rng.random() < 0.8 else rng.uniform(0.8, 1.2)), 3),
-        "arm_length": round(float(rng.uniform(0.6, 1.35)), 3),
-        "leg_length": round(float(rng.uniform(0.5, 1.2)), 3),
-        "limb_thickness": round(float(rng.uniform(0.75, 1.6)), 3),
-        "belly": round(float(rng.uniform(1.1, 1.7)) if belly else 1.0, 3),
-        "waist": round(float(rng.uniform(0.6, 0.9)) if not belly else 1.0, 3),
-        "hands": round(float(rng.uniform(1.0, 2.0)), 3),
-        "feet": round(float(rng.uniform(1.0, 1.8)), 3),
-    }
+    proportions = random_proportions(rng)
     kinds = TRAIN_KINDS + (TEST_ONLY_KINDS if pool == "test" else [])
     n_acc = int(rng.integers(1, 5))
     chosen = list(rng.choice(kinds, size=n_acc, replace=False))
@@ -88,6 +78,33 @@ def sample_recipe(seed: int, pool: str) -> Recipe:
     if abs(target - ANNY_VERTICES) < 500:
         target += 1_000
     return Recipe(seed, pool, body, proportions, accessories, target)
+
+
+def random_proportions(rng: np.random.Generator) -> dict:
+    """Cartoon proportions: head up to 2.5x, short or long limbs, a wide belly or a thin waist,
+    big hands and feet (the factors :func:`bone_scales` applies)."""
+    belly = rng.random() < 0.5
+    return {
+        "head": round(float(rng.uniform(1.0, 2.5) if rng.random() < 0.8 else rng.uniform(0.8, 1.2)), 3),
+        "arm_length": round(float(rng.uniform(0.6, 1.35)), 3),
+        "leg_length": round(float(rng.uniform(0.5, 1.2)), 3),
+        "limb_thickness": round(float(rng.uniform(0.75, 1.6)), 3),
+        "belly": round(float(rng.uniform(1.1, 1.7)) if belly else 1.0, 3),
+        "waist": round(float(rng.uniform(0.6, 0.9)) if not belly else 1.0, 3),
+        "hands": round(float(rng.uniform(1.0, 2.0)), 3),
+        "feet": round(float(rng.uniform(1.0, 1.8)), 3),
+    }
+
+
+def proportioned_body(body: Character, proportions: dict, name: str | None = None) -> Character:
+    """A labelled body with its bones scaled to ``proportions`` (no accessories, same topology),
+    re-normalised, with its rig and parts carried over."""
+    vertices, joints = scale_bones(body, bone_scales(proportions))
+    normalised, transform = normalise(vertices)
+    return Character(normalised, body.faces, name=name or body.name + "_proportioned", transform=transform,
+                     parts=body.parts, skin_weights=body.skin_weights, joints=transform.to_normalised(joints),
+                     joint_names=body.joint_names, joint_parents=body.joint_parents,
+                     meta={"kind": "proportioned_body", "proportions": proportions})
 
 
 def _drop_clashes(kinds):

@@ -106,6 +106,10 @@ def test_train_shape_on_a_tiny_dataset(tmp_path):
     data = load_shape_data(tmp_path / "data", surface_points=500)
     assert data.labelled.tolist() == [True, True, False, False]
     assert (data.surface_parts[2] == -1).all()  # stylized labels are never read
+    more = load_shape_data(tmp_path / "data", surface_points=500, proportion_copies=1, occupancy_points=2000)
+    assert more.labelled.tolist() == [True, True, True, True, False, False]
+    assert more.names[1].endswith("#proportions0") and (more.surface_parts[1] >= 0).all()
+    assert 0.05 < more.occupancy_inside[1].mean() < 0.6
     cfg = ShapeTrainConfig(steps=30, characters_per_step=4, occupancy_points=256, surface_points=128, log_every=5)
     record = train_shape(data, TINY, cfg, out=tmp_path / "ck" / "shape.pt", progress=False)
     assert record["losses"][-1]["total"] < record["losses"][0]["total"]

@@ -103,3 +103,15 @@ def test_clothing_does_not_pass_through_the_body(i):
     assert character.n_vertices > character.meta["n_body_vertices"]
     assert character.parts.shape == (character.n_vertices,)
     assert C.garment_penetration(character) <= MAX_PENETRATION
+
+
+def test_proportioned_body_keeps_rig_and_labels(bodies):
+    body = bodies[0]
+    props = S.random_proportions(np.random.default_rng(3))
+    c = S.proportioned_body(body, props)
+    assert c.n_vertices == body.n_vertices and np.array_equal(c.parts, body.parts)
+    assert np.isclose(np.ptp(c.vertices[:, 1]), 1, atol=1e-5)
+    head = c.parts == 5
+    ratio = np.ptp(c.vertices[head, 0]) / np.ptp(body.vertices[head, 0])
+    # the head grew by its factor, then everything shrank back to height 1 (transform.scale)
+    assert ratio == pytest.approx(props["head"] * c.transform.scale, rel=0.2)

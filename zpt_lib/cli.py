@@ -53,8 +53,10 @@ def _train_shape(args) -> int:
     cfg = QUICK_TRAIN if name == "quick" else ShapeTrainConfig()
     if args.steps:
         cfg = replace(cfg, steps=args.steps)
+    if args.proportion_copies is not None:
+        cfg = replace(cfg, proportion_copies=args.proportion_copies)
     try:
-        data = load_shape_data(data_dir)
+        data = load_shape_data(data_dir, proportion_copies=cfg.proportion_copies)
     except FileNotFoundError as err:
         print(f"zpt: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -83,6 +85,8 @@ def main(argv=None) -> int:
     shape.add_argument("--steps", type=int, default=None, help="training steps (default: the profile's)")
     shape.add_argument("--no-inverse", action="store_true", help="switch the inverse constraint off (ablation)")
     shape.add_argument("--threads", type=int, default=None, help="torch CPU threads")
+    shape.add_argument("--proportion-copies", type=int, default=None,
+                       help="labelled copies of each body with cartoon proportions (default: the profile's)")
     shape.set_defaults(func=_train_shape)
     args = parser.parse_args(argv)
     return args.func(args)

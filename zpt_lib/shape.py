@@ -175,7 +175,7 @@ def fit_code(model, points, inside, schedule: FitSchedule = FitSchedule(), init=
         opt.zero_grad()
         loss.backward()
         opt.step()
-        history.append(float(loss))
+        history.append(float(loss.detach()))
     for p in model.parameters():
         p.requires_grad_(True)
     return code.detach()[0], history

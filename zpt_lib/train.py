@@ -26,10 +26,15 @@ class ShapeTrainConfig:
     seed: int = 0
     log_every: int = 50
     checkpoint_every: int = 1000
+    #: extra labelled copies of each training body with cartoon proportions (0: bodies as they are)
+    proportion_copies: int = 0
 
 
 QUICK_TRAIN = ShapeTrainConfig(steps=300, characters_per_step=6, occupancy_points=1024, surface_points=512,
                                log_every=10, checkpoint_every=10_000)
+
+#: Seeds of the proportion-augmented copies (disjoint from every dataset pool).
+PROPORTION_SEED = 60_000
 
 
 @dataclass
@@ -54,9 +59,17 @@ def _surface_with_parts(character, n, rng, labelled: bool):
     return points, character.parts[corner]
 
 
-def load_shape_data(data_dir, surface_points: int = 20_000, seed: int = 0) -> ShapeData:
-    """Read the labelled training bodies and the unlabelled stylized training pool of a dataset."""
+def load_shape_data(data_dir, surface_points: int = 20_000, seed: int = 0, proportion_copies: int = 0,
+                    occupancy_points: int = 20_000) -> ShapeData:
+    """Read the labelled training bodies and the unlabelled stylized training pool of a dataset.
+
+    ``proportion_copies`` adds, per training body, that many labelled copies with cartoon
+    proportions (bones scaled as in ``data_gen.stylized``; no accessories): labelled human bodies
+    over a wider range of proportions. The stylized characters' own labels are never read.
+    """
     from data_gen.build import load_character_file
+    from data_gen.stylized import proportioned_body, random_proportions
+    from zpt_lib.geometry import sample_occupancy
 
     data_dir = Path(data_dir)
     manifest_path = data_dir / "manifest.json"
@@ -67,16 +80,28 @@ def load_shape_data(data_dir, surface_points: int = 20_000, seed: int = 0) -> Sh
     entries = [(e["file"], True) for e in manifest["bodies"]["train"]]
     entries += [(e["file"], False) for e in manifest.get("stylized", {}).get("train", [])]
     rng = np.random.default_rng(seed)
-    data = ShapeData([], [], [], [], [], np.zeros(len(entries), bool))
-    for i, (file, labelled) in enumerate(entries):
-        c = load_character_file(data_dir / file)
+    data = ShapeData([], [], [], [], [], np.zeros(0, bool))
+    def add(name, c, occ_points, occ_inside, labelled):
         pts, parts = _surface_with_parts(c, surface_points, rng, labelled)
-        data.names.append(file)
-        data.occupancy_points.append(c.meta["occupancy_points"].astype(np.float32))
-        data.occupancy_inside.append(c.meta["occupancy_inside"])
+        data.names.append(name)
+        data.occupancy_points.append(occ_points.astype(np.float32))
+        data.occupancy_inside.append(occ_inside)
         data.surface_points.append(pts.astype(np.float32))
         data.surface_parts.append(parts)
-        data.labelled[i] = labelled
+
+    labelled_flags = []
+    for file, labelled in entries:
+        c = load_character_file(data_dir / file)
+        add(file, c, c.meta["occupancy_points"], c.meta["occupancy_inside"], labelled)
+        labelled_flags.append(labelled)
+        if labelled:
+            for k in range(proportion_copies):
+                aug_rng = np.random.default_rng([PROPORTION_SEED, len(data.names), k])
+                copy = proportioned_body(c, random_proportions(aug_rng))
+                pts, inside = sample_occupancy(copy.vertices, copy.faces, occupancy_points, aug_rng)
+                add(f"{file}#proportions{k}", copy, pts, inside, True)
+                labelled_flags.append(True)
+    data.labelled = np.asarray(labelled_flags, bool)
     return data
 
 
