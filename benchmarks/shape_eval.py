@@ -8,7 +8,9 @@ Suites (design section 5; paper Table 2 and Table 4's "without inverse constrain
   constraint (checkpoints/shape_human_no_inverse.pt);
 * ``clothed``: the clothed test pool;
 * ``real``: the humanoids of ../shared/realdata whose skin weights give GT parts (bone names mapped
-  by ``zpt_lib.parts.OTHER_RIG_BONE_TO_PART``), when that folder is there.
+  by ``zpt_lib.parts.OTHER_RIG_BONE_TO_PART``), when that folder is there;
+* ``stylized_bodies_only`` (and ``..._without_inverse``): decoders whose labelled bodies kept human
+  proportions (checkpoints/bodies_only, ``--proportion-copies 0``), the paper's protocol read strictly.
 
 Each character is fitted with the fast schedule (decoder frozen, code only), then every vertex of
 its own mesh gets a part. Writes benchmarks/results/parts.json. Target: stylized at least 86.9%.
@@ -80,7 +82,12 @@ def main():
     torch.set_num_threads(2)
     chars = characters(args.stylized, args.clothed)
     suites = {}
-    for tag, ck in (("", "shape_human.pt"), ("_without_inverse", "shape_human_no_inverse.pt")):
+    runs = (("", "shape_human.pt"), ("_without_inverse", "shape_human_no_inverse.pt"),
+            ("_bodies_only", "bodies_only/shape_human.pt"),
+            ("_bodies_only_without_inverse", "bodies_only/shape_human_no_inverse.pt"))
+    for tag, ck in runs:
+        if not (ROOT / "checkpoints" / ck).is_file():
+            continue
         model, codes, info = load_shape(ROOT / "checkpoints" / ck)
         for suite, members in chars.items():
             if not members or (tag and suite != "stylized"):

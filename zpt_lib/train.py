@@ -26,12 +26,14 @@ class ShapeTrainConfig:
     seed: int = 0
     log_every: int = 50
     checkpoint_every: int = 1000
-    #: extra labelled copies of each training body with cartoon proportions (0: bodies as they are)
-    proportion_copies: int = 0
+    #: extra labelled copies of each training body with cartoon proportions (0: bodies as they are).
+    #: With bodies at human proportions only, parts reach about 60% on the stylized test pool
+    #: (checkpoints/bodies_only); see the README and benchmarks/results/parts.json.
+    proportion_copies: int = 4
 
 
 QUICK_TRAIN = ShapeTrainConfig(steps=300, characters_per_step=6, occupancy_points=1024, surface_points=512,
-                               log_every=10, checkpoint_every=10_000)
+                               log_every=10, checkpoint_every=10_000, proportion_copies=0)
 
 #: Seeds of the proportion-augmented copies (disjoint from every dataset pool).
 PROPORTION_SEED = 60_000
