@@ -131,9 +131,9 @@ def shape_loss(out: dict, points, inside, parts, labelled, codes, config: ShapeC
 class FitSchedule:
     """How a new code is fitted: ``steps`` Adam steps of ``batch`` points, lr cosine-decayed."""
 
-    steps: int = 150
+    steps: int = 200
     batch: int = 4000
-    lr: float = 3e-2
+    lr: float = 1e-2
     final_lr_share: float = 0.05
     n_points: int = 10_000
 
