@@ -92,7 +92,7 @@ def main():
         for suite, members in chars.items():
             if not members or (tag and suite != "stylized"):
                 continue
-            suites[suite + tag] = summarise(evaluate(model, codes.mean(0), members))
+            suites[suite + tag] = summarise(evaluate(model, codes, members))
             s = suites[suite + tag]
             print(f"{suite + tag:26s} part accuracy {s['part_accuracy_pct']:5.1f}%  IoU {s['iou']:.3f}  "
                   f"({s['characters']} characters, {ck})")

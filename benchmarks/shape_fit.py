@@ -33,7 +33,7 @@ def main():
 
     torch.set_num_threads(2)
     model, codes, _ = load_shape(Path(__file__).resolve().parent.parent / args.checkpoint)
-    init = codes.mean(0)
+    init = codes  # start from the best training code
     ours = FitSchedule()
     rows = []
     for seed in pool_seeds("test", args.characters):

@@ -133,3 +133,14 @@ def test_fit_character_is_cached(sphere, tmp_path, monkeypatch):
     assert first.parts.shape == (c.n_vertices,)
     other = S.fit_character(model, c, schedule, init=np.ones(8, np.float32))
     assert not other.meta["cached"]
+
+
+def test_fit_starts_from_the_best_candidate(sphere):
+    torch.manual_seed(0)
+    model = S.build_model(TINY)
+    points, inside = _sphere_data(sphere, np.random.default_rng(2))
+    candidates = torch.randn(16, 8)
+    _, from_best = S.fit_code(model, points, inside, S.FitSchedule(steps=1, batch=3000, lr=1e-9), init=candidates)
+    first = [S.fit_code(model, points, inside, S.FitSchedule(steps=1, batch=3000, lr=1e-9), init=c)[1][0]
+             for c in candidates]
+    assert from_best[0] <= np.median(first)

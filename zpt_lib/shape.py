@@ -144,8 +144,10 @@ PAPER_SCHEDULE = FitSchedule(steps=2000, batch=2000, lr=5e-3, final_lr_share=1.0
 def fit_code(model, points, inside, schedule: FitSchedule = FitSchedule(), init=None, seed: int = 0):
     """Optimise one shape code (d,) against occupancy samples; the decoder stays frozen.
 
-    The first layer's point term is computed once for all samples (the decoder does not change),
-    so each step costs the rest of the network only. Returns ``(code, loss_history)``.
+    ``init`` is a start code (d,), or candidate codes (n, d) (pass the training codes): the fit
+    then starts from the candidate that explains the samples best. The first layer's point term
+    is computed once for all samples (the decoder does not change), so each step costs the rest
+    of the network only. Returns ``(code, loss_history)``.
     """
     import torch
     import torch.nn.functional as Fn
@@ -156,13 +158,15 @@ def fit_code(model, points, inside, schedule: FitSchedule = FitSchedule(), init=
     y = torch.as_tensor(inside, dtype=torch.float32)
     for p in model.parameters():
         p.requires_grad_(False)
-    code = (torch.zeros(cfg.code_dim) if init is None else torch.as_tensor(init, dtype=torch.float32).clone())
-    code = code[None].requires_grad_(True)
+    with torch.no_grad():
+        point_term = model.point_term(x)
+    init = torch.zeros(cfg.code_dim) if init is None else torch.as_tensor(init, dtype=torch.float32)
+    if init.dim() == 2:  # candidate codes (e.g. the training codes): start from the best one
+        init = _best_candidate(model, point_term, y, init, gen)
+    code = init.clone()[None].requires_grad_(True)
     opt = torch.optim.Adam([code], lr=schedule.lr)
     lr_at = lambda step: schedule.lr * (schedule.final_lr_share + (1 - schedule.final_lr_share) *  # noqa: E731
                                         0.5 * (1 + np.cos(np.pi * step / max(1, schedule.steps))))
-    with torch.no_grad():
-        point_term = model.point_term(x)
     history = []
     n = x.shape[1]
     for step in range(schedule.steps):
@@ -179,6 +183,23 @@ def fit_code(model, points, inside, schedule: FitSchedule = FitSchedule(), init=
     for p in model.parameters():
         p.requires_grad_(True)
     return code.detach()[0], history
+
+
+def _best_candidate(model, point_term, inside, candidates, gen, n_points: int = 512, chunk: int = 64):
+    """The candidate code with the lowest occupancy loss on a few of the samples (a cheap
+    multi-start: a good start saves most of the steps a fit from the mean code needs)."""
+    import torch
+    import torch.nn.functional as Fn
+
+    idx = torch.randperm(point_term.shape[1], generator=gen)[:n_points]
+    pt, y = point_term[:, idx], inside[idx]
+    losses = []
+    with torch.no_grad():
+        for start in range(0, len(candidates), chunk):
+            c = candidates[start:start + chunk]
+            logit = model.O(model.F(pt + model.first_s(c)[:, None, :]))[..., 0]
+            losses.append(Fn.binary_cross_entropy_with_logits(logit, y.expand_as(logit), reduction="none").mean(1))
+    return candidates[int(torch.cat(losses).argmin())]
 
 
 def predict(model, code, points, chunk: int = 32768) -> dict:
