@@ -139,8 +139,12 @@ def test_fit_starts_from_the_best_candidate(sphere):
     torch.manual_seed(0)
     model = S.build_model(TINY)
     points, inside = _sphere_data(sphere, np.random.default_rng(2))
-    candidates = torch.randn(16, 8)
-    _, from_best = S.fit_code(model, points, inside, S.FitSchedule(steps=1, batch=3000, lr=1e-9), init=candidates)
-    first = [S.fit_code(model, points, inside, S.FitSchedule(steps=1, batch=3000, lr=1e-9), init=c)[1][0]
-             for c in candidates]
-    assert from_best[0] <= np.median(first)
+    good, _ = S.fit_code(model, points, inside, S.FitSchedule(steps=80, batch=1000, lr=5e-2))
+    candidates = torch.cat([torch.randn(7, 8) * 0.01, good[None]])  # near the unfitted start
+    with torch.no_grad():
+        term = model.point_term(torch.as_tensor(points)[None])
+    chosen = S._best_candidate(model, term, torch.as_tensor(inside, dtype=torch.float32), candidates,
+                               torch.Generator().manual_seed(0))
+    assert torch.equal(chosen, good)
+    code, _ = S.fit_code(model, points, inside, S.FitSchedule(steps=2, batch=1000, lr=1e-6), init=candidates)
+    assert torch.allclose(code, good, atol=1e-3)  # started from the good candidate
