@@ -105,7 +105,6 @@ def shape_loss(out: dict, points, inside, parts, labelled, codes, config: ShapeC
     points (B, N, 3); inside (B, N) bool or -1 where unknown (surface points); parts (B, N) long,
     -1 where unlabelled; labelled (B,) bool; codes (B, d).
     """
-    import torch
     import torch.nn.functional as Fn
 
     terms = {}
