@@ -18,7 +18,7 @@ import numpy as np
 from zpt_lib.character import Character
 from zpt_lib.geometry import UP_AXIS_ROTATIONS, normalise
 from zpt_lib.parts import parts_from_weights
-from zpt_lib.skeleton import Skeleton, lbs, rotation_between
+from zpt_lib.skeleton import Skeleton, forward_kinematics, lbs, rotation_between
 
 #: Phenotype ranges we sample (Anny's own scale is 0..1 for each). Age stays adult.
 PHENOTYPE_RANGES = {
@@ -133,8 +133,6 @@ def t_pose_rotations(skeleton: Skeleton) -> np.ndarray:
         for joint, child in chain:
             j, c = skeleton.index(joint), skeleton.index(child)
             rot = torch.tensor(rotations)[None]
-            from zpt_lib.skeleton import forward_kinematics
-
             posed, transforms = forward_kinematics(rot, skeleton.rest_joints.astype(np.float64),
                                                    skeleton.parents)
             posed, world = posed[0].numpy(), transforms[0, :, :3, :3].numpy()

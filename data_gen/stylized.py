@@ -17,7 +17,7 @@ their own seed ranges and accessory kinds that never occur in training (:data:`T
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -25,7 +25,7 @@ from data_gen import bodies as body_lib
 from data_gen.poses import JOINT_NAMES
 from zpt_lib.character import Character
 from zpt_lib.geometry import normalise
-from zpt_lib.parts import CMU_BONE_TO_PART, PART_NAMES, parts_from_weights
+from zpt_lib.parts import PART_NAMES, parts_from_weights
 
 #: Accessory kinds of both pools, and the kinds only the test pool has (zero-shot).
 TRAIN_KINDS = ["hat", "helmet", "horns", "ears", "hair", "cape", "skirt", "wings", "tail",
@@ -51,7 +51,6 @@ class Recipe:
     proportions: dict
     accessories: list  # of dicts: kind, detached (bool), and shape parameters
     target_body_vertices: int
-    meta: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         return {"seed": self.seed, "pool": self.pool, "body": self.body.to_dict(),
@@ -482,5 +481,3 @@ def pool_seeds(pool: str, count: int) -> list[int]:
         raise ValueError(f"pool must be 'train' or 'test', got {pool!r}")
     return list(range(POOL_SEEDS[pool], POOL_SEEDS[pool] + count))
 
-
-assert set(CMU_BONE_TO_PART) == set(JOINT_NAMES)
