@@ -225,7 +225,9 @@ def _write_shape_outputs(out, model, codes, data, shape_config, train_config, re
 
 def save_loss_curve(path, record, title=""):
     """A PNG of the loss terms against the step."""
-    from matplotlib.figure import Figure  # no pyplot: works in scripts and notebooks alike
+    from matplotlib.figure import (
+        Figure,  # no pyplot: works in scripts and notebooks alike
+    )
 
     from zpt_lib.io import atomic_path
 
@@ -251,3 +253,403 @@ def machine_description() -> str:
 
     device = "cuda" if torch.cuda.is_available() else "cpu"
     return f"{platform.machine()} {os.cpu_count()} cores, torch {torch.__version__} on {device}"
+
+
+# ---------------------------------------------------------------------------------------------
+# The pose prior (``zpt train prior``)
+# ---------------------------------------------------------------------------------------------
+
+#: How many generated training clips per motion feed the prior (beyond the dataset's own poses).
+PRIOR_CLIPS_PER_MOTION = {"quick": 6, "full": 60}
+
+
+def pose_library(data_dir, clips_per_motion: int, seed: int = 0) -> np.ndarray:
+    """Training poses (P, J, 3) in degrees: the dataset's pose library, generated training clips
+    (seeds below the test range) and extra random poses; every pose also mirrored."""
+    from data_gen import poses as pose_lib
+
+    data_dir = Path(data_dir)
+    library = [np.load(data_dir / "poses" / "train.npz")["euler"]]
+    for motion in pose_lib.MOTIONS:
+        for clip_seed in pose_lib.clip_seeds("train", clips_per_motion):
+            library.append(pose_lib.make_clip(motion, clip_seed).euler)
+    rng = np.random.default_rng([seed, 7])
+    for spread in (0.3, 0.6, 0.9):
+        library.append(pose_lib.random_pose(rng, 20 * clips_per_motion * len(pose_lib.MOTIONS) // 3, spread))
+    euler = np.concatenate(library).astype(np.float32)
+    return np.concatenate([euler, pose_lib.mirror_pose(euler).astype(np.float32)])
+
+
+def held_out_clip_poses(per_motion: int = 2) -> np.ndarray:
+    """Every frame (P, J, 3) of ``per_motion`` held-out test clips of each motion."""
+    from data_gen import poses as pose_lib
+
+    return np.concatenate([pose_lib.make_clip(m, s).euler for m in pose_lib.MOTIONS
+                           for s in pose_lib.clip_seeds("test", per_motion)])
+
+
+def prior_config_from_data(data_dir):
+    """The prior's skeleton: Anny's joint names and parents, the moving joints (non-zero limits)
+    and the mean rest joints of the dataset's training bodies."""
+    from data_gen import poses as pose_lib
+    from zpt_lib.prior import PriorConfig
+
+    data_dir = Path(data_dir)
+    manifest = json.loads((data_dir / "manifest.json").read_text())
+    joints, parents = [], None
+    for entry in manifest["bodies"]["train"]:
+        with np.load(data_dir / entry["file"]) as z:
+            joints.append(z["joints"])
+            parents = z["joint_parents"].tolist()
+    active = np.flatnonzero(np.ptp(pose_lib.JOINT_LIMITS, axis=-1).max(-1) > 0).tolist()
+    return PriorConfig(joint_names=list(pose_lib.JOINT_NAMES), parents=parents, active=active,
+                       mean_rest_joints=np.mean(joints, axis=0).round(6).tolist())
+
+
+def train_pose_prior(data_dir, train_config=None, out=None, profile_name: str = "full",
+                     progress: bool = True) -> dict:
+    """Train the pose prior on :func:`pose_library`; report its reconstruction error on held-out
+    clips; write ``out`` (+ JSON, loss curve) when given. Returns the record (with the prior)."""
+    from data_gen.poses import euler_to_rotmat
+    from zpt_lib.prior import (
+        PriorTrainConfig,
+        reconstruction_error,
+        save_prior,
+        train_prior,
+    )
+
+    train_config = train_config or PriorTrainConfig()
+    config = prior_config_from_data(data_dir)
+    euler = pose_library(data_dir, PRIOR_CLIPS_PER_MOTION[profile_name], train_config.seed)
+    rotations = euler_to_rotmat(euler).float().numpy()
+    prior, record = train_prior(rotations, config, train_config, progress=progress)
+    held_out = euler_to_rotmat(held_out_clip_poses()).float().numpy()
+    record["metrics"] = {"held_out_clips": reconstruction_error(prior, held_out),
+                         "training_poses": reconstruction_error(prior, rotations[:: max(1, len(rotations) // 5000)])}
+    if out:
+        out = Path(out)
+        save_prior(out, prior, {"train_config": asdict(train_config), "metrics": record["metrics"],
+                                "data": {"poses": int(len(euler)), "dataset": str(data_dir.name if hasattr(data_dir, 'name') else data_dir),
+                                         "clips_per_motion": PRIOR_CLIPS_PER_MOTION[profile_name], "seed": train_config.seed},
+                                "trained_seconds": record["seconds"], "trained_on": machine_description(),
+                                "loss_curve": {"steps": record["steps"], "losses": record["losses"]}})
+        save_loss_curve(out.with_suffix(".loss.png"), record, title=out.stem)
+    record["prior"] = prior
+    return record
+
+
+# ---------------------------------------------------------------------------------------------
+# The pose field (``zpt train pose``): pairs on the fly, resumable, one CPU or DDP
+# ---------------------------------------------------------------------------------------------
+
+@dataclass
+class PoseTrainConfig:
+    steps: int = 9_000
+    pairs_per_step: int = 16
+    points_per_pair: int = 1024
+    lr: float = 1e-3
+    final_lr_share: float = 0.03
+    #: share of the pairs whose pose is a code drawn from the prior (the rest: the pose library)
+    prior_sample_share: float = 0.5
+    #: noise added to the training bodies' shape codes (fitted codes of new characters are inexact)
+    code_noise: float = 0.02
+    seed: int = 0
+    log_every: int = 50
+    eval_every: int = 500
+    checkpoint_every: int = 500
+
+
+QUICK_POSE_TRAIN = PoseTrainConfig(steps=150, pairs_per_step=8, points_per_pair=512, log_every=10,
+                                   eval_every=50, checkpoint_every=10_000)
+
+
+@dataclass
+class PoseTrainData:
+    """Rigged bodies (with their shape codes from the shape checkpoint) and pose-library codes."""
+
+    names: list
+    bodies: list
+    shape_codes: np.ndarray
+    library_codes: np.ndarray
+
+
+def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full", seed: int = 0) -> PoseTrainData:
+    """The training bodies of the shape checkpoint (the dataset's bodies and their proportioned
+    copies, rebuilt from the same seeds) with their learnt shape codes, and the pose library
+    encoded by ``prior``."""
+    from data_gen.build import load_character_file
+    from data_gen.poses import euler_to_rotmat
+    from data_gen.stylized import proportioned_body, random_proportions
+    from zpt_lib.prior import encode
+    from zpt_lib.shape import load_shape
+
+    data_dir = Path(data_dir)
+    _, codes, info = load_shape(shape_checkpoint)
+    names, labelled = info["data"]["characters"], info["data"]["labelled"]
+    bodies, body_codes, kept, base = [], [], [], None
+    for i, (name, is_body) in enumerate(zip(names, labelled)):
+        if not is_body:
+            continue
+        if "#proportions" in name:
+            k = int(name.split("#proportions")[1])
+            body = proportioned_body(base, random_proportions(np.random.default_rng([PROPORTION_SEED, i, k])))
+        else:
+            path = data_dir / name
+            if not path.is_file():
+                raise FileNotFoundError(f"{path}: the shape checkpoint {shape_checkpoint} was trained on this "
+                                        f"body, which the dataset {data_dir} lacks (build the same profile)")
+            body = base = load_character_file(path)
+        bodies.append(body)
+        body_codes.append(codes[i].numpy())
+        kept.append(name)
+    euler = pose_library(data_dir, PRIOR_CLIPS_PER_MOTION[profile_name], seed)
+    rotations = euler_to_rotmat(euler).float().numpy()
+    library_codes = np.concatenate([encode(prior, rotations[a:a + 8192]) for a in range(0, len(rotations), 8192)])
+    return PoseTrainData(kept, bodies, np.stack(body_codes).astype(np.float32), library_codes.astype(np.float32))
+
+
+class PairSampler:
+    """Training pairs on the fly (design section 3): a body, a pose code, surface points by
+    barycentric coordinates; the posed points are the same coordinates on the body posed by LBS
+    with the code's decoded rotations. Also returns each point's skinning weights and the joints."""
+
+    def __init__(self, data: PoseTrainData, prior, cfg: PoseTrainConfig, rng):
+        self.data, self.prior, self.cfg, self.rng = data, prior, cfg, rng
+        self.cum_areas = []
+        for b in data.bodies:
+            from zpt_lib.geometry import face_areas
+
+            a = np.cumsum(face_areas(b.vertices, b.faces))
+            self.cum_areas.append(a / a[-1])
+
+    def _points(self, b: int, n: int):
+        body = self.data.bodies[b]
+        face = np.minimum(np.searchsorted(self.cum_areas[b], self.rng.random(n)), len(body.faces) - 1)
+        r1, r2 = np.sqrt(self.rng.random(n)), self.rng.random(n)
+        bary = np.stack([1 - r1, r1 * (1 - r2), r1 * r2], 1).astype(np.float32)
+        corners = body.faces[face]  # (n, 3)
+        return corners, bary
+
+    def sample(self):
+        import torch
+
+        from zpt_lib.skeleton import forward_kinematics
+
+        cfg, data = self.cfg, self.data
+        B, n = cfg.pairs_per_step, cfg.points_per_pair
+        body_ids = self.rng.integers(len(data.bodies), size=B)
+        from_prior = self.rng.random(B) < cfg.prior_sample_share
+        codes = np.where(from_prior[:, None], self.rng.standard_normal((B, data.library_codes.shape[1])),
+                         data.library_codes[self.rng.integers(len(data.library_codes), size=B)]).astype(np.float32)
+        corner_xyz, corner_w, bary, joints = [], [], [], []
+        for b in body_ids:
+            corners, bc = self._points(b, n)
+            body = data.bodies[b]
+            corner_xyz.append(body.vertices[corners])
+            corner_w.append(body.skin_weights[corners])
+            bary.append(bc)
+            joints.append(body.joints)
+        corner_xyz = torch.as_tensor(np.stack(corner_xyz))  # (B, n, 3, 3)
+        corner_w = torch.as_tensor(np.stack(corner_w))  # (B, n, 3, J)
+        bary_t = torch.as_tensor(np.stack(bary))[..., None]  # (B, n, 3, 1)
+        joints_t = torch.as_tensor(np.stack(joints), dtype=torch.float32)
+        m = torch.as_tensor(codes)
+        with torch.no_grad():
+            rotations = self.prior.decode(m)
+            _, transforms = forward_kinematics(rotations, joints_t, self.prior.config.parents)
+            blended = torch.einsum("bncj,bjrk->bncrk", corner_w, transforms[..., :3, :])
+            posed_corners = (blended[..., :3] @ corner_xyz.unsqueeze(-1)).squeeze(-1) + blended[..., 3]
+        rest = (corner_xyz * bary_t).sum(2)
+        posed = (posed_corners * bary_t).sum(2)
+        weights = (corner_w * bary_t).sum(2)
+        noise = cfg.code_noise * self.rng.standard_normal((B, data.shape_codes.shape[1])).astype(np.float32)
+        s = torch.as_tensor(data.shape_codes[body_ids] + noise)
+        return {"x": rest, "s": s, "m": m, "offsets": posed - rest, "weights": weights, "joints": joints_t}
+
+
+@dataclass
+class PoseEvalSet:
+    """Held-out pairs: test bodies (shape codes fitted, never seen in training), poses of held-out
+    clips (their codes from the prior's encoder), and the GT posed vertices by LBS with the clips'
+    own rotations. ``vertex_index`` picks the vertices evaluated (all of them for the benchmark)."""
+
+    names: list
+    rest: list
+    shape_codes: np.ndarray
+    pose_codes: np.ndarray
+    targets: list  # per body: (P, n, 3)
+    vertex_index: list
+
+    def pmd(self, field) -> float:
+        from zpt_lib.pose import deform, pmd
+
+        return float(np.mean([pmd(deform(field, rest, s, self.pose_codes), target)
+                              for rest, s, target in zip(self.rest, self.shape_codes, self.targets)]))
+
+    def do_nothing_pmd(self) -> float:
+        from zpt_lib.pose import pmd
+
+        return float(np.mean([pmd(np.broadcast_to(rest, t.shape), t) for rest, t in zip(self.rest, self.targets)]))
+
+
+def pose_eval_set(data_dir, shape_model, prior, n_bodies: int | None = None, clips_per_motion: int = 2,
+                  frame_stride: int = 10, n_vertices: int | None = None, seed: int = 0) -> PoseEvalSet:
+    """Build a :class:`PoseEvalSet` from the dataset's test bodies and the held-out clips."""
+    from data_gen.build import load_character_file
+    from data_gen.poses import euler_to_rotmat
+    from zpt_lib.prior import encode
+    from zpt_lib.shape import fit_character
+    from zpt_lib.skeleton import pose_character
+
+    data_dir = Path(data_dir)
+    manifest = json.loads((data_dir / "manifest.json").read_text())
+    entries = manifest["bodies"]["test"][:n_bodies]
+    euler = held_out_clip_poses(clips_per_motion)[::frame_stride]
+    rotations = euler_to_rotmat(euler)
+    codes = encode(prior, rotations.float().numpy())
+    rng = np.random.default_rng(seed)
+    out = PoseEvalSet([], [], np.zeros((0, 0)), codes, [], [])
+    shape_codes = []
+    for entry in entries:
+        body = load_character_file(data_dir / entry["file"])
+        index = np.arange(body.n_vertices) if n_vertices is None else \
+            np.sort(rng.choice(body.n_vertices, n_vertices, replace=False))
+        shape_codes.append(fit_character(shape_model, body).code)
+        out.names.append(entry["file"])
+        out.rest.append(body.vertices[index])
+        out.targets.append(pose_character(body, rotations)[:, index])
+        out.vertex_index.append(index)
+    out.shape_codes = np.stack(shape_codes).astype(np.float32)
+    return out
+
+
+def _lr_share(cfg, step):
+    return cfg.final_lr_share + (1 - cfg.final_lr_share) * 0.5 * (1 + np.cos(np.pi * step / cfg.steps))
+
+
+def _distributed():
+    """(rank, world size, device), starting the process group when run under ``torchrun``."""
+    import os
+
+    import torch
+    import torch.distributed as dist
+
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    cuda = torch.cuda.is_available()
+    if world > 1 and not dist.is_initialized():
+        dist.init_process_group(backend="nccl" if cuda else "gloo")
+    rank = dist.get_rank() if world > 1 else 0
+    local = int(os.environ.get("LOCAL_RANK", rank))
+    device = torch.device(f"cuda:{local}" if cuda else "cpu")
+    if cuda:
+        torch.cuda.set_device(device)
+    return rank, world, device
+
+
+def train_pose(data: PoseTrainData, prior, field_config=None, cfg: PoseTrainConfig = PoseTrainConfig(),
+               out=None, eval_set: PoseEvalSet | None = None, progress: bool = True, resume: bool = True) -> dict:
+    """Train M on pairs made on the fly; resumable from ``out + '.state'`` (written every
+    ``checkpoint_every`` steps). Under ``torchrun`` every process draws its own pairs and
+    DistributedDataParallel averages the gradients, so all processes hold the same weights; only
+    rank 0 evaluates and writes. The record has the loss curve and PMD against training time."""
+    import torch
+    from tqdm.auto import tqdm
+
+    from zpt_lib.io import atomic_path
+    from zpt_lib.pose import PoseFieldConfig, build_pose_field, pose_field_loss
+
+    rank, world, device = _distributed()
+    field_config = field_config or PoseFieldConfig(prior=prior.config.to_dict(),
+                                                   code_dim=data.shape_codes.shape[1])
+    torch.manual_seed(cfg.seed)  # the same initial weights in every process
+    field = build_pose_field(field_config, prior).to(device)
+    model = field
+    if world > 1:
+        model = torch.nn.parallel.DistributedDataParallel(field, device_ids=[device.index] if device.type == "cuda" else None)
+    params = [p for p in field.parameters() if p.requires_grad]
+    opt = torch.optim.Adam(params, lr=cfg.lr)
+    rng = np.random.default_rng([cfg.seed, rank])
+    record = {"steps": [], "losses": [], "seconds": 0.0, "curve": {"step": [], "seconds": [], "pmd": []},
+              "world_size": world}
+    state_path = Path(str(out) + ".state") if out else None
+    if resume and state_path and state_path.is_file():
+        state = torch.load(state_path, map_location="cpu", weights_only=False)
+        if state["field_config"] == field_config.to_dict() and state["train_config"] == asdict(cfg) \
+                and state["record"].get("world_size") == world:
+            field.load_state_dict(state["model"])
+            opt.load_state_dict(state["opt"])
+            record = state["record"]
+            rng = state["rngs"][rank]
+    sampler = PairSampler(data, prior, cfg, rng)
+    start = record["steps"][-1] + 1 if record["steps"] else 0
+    clock = time.perf_counter() - record["seconds"]
+    running = None
+    bar = tqdm(range(start, cfg.steps), desc="pose field", disable=not progress or rank != 0,
+               initial=start, total=cfg.steps)
+    for step in bar:
+        for g in opt.param_groups:
+            g["lr"] = cfg.lr * _lr_share(cfg, step)
+        batch = {k: v.to(device) for k, v in sampler.sample().items()}
+        out_ = model(batch["x"], batch["s"], batch["m"])
+        terms = pose_field_loss(out_, batch["offsets"], batch["weights"], batch["joints"], field_config)
+        opt.zero_grad()
+        terms["total"].backward()
+        opt.step()
+        values = {k: float(v.detach()) for k, v in terms.items()}
+        running = values if running is None else {k: 0.9 * running[k] + 0.1 * v for k, v in values.items()}
+        if step % cfg.log_every == 0 or step == cfg.steps - 1:
+            record["steps"].append(step)
+            record["losses"].append(running)
+            bar.set_postfix(loss=f"{running['total']:.2e}")
+        if rank == 0 and eval_set is not None and ((step + 1) % cfg.eval_every == 0 or step == cfg.steps - 1):
+            seconds = time.perf_counter() - clock
+            field.eval()
+            value = eval_set.pmd(field.cpu())
+            field.to(device).train()
+            record["curve"]["step"].append(step + 1)
+            record["curve"]["seconds"].append(seconds)
+            record["curve"]["pmd"].append(value)
+            clock += time.perf_counter() - clock - seconds  # evaluation time is not training time
+        if state_path and (step + 1) % cfg.checkpoint_every == 0 and step + 1 < cfg.steps:
+            record["seconds"] = time.perf_counter() - clock
+            rngs = _gather_rngs(sampler.rng, world)
+            if rank == 0:
+                with atomic_path(state_path) as tmp:
+                    torch.save({"model": field.state_dict(), "opt": opt.state_dict(), "record": record,
+                                "rngs": rngs, "field_config": field_config.to_dict(),
+                                "train_config": asdict(cfg)}, tmp)
+    record["seconds"] = time.perf_counter() - clock
+    field = field.cpu().eval()
+    if out and rank == 0:
+        _write_pose_outputs(out, field, data, cfg, record, eval_set)
+        if state_path.exists():
+            state_path.unlink()
+    record["field"] = field
+    return record
+
+
+def _gather_rngs(rng, world):
+    """Every process's data generator (so a resumed run draws the same pairs as an unbroken one)."""
+    if world == 1:
+        return [rng]
+    import torch.distributed as dist
+
+    rngs = [None] * world
+    dist.all_gather_object(rngs, rng)
+    return rngs
+
+
+def _write_pose_outputs(out, field, data, cfg, record, eval_set):
+    from zpt_lib.pose import save_pose_field
+
+    out = Path(out)
+    metrics = {}
+    if record["curve"]["pmd"]:
+        metrics = {"held_out_pmd": record["curve"]["pmd"][-1], "do_nothing_pmd": eval_set.do_nothing_pmd(),
+                   "eval_bodies": eval_set.names, "eval_poses": int(len(eval_set.pose_codes))}
+    info = {"train_config": asdict(cfg), "metrics": metrics, "trained_seconds": record["seconds"],
+            "trained_on": machine_description() + f", {record['world_size']} process(es)",
+            "data": {"bodies": data.names, "library_poses": int(len(data.library_codes)), "seed": cfg.seed},
+            "learning_curve": record["curve"], "loss_curve": {"steps": record["steps"], "losses": record["losses"]}}
+    save_pose_field(out, field, info)
+    save_loss_curve(out.with_suffix(".loss.png"), record, title=out.stem)

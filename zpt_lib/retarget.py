@@ -1,0 +1,437 @@
+"""Poses from real sources (design section 3): a pose code from joint rotations, joint positions,
+a BVH frame, a glTF animation frame of a rigged file, or a posed body mesh.
+
+Another skeleton differs from ours in three ways, each handled here:
+
+* **names**: one table per convention maps its joint names to ours (Anny's ``cmu_mb``; the
+  3ds-Max-friendly CMU BVH spelling ``LeftHip``/``LeftKnee``; Mixamo ``mixamorig:*``; Quaternius
+  ``UpperArm.L``; the Khronos CesiumMan sample). The table that matches most names wins; a file
+  whose core joints cannot be mapped gets an error listing the names it could not map.
+* **frame**: its up and forward axes; we read them from its rest skeleton (hips left-right and
+  hips-to-head), so a Z-up or a turned character works too.
+* **rest pose**: A-pose or T-pose, bone roll. We never copy local rotations across skeletons:
+  each mapped bone's *world rotation change from its own rest pose* is taken, applied to our bone
+  after turning our rest bone onto the source's rest bone direction.
+
+The rotations are then encoded by the prior and the code refined through the prior's decoder and
+forward kinematics so that our bone directions match the source's (the paper fits its target
+poses through VPoser the same way).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from zpt_lib.skeleton import rotation_between
+
+_SIDES = (("Left", "L", "l"), ("Right", "R", "r"))
+
+
+def _sided(table_left: dict) -> dict:
+    """Expand ``{source: ours}`` written with ``{S}``/``{s}``/``{side}`` placeholders to both sides."""
+    out = {}
+    for src, ours in table_left.items():
+        for side, s, low in _SIDES:
+            out[src.format(side=side, S=s, s=low)] = ours.format(side=side, S=s, s=low)
+    return out
+
+
+#: convention -> {source joint name: our (Anny cmu_mb) joint name}
+JOINT_NAME_TABLES = {
+    "cmu_mb": _sided({
+        "Hips": "Hips", "LowerBack": "LowerBack", "Spine": "Spine", "Spine1": "Spine1", "Neck": "Neck",
+        "Neck1": "Neck1", "Head": "Head", "{S}HipJoint": "{S}HipJoint", "{side}UpLeg": "{side}UpLeg",
+        "{side}Leg": "{side}Leg", "{side}Foot": "{side}Foot", "{side}ToeBase": "{side}ToeBase",
+        "{side}Shoulder": "{side}Shoulder", "{side}Arm": "{side}Arm", "{side}ForeArm": "{side}ForeArm",
+        "{side}Hand": "{side}Hand", "{S}Thumb": "{S}Thumb", "{side}FingerBase": "{side}FingerBase",
+        "{side}HandFinger1": "{side}HandFinger1"}),
+    # the CMU BVH files as converted for 3ds Max / MotionBuilder (cgspeed): other names, same bones
+    "cmu_bvh": _sided({
+        "Hips": "Hips", "lowerback": "LowerBack", "Chest": "Spine", "Chest2": "Spine1", "lowerneck": "Neck",
+        "Neck": "Neck1", "Head": "Head", "{S}HipJoint": "{S}HipJoint", "{side}Hip": "{side}UpLeg",
+        "{side}Knee": "{side}Leg", "{side}Ankle": "{side}Foot", "{side}Toe": "{side}ToeBase",
+        "{side}Collar": "{side}Shoulder", "{side}Shoulder": "{side}Arm", "{side}Elbow": "{side}ForeArm",
+        "{side}Wrist": "{side}Hand", "{s}hand": "{side}FingerBase", "{S}Fingers": "{side}HandFinger1",
+        "{S}Thumb": "{S}Thumb"}),
+    "mixamo": _sided({
+        "Hips": "Hips", "Spine": "LowerBack", "Spine1": "Spine", "Spine2": "Spine1", "Neck": "Neck",
+        "Head": "Head", "{side}UpLeg": "{side}UpLeg", "{side}Leg": "{side}Leg", "{side}Foot": "{side}Foot",
+        "{side}ToeBase": "{side}ToeBase", "{side}Shoulder": "{side}Shoulder", "{side}Arm": "{side}Arm",
+        "{side}ForeArm": "{side}ForeArm", "{side}Hand": "{side}Hand"}),
+    "quaternius": _sided({
+        "Hips": "Hips", "Abdomen": "LowerBack", "Torso": "Spine", "Chest": "Spine1", "Neck": "Neck",
+        "Head": "Head", "UpperLeg.{S}": "{side}UpLeg", "LowerLeg.{S}": "{side}Leg", "Foot.{S}": "{side}Foot",
+        "Shoulder.{S}": "{side}Shoulder", "UpperArm.{S}": "{side}Arm", "LowerArm.{S}": "{side}ForeArm",
+        "Hand.{S}": "{side}Hand", "Palm.{S}": "{side}Hand"}),
+    "khronos_cesium_man": {
+        "Skeleton_torso_joint_1": "Hips", "Skeleton_torso_joint_2": "Spine", "torso_joint_3": "Spine1",
+        "Skeleton_neck_joint_1": "Neck", "Skeleton_neck_joint_2": "Head",
+        "Skeleton_arm_joint_L__4_": "LeftArm", "Skeleton_arm_joint_L__3_": "LeftForeArm",
+        "Skeleton_arm_joint_L__2_": "LeftHand", "Skeleton_arm_joint_R": "RightArm",
+        "Skeleton_arm_joint_R__2_": "RightForeArm", "Skeleton_arm_joint_R__3_": "RightHand",
+        "leg_joint_L_1": "LeftUpLeg", "leg_joint_L_2": "LeftLeg", "leg_joint_L_3": "LeftFoot",
+        "leg_joint_L_5": "LeftToeBase", "leg_joint_R_1": "RightUpLeg", "leg_joint_R_2": "RightLeg",
+        "leg_joint_R_3": "RightFoot", "leg_joint_R_5": "RightToeBase"},
+}
+
+#: Joints every source must provide: without them a pose says too little about a body.
+CORE_JOINTS = ["Hips", "Head", "LeftUpLeg", "LeftLeg", "RightUpLeg", "RightLeg", "LeftArm", "LeftForeArm",
+               "RightArm", "RightForeArm"]
+
+#: For each of our joints, the child that sets its bone direction (the next joint down the chain).
+PRIMARY_CHILD = {
+    "Hips": "LowerBack", "LowerBack": "Spine", "Spine": "Spine1", "Spine1": "Neck", "Neck": "Neck1",
+    "Neck1": "Head", **_sided({
+        "{S}HipJoint": "{side}UpLeg", "{side}UpLeg": "{side}Leg", "{side}Leg": "{side}Foot",
+        "{side}Foot": "{side}ToeBase", "{side}Shoulder": "{side}Arm", "{side}Arm": "{side}ForeArm",
+        "{side}ForeArm": "{side}Hand", "{side}Hand": "{side}HandFinger1"}),
+}
+
+#: Joints whose rest direction is a pose convention (A-pose or T-pose limbs): our bone is first
+#: turned onto the source's rest direction. Elsewhere (spine, neck, collars, hip joints, hands and
+#: feet) rest directions differ by anatomy: the joint keeps its rest relation to its parent and
+#: only the source's rotation away from its own rest is applied.
+LIMB_JOINTS = {n for side in ("Left", "Right") for n in (f"{side}UpLeg", f"{side}Leg", f"{side}Arm", f"{side}ForeArm")}
+
+_PREFIXES = ("mixamorig:", "mixamorig_", "mixamorig1:", "mixamorig2:")
+
+
+class UnmappedJointsError(ValueError):
+    """A skeleton whose joints cannot be matched to ours; the message lists them."""
+
+
+def _strip(name: str) -> str:
+    for p in _PREFIXES:
+        if name.startswith(p):
+            return name[len(p):]
+    return name.split("|")[-1]
+
+
+def match_joints(names, source: str = "the skeleton") -> tuple[str, dict]:
+    """Pick the naming convention of ``names``; returns ``(convention, {our name: source index})``.
+
+    Raises :class:`UnmappedJointsError` naming the joints it could not map when the core joints
+    (hips, head, legs, arms) are not all found.
+    """
+    stripped = [_strip(n) for n in names]
+    mixamo_prefixed = any(n.startswith(_PREFIXES) for n in names)
+    best, best_map = None, {}
+    for convention, table in JOINT_NAME_TABLES.items():
+        if mixamo_prefixed and convention != "mixamo":
+            continue  # "mixamorig:" names are Mixamo's, whatever else they share with Anny's
+        mapping = {}
+        for i, n in enumerate(stripped):
+            if n in table and table[n] not in mapping:
+                mapping[table[n]] = i
+        if len(mapping) > len(best_map):
+            best, best_map = convention, mapping
+    missing = [c for c in CORE_JOINTS if c not in best_map]
+    if missing:
+        unmapped = [n for i, n in enumerate(names) if i not in best_map.values()]
+        raise UnmappedJointsError(
+            f"{source}: cannot map its joints to the body skeleton (conventions tried: "
+            f"{', '.join(JOINT_NAME_TABLES)}). Missing: {', '.join(missing)}. "
+            f"Joint names that matched no convention: {', '.join(unmapped) or 'none'}")
+    return best, best_map
+
+
+@dataclass
+class SourceMotion:
+    """A skeleton in its own file frame: names, world rotations and positions at rest, and per frame."""
+
+    path: str
+    names: list
+    rest_rotations: np.ndarray  # (S, 3, 3)
+    rest_positions: np.ndarray  # (S, 3)
+    rotations: np.ndarray  # (T, S, 3, 3)
+    positions: np.ndarray  # (T, S, 3)
+
+    @property
+    def n_frames(self) -> int:
+        return len(self.rotations)
+
+
+def motion_from_bvh(path, frames=None) -> SourceMotion:
+    """Every frame (or the ``frames`` listed) of a BVH file; rest = all channels at zero."""
+    from zpt_lib.bvh import read_bvh
+
+    bvh = read_bvh(path)
+    frames = range(bvh.n_frames) if frames is None else list(frames)
+    rots, pos = zip(*(bvh.world(f) for f in frames))
+    n = len(bvh.names)
+    return SourceMotion(str(path), list(bvh.names), np.tile(np.eye(3), (n, 1, 1)), bvh.rest_positions(),
+                        np.stack(rots), np.stack(pos))
+
+
+def _rotation_part(matrices):
+    """The rotation of (…, 4, 4) world matrices, scale removed (polar decomposition by SVD)."""
+    u, _, vt = np.linalg.svd(matrices[..., :3, :3])
+    r = u @ vt
+    return np.where(np.linalg.det(r)[..., None, None] < 0, u @ np.diag([1, 1, -1]) @ vt, r)
+
+
+def motion_from_gltf(rig, clip=None, times=None) -> SourceMotion:
+    """A glTF rig (``zpt_lib.io.GltfRig``): rest = its default pose; frames at ``times`` (seconds,
+    default every frame at 30 fps) of ``clip`` (a name or an index; default the first clip)."""
+    if not rig.clips:
+        raise ValueError(f"{rig.path}: the file has no animation clips to take a pose from")
+    if clip is None:
+        clip = next(iter(rig.clips))
+    elif isinstance(clip, int):
+        names = list(rig.clips)
+        if not 0 <= clip < len(names):
+            raise ValueError(f"{rig.path}: clip {clip} out of range (the file has {len(names)}: {', '.join(names)})")
+        clip = names[clip]
+    times = rig.frame_times(clip) if times is None else np.atleast_1d(times)
+    rest = rig.node_world_matrices()[rig.joint_nodes]
+    frames = np.stack([rig.node_world_matrices(clip, t)[rig.joint_nodes] for t in times])
+    return SourceMotion(rig.path, rig.joint_names, _rotation_part(rest), rest[:, :3, 3],
+                        _rotation_part(frames), frames[..., :3, 3])
+
+
+def _snap_to_axis(v, exclude=None):
+    """The signed coordinate axis nearest to ``v`` (files are authored axis-aligned)."""
+    scores = np.abs(v).astype(float)
+    if exclude is not None:
+        scores[int(np.argmax(np.abs(exclude)))] = -1
+    k = int(np.argmax(scores))
+    axis = np.zeros(3)
+    axis[k] = np.sign(v[k])
+    return axis
+
+
+def _frame_alignment(our_rest, src_rest, ours, mapping, names):
+    """The rotation (3, 3) taking the source's file frame to ours (x = left, y = up, z = forward),
+    read from its rest skeleton: the file axes nearest to hips-to-head (up) and to the hips'
+    left-right direction (left)."""
+    def pos(j):
+        return src_rest[mapping[j]]
+    up = _snap_to_axis(pos("Head") - 0.5 * (pos("LeftUpLeg") + pos("RightUpLeg")))
+    left = _snap_to_axis(pos("LeftUpLeg") - pos("RightUpLeg"), exclude=up)
+    return np.stack([left, up, np.cross(left, up)])
+
+
+def _heading(R):
+    """Rotation about y (3, 3) of a world rotation R: where it turns the forward axis z."""
+    f = R[:, 2]
+    angle = np.arctan2(f[0], f[2])
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def _bone_end(ours: list, mapping: dict, joint: str):
+    """The nearest mapped joint down ``joint``'s primary chain (None when there is none)."""
+    child = PRIMARY_CHILD.get(joint)
+    while child is not None:
+        if child in mapping:
+            return child
+        child = PRIMARY_CHILD.get(child)
+    return None
+
+
+@dataclass
+class Retargeted:
+    """Our local rotations (T, J, 3, 3) for a source motion, and the bone directions they aim at."""
+
+    rotations: np.ndarray
+    bones: list  # (our joint, our end joint) pairs with a source counterpart
+    directions: np.ndarray  # (T, bones, 3) unit directions in our frame, heading removed
+    convention: str
+
+
+def retarget_rotations(motion: SourceMotion, joint_names, parents, rest_joints, keep_heading: bool = False) -> Retargeted:
+    """Map a source motion onto our skeleton (names, parents, rest joints (J, 3) in a T-pose)."""
+    convention, mapping = match_joints(motion.names, motion.path)
+    index = {n: i for i, n in enumerate(joint_names)}
+    A = _frame_alignment(rest_joints, motion.rest_positions, joint_names, mapping, motion.names)
+    T, J = motion.n_frames, len(joint_names)
+    # per our joint: the world change of its source bone, expressed in our frame
+    delta = np.einsum("ab,tsbc,sdc,ed->tsae", A, motion.rotations, motion.rest_rotations, A)
+    src_rest = motion.rest_positions @ A.T
+    world = np.zeros((T, J, 3, 3))
+    corrections = np.tile(np.eye(3), (J, 1, 1))
+    bones = []
+    for j, name in enumerate(joint_names):
+        p = parents[j]
+        if p >= 0:
+            corrections[j] = corrections[p]
+        if name not in mapping:
+            world[:, j] = world[:, p] if p >= 0 else np.eye(3)
+            continue
+        end = _bone_end(joint_names, mapping, name)
+        if end is not None:
+            ours_dir = rest_joints[index[end]] - rest_joints[j]
+            src_dir = src_rest[mapping[end]] - src_rest[mapping[name]]
+            if min(np.linalg.norm(ours_dir), np.linalg.norm(src_dir)) > 1e-6 * np.ptp(src_rest, 0).max():
+                bones.append((name, end))
+                if name in LIMB_JOINTS:
+                    corrections[j] = rotation_between(ours_dir, src_dir)
+        world[:, j] = delta[:, mapping[name]] @ corrections[j]
+    heading = np.stack([np.eye(3) if keep_heading else _heading(world[t, 0]) for t in range(T)])
+    world = np.einsum("tba,tjbc->tjac", heading, world)  # heading^T @ world
+    local = world.copy()
+    for j, p in enumerate(parents):
+        if p >= 0:
+            local[:, j] = np.swapaxes(world[:, p], -1, -2) @ world[:, j]
+    # the directions aimed at: each bone's rest direction turned by its world rotation (for the
+    # limbs, that is the source bone's own direction)
+    rest_dirs = np.stack([rest_joints[index[e]] - rest_joints[index[b]] for b, e in bones])
+    dirs = np.einsum("tnab,nb->tna", world[:, [index[b] for b, _ in bones]], rest_dirs)
+    dirs /= np.linalg.norm(dirs, axis=-1, keepdims=True)
+    return Retargeted(local.astype(np.float32), bones, dirs.astype(np.float32), convention)
+
+
+# ---------------------------------------------------------------------------------------------
+# Pose codes through the prior
+# ---------------------------------------------------------------------------------------------
+
+def _bone_index(prior, bones):
+    names = prior.config.joint_names
+    return [names.index(b) for b, _ in bones], [names.index(e) for _, e in bones]
+
+
+def bone_directions(prior, rotations, bones, rest_joints=None):
+    """Unit directions (B, bones, 3) of ``bones`` ((joint, end) pairs) posed by ``rotations``."""
+    import torch
+
+    from zpt_lib.prior import joint_positions
+
+    pos = joint_positions(prior, torch.as_tensor(rotations, dtype=torch.float32), rest_joints)
+    a, b = _bone_index(prior, bones)
+    return torch.nn.functional.normalize(pos[:, b] - pos[:, a], dim=-1)
+
+
+def fit_pose_code(prior, directions=None, bones=None, rotations=None, init=None, steps: int = 200, lr: float = 0.05,
+             w_rotations: float = 0.1, w_prior: float = 1e-3, rest_joints=None) -> np.ndarray:
+    """Codes (B, latent) whose decoded pose points ``bones`` along ``directions`` (B, bones, 3)
+    and, when given, stays near ``rotations`` (B, J, 3, 3); a short Adam loop over the codes with
+    the decoder frozen, from ``init`` (default: the encoder's code of ``rotations``, else zero)."""
+    import torch
+
+    from zpt_lib.prior import encode
+
+    if init is None:
+        init = encode(prior, rotations) if rotations is not None else \
+            np.zeros((len(directions), prior.config.latent_dim), np.float32)
+    code = torch.nn.Parameter(torch.as_tensor(np.asarray(init, np.float32)).clone())
+    target_dirs = None if directions is None else torch.as_tensor(np.asarray(directions, np.float32))
+    target_rot = None if rotations is None else torch.as_tensor(np.asarray(rotations, np.float32))
+    opt = torch.optim.Adam([code], lr=lr)
+    for _ in range(steps):
+        decoded = prior.decode(code)
+        loss = w_prior * (code ** 2).sum(-1).mean()
+        if target_dirs is not None:
+            pos_dirs = bone_directions(prior, decoded, bones, rest_joints)
+            loss = loss + ((pos_dirs - target_dirs) ** 2).sum(-1).mean()
+        if target_rot is not None:
+            loss = loss + w_rotations * ((decoded - target_rot) ** 2).sum((-1, -2)).mean()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    return code.detach().numpy()
+
+
+def direction_error_degrees(prior, codes, bones, directions) -> np.ndarray:
+    """Angles (B, bones) between the bones of the decoded codes and the target directions."""
+    import torch
+
+    with torch.no_grad():
+        d = bone_directions(prior, prior.decode(torch.as_tensor(np.asarray(codes, np.float32))), bones).numpy()
+    return np.degrees(np.arccos(np.clip((d * directions).sum(-1), -1.0, 1.0)))
+
+
+def code_from_rotations(prior, rotations, refine_steps: int = 0) -> np.ndarray:
+    """(a) Codes (B, latent) of our local rotations (B, J, 3, 3): the encoder, then optionally a
+    refinement that matches every bone's direction and rotation."""
+    from zpt_lib.prior import encode
+
+    rotations = np.asarray(rotations, np.float32).reshape(-1, prior.n_joints, 3, 3)
+    if refine_steps <= 0:
+        return encode(prior, rotations)
+    bones = [(prior.config.joint_names[j], prior.config.joint_names[c]) for c, j in enumerate(prior.config.parents)
+             if j >= 0]
+    import torch
+
+    dirs = bone_directions(prior, torch.as_tensor(rotations), bones).numpy()
+    return fit_pose_code(prior, dirs, bones, rotations=rotations, steps=refine_steps)
+
+
+def code_from_joint_positions(prior, positions, names=None, steps: int = 300) -> np.ndarray:
+    """(b) Codes (B, latent) from joint positions (B, S, 3) alone, fitted through the decoder and
+    forward kinematics (bone directions: scale-free, so any body size works).
+
+    ``names=None``: the positions are our joints, in our order and frame (y up, facing +z).
+    Otherwise they are a source skeleton's joints (``names``), in any frame: the frame is read from
+    the first frame's hips and head, and each frame's heading (where the hips face) is removed.
+    """
+    positions = np.asarray(positions, np.float64)
+    positions = positions[None] if positions.ndim == 2 else positions
+    ours = prior.config.joint_names
+    if names is None:
+        mapping, pos = {n: i for i, n in enumerate(ours)}, positions
+    else:
+        _, mapping = match_joints(names)
+        A = _frame_alignment(np.asarray(prior.config.mean_rest_joints), positions[0], ours, mapping, names)
+        pos = positions @ A.T
+        # remove each frame's heading: the turn about y that brings hips left-right back onto +x
+        left = pos[:, mapping["LeftUpLeg"]] - pos[:, mapping["RightUpLeg"]]
+        angle = -np.arctan2(left[:, 2], left[:, 0])
+        c, s = np.cos(angle), np.sin(angle)
+        turn = np.zeros((len(pos), 3, 3))
+        turn[:, 0, 0], turn[:, 0, 2], turn[:, 1, 1], turn[:, 2, 0], turn[:, 2, 2] = c, -s, 1, s, c
+        pos = np.einsum("tab,tnb->tna", turn, pos)
+    size = np.ptp(pos[0], 0).max()
+    bones = [(j, e) for j in ours if j in mapping and (e := _bone_end(ours, mapping, j)) is not None
+             and np.linalg.norm(pos[0, mapping[e]] - pos[0, mapping[j]]) > 1e-6 * size]
+    dirs = np.stack([pos[:, mapping[e]] - pos[:, mapping[b]] for b, e in bones], 1)
+    dirs /= np.linalg.norm(dirs, axis=-1, keepdims=True) + 1e-12
+    return fit_pose_code(prior, dirs.astype(np.float32), bones, steps=steps)
+
+
+def code_from_motion(prior, motion: SourceMotion, refine_steps: int = 100) -> tuple[np.ndarray, Retargeted]:
+    """Codes (T, latent) for every frame of a source motion, and the retargeting behind them."""
+    cfg = prior.config
+    target = retarget_rotations(motion, cfg.joint_names, cfg.parents, np.asarray(cfg.mean_rest_joints))
+    codes = fit_pose_code(prior, target.directions, target.bones, rotations=target.rotations, steps=refine_steps) \
+        if refine_steps > 0 else code_from_rotations(prior, target.rotations)
+    return codes, target
+
+
+def code_from_bvh(prior, path, frames=None, refine_steps: int = 100) -> np.ndarray:
+    """(c) Codes (T, latent) of BVH frames (default: every frame)."""
+    return code_from_motion(prior, motion_from_bvh(path, frames), refine_steps)[0]
+
+
+def code_from_gltf(prior, path_or_rig, clip=None, times=None, refine_steps: int = 100) -> np.ndarray:
+    """(d) Codes (T, latent) of a rigged glTF/GLB file's animation frames."""
+    from zpt_lib.io import read_gltf
+
+    rig = read_gltf(path_or_rig) if not hasattr(path_or_rig, "joint_nodes") else path_or_rig
+    return code_from_motion(prior, motion_from_gltf(rig, clip, times), refine_steps)[0]
+
+
+def code_from_posed_mesh(prior, body, posed_vertices, steps: int = 300, lr: float = 0.05) -> np.ndarray:
+    """(e) The code (1, latent) that poses a rigged rest ``body`` (a Character with skin weights
+    and joints, our skeleton) onto ``posed_vertices`` (N, 3), same vertex order; fitted by LBS
+    through the decoder (vertex distance), from the zero code."""
+    import torch
+
+    from zpt_lib.skeleton import lbs
+
+    target = torch.as_tensor(np.asarray(posed_vertices, np.float32))
+    if target.shape != (body.n_vertices, 3):
+        raise ValueError(f"the posed mesh has {tuple(target.shape)} vertices, the body {body.n_vertices}: "
+                         "a posed body mesh must have the rest body's vertices in the same order")
+    code = torch.nn.Parameter(torch.zeros(1, prior.config.latent_dim))
+    opt = torch.optim.Adam([code], lr=lr)
+    weights = torch.as_tensor(body.skin_weights, dtype=torch.float32)
+    rest = torch.as_tensor(body.vertices, dtype=torch.float32)
+    for _ in range(steps):
+        verts, _ = lbs(rest, weights, prior.decode(code), body.joints.astype(np.float32), body.joint_parents)
+        loss = ((verts[0] - target) ** 2).sum(-1).mean() + 1e-5 * (code ** 2).sum()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    return code.detach().numpy()
