@@ -52,13 +52,17 @@ bench: $(VENV)/.bench
 	$(PY) benchmarks/occupancy.py
 	$(PY) benchmarks/shape_fit.py
 	$(PY) benchmarks/shape_eval.py
+	$(PY) benchmarks/pose_field.py
 
-# The shipped shape checkpoints (about 25 min each on 2 CPU cores; both run at once, 1 thread each).
+# The shipped checkpoints: the two shape decoders (about 25 min each on 2 CPU cores, side by side with
+# 1 thread each), then the pose prior (about 3 min) and the pose field (about 1 h, resumable).
 train: $(VENV)/.installed
 	$(PY) -m data_gen build --profile full --out data/full
 	$(PY) -m zpt_lib.cli train shape --profile full --data data/full --out checkpoints/shape_human.pt --threads 1 & \
 	$(PY) -m zpt_lib.cli train shape --profile full --data data/full --out checkpoints/shape_human_no_inverse.pt \
 		--no-inverse --threads 1; wait
+	$(PY) -m zpt_lib.cli train prior --profile full --data data/full --out checkpoints/pose_prior_human.pt
+	$(PY) -m zpt_lib.cli train pose --profile full --data data/full --out checkpoints/pose_human.pt
 
 clean:
 	rm -rf out data .pytest_cache

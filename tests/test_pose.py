@@ -170,15 +170,18 @@ def test_prior_checkpoint_of_another_architecture_is_refused(tmp_path, prior):
 
 def _tiny_pose_setup(prior, bodies):
     from zpt_lib.pose import PoseFieldConfig
+    from zpt_lib.shape import ShapeConfig, build_model
     from zpt_lib.train import PoseTrainConfig, PoseTrainData
 
+    torch.manual_seed(0)
     rng = np.random.default_rng(0)
     data = PoseTrainData([b.name for b in bodies[:2]], bodies[:2], rng.normal(0, 0.1, (2, 8)).astype(np.float32),
                          rng.normal(size=(50, 32)).astype(np.float32))
-    field_config = PoseFieldConfig(prior=prior.config.to_dict(), code_dim=8, hidden=32, weight_layers=2,
-                                   residual_layers=2, n_frequencies=2)
+    shape_model = build_model(ShapeConfig(code_dim=8, hidden=32, embed_dim=16, layers=2, n_frequencies=2))
+    field_config = PoseFieldConfig(prior=prior.config.to_dict(), shape=shape_model.config.to_dict(), hidden=32,
+                                   weight_layers=2, residual_layers=2, joint_hidden=16)
     cfg = PoseTrainConfig(steps=4, pairs_per_step=2, points_per_pair=64, log_every=1, checkpoint_every=10_000)
-    return data, field_config, cfg
+    return data, shape_model, field_config, cfg
 
 
 def test_pose_field_training_lowers_the_loss_and_resumes(prior, bodies, tmp_path):
@@ -187,14 +190,14 @@ def test_pose_field_training_lowers_the_loss_and_resumes(prior, bodies, tmp_path
     from zpt_lib.pose import deform, load_pose_field
     from zpt_lib.train import train_pose
 
-    data, field_config, cfg = _tiny_pose_setup(prior, bodies)
+    data, shape_model, field_config, cfg = _tiny_pose_setup(prior, bodies)
     cfg = replace(cfg, steps=60, log_every=5)
-    record = train_pose(data, prior, field_config, cfg, progress=False)
+    record = train_pose(data, prior, shape_model, field_config, cfg, progress=False)
     assert record["losses"][-1]["offsets"] < record["losses"][0]["offsets"]
     # a run broken after 30 steps and resumed ends with the same weights as an unbroken one
     out = tmp_path / "pose.pt"
     half = replace(cfg, checkpoint_every=30)
-    first = train_pose(data, prior, field_config, half, out=out, progress=False)
+    first = train_pose(data, prior, shape_model, field_config, half, out=out, progress=False)
     field, info = load_pose_field(out)
     assert info["kind"] == "pose_field"
     rest = bodies[0].vertices[:100]
@@ -206,19 +209,25 @@ def test_pose_field_training_lowers_the_loss_and_resumes(prior, bodies, tmp_path
 def test_pose_field_starts_as_skinning_with_zero_residual(prior, bodies):
     from zpt_lib.pose import build_pose_field
 
-    _, field_config, _ = _tiny_pose_setup(prior, bodies)
-    field = build_pose_field(field_config, prior)
-    out = field(torch.rand(1, 10, 3), torch.zeros(1, 8), torch.zeros(1, 32))
+    _, shape_model, field_config, _ = _tiny_pose_setup(prior, bodies)
+    field = build_pose_field(field_config, prior, shape_model)
+    x = torch.rand(1, 10, 3)
+    out = field(x, torch.zeros(1, 8), torch.zeros(1, 32))
     assert torch.count_nonzero(out["residual"]) == 0
-    assert torch.allclose(out["joints"][0], prior.mean_rest_joints)
     assert torch.allclose(out["weights"].sum(-1), torch.ones(1, 10))
+    # joints are convex combinations of the character's own points
+    lo, hi = x[0].min(0).values, x[0].max(0).values
+    assert ((out["joints"][0] >= lo - 1e-6) & (out["joints"][0] <= hi + 1e-6)).all()
+    # the frozen prior and shape decoder do not train
+    trainable = {n for n, p in field.named_parameters() if p.requires_grad}
+    assert trainable and not any(n.startswith(("prior.", "shape.")) for n in trainable)
 
 
 @pytest.mark.skipif(shutil.which("true") is None, reason="needs a POSIX shell")
 def test_ddp_two_cpu_processes_end_with_identical_weights(prior, bodies, tmp_path):
-    data, field_config, cfg = _tiny_pose_setup(prior, bodies)
+    data, shape_model, field_config, cfg = _tiny_pose_setup(prior, bodies)
     with open(tmp_path / "data.pkl", "wb") as fh:
-        pickle.dump((data, field_config, cfg), fh)
+        pickle.dump((data, shape_model.state_dict(), field_config, cfg), fh)
     shutil.copy(PRIOR, tmp_path / "prior.pt")
     shutil.copy(PRIOR.with_suffix(".json"), tmp_path / "prior.json")
     cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",

@@ -125,7 +125,7 @@ def _train_pose(args) -> int:
     eval_set = pose_eval_set(data_dir, shape_model, prior, n_bodies=3, frame_stride=40, n_vertices=2000)
     print(f"training the pose field on {len(data.bodies)} bodies and {len(data.library_codes)} library poses "
           f"(plus prior samples) for {cfg.steps} steps")
-    record = train_pose(data, prior, cfg=cfg, out=args.out, eval_set=eval_set)
+    record = train_pose(data, prior, shape_model, cfg=cfg, out=args.out, eval_set=eval_set)
     if record["curve"]["pmd"]:
         print(f"wrote {args.out} ({record['seconds']:.0f} s): held-out PMD {record['curve']['pmd'][-1]:.2f} "
               f"(do nothing: {eval_set.do_nothing_pmd():.2f})")

@@ -47,3 +47,27 @@ def check_accessory_accuracy(accessory_accuracy, character, predicted_parts) -> 
         return _report(False, f"got {got:.4f}{hint}; count only the accessory vertices, after the body's "
                               f"{sizes[0]} vertices")
     return _report(True, f"{100 * want:.0f}% of this character's accessory vertices land in the right part.")
+
+
+def check_geodesic(rotation_angle) -> None:
+    """Exercise (04): the angle, in degrees, of the rotation between two rotation matrices."""
+    from zpt_lib.prior import geodesic_degrees
+
+    rng = np.random.default_rng(4)
+    axes = rng.normal(size=(6, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    angles = np.array([0.0, 10.0, 45.0, 90.0, 135.0, 179.0])
+    try:
+        for axis, angle in zip(axes, angles):
+            k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+            R = np.eye(3) + np.sin(np.radians(angle)) * k + (1 - np.cos(np.radians(angle))) * k @ k
+            B = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+            B *= np.sign(np.linalg.det(B))
+            got = float(rotation_angle(B, R @ B))
+            if abs(got - angle) > 1e-4:
+                hint = " (degrees, not radians?)" if abs(got - np.radians(angle)) < 1e-4 else ""
+                return _report(False, f"a {angle:.0f} degree turn gave {got:.4f}{hint}")
+    except NotImplementedError:
+        return _report(False, "rotation_angle still raises NotImplementedError; fill it in.")
+    lib = float(geodesic_degrees(np.eye(3), R))
+    return _report(True, f"your angles match, for every axis and from 0 to 179 degrees (library: {lib:.1f}).")

@@ -5,20 +5,25 @@ module) and a pose code ``m`` (from the pose prior), M returns the offset that m
 place in pose ``m``. Trained on body pairs made on the fly with ``||dx_hat - dx||^2``.
 
 The paper leaves M's inside open (an MLP). A plain MLP on [x, s, m] learns slowly on two CPU cores
-(``../shared/REFERENCE.md``: PMD 11.9 after 8 minutes, far from the 2.0 we aim at), so our M is
-built from parts that each learn fast, while keeping the paper's interface and its rig-free use:
+(``../shared/REFERENCE.md``: PMD 11.9 after 8 minutes, far from the 2.0 we aim at), and an MLP on
+the raw shape code generalises poorly to stylized characters, whose codes lie far from any
+body's. So our M keeps the paper's inputs and output but is built from pieces that learn fast and
+read the character through the shape module's point features (the embedding ``e = F([x, s])``
+and the part probabilities ``P(e)``, which were trained to carry over to unlabelled stylized
+characters, notebook 03):
 
-* ``W([x, s])``: soft skinning weights of the point over the body skeleton's joints;
-* ``J(s)``: the character's implicit rest joints (mean body + an offset predicted from ``s``);
-* the prior's decoder (frozen) turns ``m`` into joint rotations, forward kinematics turns them
-  and ``J(s)`` into one rigid transform per joint, blended by ``W`` (linear blend skinning);
-* ``R([x, s, m])``: a residual offset MLP whose last layer starts at zero, for what blending
+* ``W(e, P(e))``: soft skinning weights of the point over the body skeleton's joints;
+* ``A(e, P(e))``: for each joint, an attention over the character's own surface points, whose
+  weighted mean is the joint (so joints follow the character's proportions, not a mean body);
+* the prior's decoder (frozen) turns ``m`` into joint rotations; forward kinematics turns them
+  and the joints into one rigid motion per joint, blended by ``W`` (linear blend skinning);
+* ``R(e, P(e), m)``: a residual offset MLP whose last layer starts at zero, for what blending
   cannot express.
 
-Nothing here reads a rig of the character: weights and joints are predicted from its shape code,
-so an unrigged stylized character is deformed the same way (with the artefacts test-time training
-then removes). On the training bodies, ``W`` and ``J`` also get the bodies' own skinning weights
-and joints as auxiliary targets, which speeds learning up a lot.
+Nothing here reads a rig of the character: weights and joints come from its surface and shape
+code, so an unrigged stylized character is deformed the same way (with the artefacts test-time
+training then removes). On the training bodies ``W`` and the joints also get the bodies' own
+skinning weights and joints as auxiliary targets, which speeds learning up a lot.
 """
 
 from __future__ import annotations
@@ -31,11 +36,11 @@ import numpy as np
 @dataclass
 class PoseFieldConfig:
     prior: dict  # the PriorConfig (as a dict) of the prior whose decoder M embeds
-    code_dim: int = 64
+    shape: dict  # the ShapeConfig (as a dict) of the shape decoder whose features M reads
     hidden: int = 256
-    n_frequencies: int = 4
     weight_layers: int = 4
-    residual_layers: int = 4
+    residual_layers: int = 3
+    joint_hidden: int = 128
     w_offsets: float = 1.0
     w_weights: float = 0.02
     w_joints: float = 1.0
@@ -44,49 +49,83 @@ class PoseFieldConfig:
         return asdict(self)
 
 
-def build_pose_field(config: PoseFieldConfig, prior=None):
-    """M as a torch module. ``prior``: a trained pose prior whose decoder weights are copied in
-    (frozen); without it the decoder is left untrained (to be loaded from a checkpoint)."""
+def build_pose_field(config: PoseFieldConfig, prior=None, shape_model=None):
+    """M as a torch module. ``prior`` and ``shape_model``: trained modules whose weights are
+    copied in (frozen); without them they are left untrained (to be loaded from a checkpoint)."""
     import torch
     from torch import nn
 
     from zpt_lib.prior import PriorConfig, build_prior
-    from zpt_lib.shape import _mlp, positional_encoding
+    from zpt_lib.shape import ShapeConfig, _mlp, build_model
     from zpt_lib.skeleton import forward_kinematics
 
     class PoseField(nn.Module):
         def __init__(self, cfg: PoseFieldConfig):
             super().__init__()
             self.config = cfg
-            pcfg = PriorConfig(**cfg.prior)
-            self.prior = build_prior(pcfg)
-            if prior is not None:
-                self.prior.load_state_dict(prior.state_dict())
-            self.prior.requires_grad_(False)
+            pcfg, scfg = PriorConfig(**cfg.prior), ShapeConfig(**cfg.shape)
+            self.prior, self.shape = build_prior(pcfg), build_model(scfg)
+            for frozen, trained in ((self.prior, prior), (self.shape, shape_model)):
+                if trained is not None:
+                    frozen.load_state_dict(trained.state_dict())
+                frozen.requires_grad_(False)
             self.parents = list(pcfg.parents)
             n_joints = len(pcfg.joint_names)
-            pe = 3 * (1 + 2 * cfg.n_frequencies)
+            feats = scfg.embed_dim + scfg.n_parts
             h = cfg.hidden
-            self.W = _mlp([pe + cfg.code_dim] + [h] * cfg.weight_layers + [n_joints], nn)
-            self.J = _mlp([cfg.code_dim, h, h, 3 * n_joints], nn)
-            self.R = _mlp([pe + cfg.code_dim + pcfg.latent_dim] + [h] * cfg.residual_layers + [3], nn)
-            for head in (self.J, self.R):  # start as "mean joints" and "no residual"
-                nn.init.zeros_(head[-1].weight)
-                nn.init.zeros_(head[-1].bias)
+            self.W = _mlp([feats] + [h] * cfg.weight_layers + [n_joints], nn)
+            self.A = _mlp([feats, cfg.joint_hidden, cfg.joint_hidden, n_joints], nn)
+            self.R = _mlp([feats + pcfg.latent_dim] + [h] * cfg.residual_layers + [3], nn)
+            nn.init.zeros_(self.R[-1].weight)  # start as "no residual"
+            nn.init.zeros_(self.R[-1].bias)
 
-        def forward(self, x, s, m):
-            """x (B, N, 3) rest points, s (B, code_dim), m (B, latent) -> a dict with ``offsets``
-            (B, N, 3), ``weights`` (B, N, J), ``joints`` (B, J, 3), ``rotations`` (B, J, 3, 3)."""
-            n = x.shape[1]
-            px = positional_encoding(x, self.config.n_frequencies)
-            s_n = s[:, None, :].expand(-1, n, -1)
-            weights = torch.softmax(self.W(torch.cat([px, s_n], -1)), dim=-1)
-            joints = self.prior.mean_rest_joints + self.J(s).reshape(len(s), -1, 3)
+        def head(self, name, x, params=None):
+            """Run head ``name`` ("W", "A" or "R"); with ``params`` ({"W.0.weight": (B, out, in), ...}),
+            each of the B items uses its own copy of the head's weights (test-time training)."""
+            seq = getattr(self, name)
+            if params is None or f"{name}.0.weight" not in params:
+                return seq(x)
+            for i, layer in enumerate(seq):
+                if isinstance(layer, nn.Linear):
+                    w, b = params[f"{name}.{i}.weight"], params[f"{name}.{i}.bias"]
+                    x = torch.baddbmm(b[:, None, :], x, w.transpose(1, 2))
+                else:
+                    x = layer(x)
+            return x
+
+        def features(self, x, s):
+            """The shape module's view of each point: ``[e, P(e)]`` (B, N, embed + parts)."""
+            e = self.shape.embed(x, s)
+            return torch.cat([e, torch.softmax(self.shape.P(e), dim=-1)], dim=-1)
+
+        def joints(self, x, feats):
+            """Each joint as an attention-weighted mean of the points ``x`` (B, N, 3) -> (B, J, 3)."""
+            attention = torch.softmax(self.A(feats), dim=1)  # over the points
+            return torch.einsum("bnj,bnc->bjc", attention, x)
+
+        def skin(self, x, feats, m, joints, params=None):
+            """The blended rigid motions: ``(skinned points, weights, rotations)``."""
+            weights = torch.softmax(self.head("W", feats, params), dim=-1)
             rotations = self.prior.decode(m)
             _, transforms = forward_kinematics(rotations, joints, self.parents)
             blended = torch.einsum("bnj,bjrc->bnrc", weights, transforms[..., :3, :])
             skinned = (blended[..., :3] @ x.unsqueeze(-1)).squeeze(-1) + blended[..., 3]
-            residual = self.R(torch.cat([px, s_n, m[:, None, :].expand(-1, n, -1)], -1))
+            return skinned, weights, rotations
+
+        def residual(self, feats, m, params=None):
+            return self.head("R", torch.cat([feats, m[:, None, :].expand(-1, feats.shape[1], -1)], -1), params)
+
+        def forward(self, x, s, m, joints=None, feats=None, params=None):
+            """x (B, N, 3) rest points, s (B, code), m (B, latent) -> a dict with ``offsets`` (B, N, 3),
+            ``weights`` (B, N, J), ``joints`` (B, J, 3), ``rotations`` (B, J, 3, 3), ``residual``.
+            ``joints``: precomputed from the whole character (see :func:`deform`); by default they
+            are pooled over ``x`` itself. ``feats``: :meth:`features` of ``x``, when already known.
+            ``params``: per-item copies of the W and R heads (see :meth:`head`)."""
+            feats = self.features(x, s) if feats is None else feats
+            if joints is None:
+                joints = self.joints(x, feats)
+            skinned, weights, rotations = self.skin(x, feats, m, joints, params)
+            residual = self.residual(feats, m, params)
             return {"offsets": skinned - x + residual, "weights": weights, "joints": joints,
                     "rotations": rotations, "residual": residual}
 
@@ -95,7 +134,7 @@ def build_pose_field(config: PoseFieldConfig, prior=None):
 
 def pose_field_loss(out: dict, offsets, weights=None, joints=None, config: PoseFieldConfig | None = None) -> dict:
     """``||dx_hat - dx||^2`` (sum over xyz, mean over points) and, where the rig is known (training
-    bodies), the auxiliary skinning-weight cross-entropy and rest-joint error. Each term weighted."""
+    bodies), the auxiliary skinning-weight cross-entropy and joint error. Each term weighted."""
     cfg = config
     terms = {"offsets": cfg.w_offsets * ((out["offsets"] - offsets) ** 2).sum(-1).mean()}
     if weights is not None and cfg.w_weights > 0:
@@ -106,11 +145,23 @@ def pose_field_loss(out: dict, offsets, weights=None, joints=None, config: PoseF
     return terms
 
 
+def character_joints(field, vertices, shape_code, chunk: int = 20000):
+    """The joints (1, J, 3) M finds on a character, pooled over all its ``vertices``."""
+    import torch
+
+    x = torch.as_tensor(np.asarray(vertices, np.float32))[None]
+    s = torch.as_tensor(np.asarray(shape_code, np.float32)).reshape(1, -1)
+    with torch.no_grad():
+        feats = torch.cat([field.features(x[:, a:a + chunk], s) for a in range(0, x.shape[1], chunk)], dim=1)
+        return field.joints(x, feats)
+
+
 def deform(field, vertices, shape_code, pose_codes, chunk: int = 20000) -> np.ndarray:
     """Posed vertices (B, N, 3) of rest ``vertices`` (N, 3) for each pose code (B, latent)."""
     import torch
 
     pose_codes = np.asarray(pose_codes, np.float32).reshape(-1, field.prior.config.latent_dim)
+    joints = character_joints(field, vertices, shape_code, chunk)
     x = torch.as_tensor(np.asarray(vertices, np.float32))
     s = torch.as_tensor(np.asarray(shape_code, np.float32)).reshape(1, -1).expand(len(pose_codes), -1)
     m = torch.as_tensor(pose_codes)
@@ -118,14 +169,8 @@ def deform(field, vertices, shape_code, pose_codes, chunk: int = 20000) -> np.nd
     with torch.no_grad():
         for a in range(0, len(x), chunk):
             xs = x[a:a + chunk][None].expand(len(m), -1, -1)
-            out[:, a:a + chunk] = (xs + field(xs, s, m)["offsets"]).numpy()
+            out[:, a:a + chunk] = (xs + field(xs, s, m, joints=joints.expand(len(m), -1, -1))["offsets"]).numpy()
     return out
-
-
-def pmd(predicted, target) -> float:
-    """Point-wise mesh distance x100 (design section 5): the mean Euclidean vertex distance on
-    meshes already in the normalised frame of their rest mesh (height 1)."""
-    return float(100 * np.linalg.norm(np.asarray(predicted) - np.asarray(target), axis=-1).mean())
 
 
 def save_pose_field(path, field, info: dict):

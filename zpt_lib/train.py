@@ -344,7 +344,7 @@ def train_pose_prior(data_dir, train_config=None, out=None, profile_name: str = 
 
 @dataclass
 class PoseTrainConfig:
-    steps: int = 9_000
+    steps: int = 7_000
     pairs_per_step: int = 16
     points_per_pair: int = 1024
     lr: float = 1e-3
@@ -374,34 +374,46 @@ class PoseTrainData:
 
 
 def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full", seed: int = 0) -> PoseTrainData:
-    """The training bodies of the shape checkpoint (the dataset's bodies and their proportioned
-    copies, rebuilt from the same seeds) with their learnt shape codes, and the pose library
-    encoded by ``prior``."""
+    """Rigged training bodies with their shape codes, and the pose library encoded by ``prior``.
+
+    When ``data_dir`` holds every body the shape checkpoint was trained on (the full dataset), the
+    bodies are those (and their proportioned copies, rebuilt from the same seeds) with the codes
+    learnt for them. Otherwise (the quick dataset) they are the dataset's own training bodies with
+    codes fitted by the shape module, as for any new character.
+    """
     from data_gen.build import load_character_file
     from data_gen.poses import euler_to_rotmat
     from data_gen.stylized import proportioned_body, random_proportions
     from zpt_lib.prior import encode
-    from zpt_lib.shape import load_shape
+    from zpt_lib.shape import fit_character, load_shape
 
     data_dir = Path(data_dir)
-    _, codes, info = load_shape(shape_checkpoint)
+    shape_model, codes, info = load_shape(shape_checkpoint)
     names, labelled = info["data"]["characters"], info["data"]["labelled"]
+    body_files = [n for n, is_body in zip(names, labelled) if is_body and "#" not in n]
     bodies, body_codes, kept, base = [], [], [], None
-    for i, (name, is_body) in enumerate(zip(names, labelled)):
-        if not is_body:
-            continue
-        if "#proportions" in name:
-            k = int(name.split("#proportions")[1])
-            body = proportioned_body(base, random_proportions(np.random.default_rng([PROPORTION_SEED, i, k])))
-        else:
-            path = data_dir / name
-            if not path.is_file():
-                raise FileNotFoundError(f"{path}: the shape checkpoint {shape_checkpoint} was trained on this "
-                                        f"body, which the dataset {data_dir} lacks (build the same profile)")
-            body = base = load_character_file(path)
-        bodies.append(body)
-        body_codes.append(codes[i].numpy())
-        kept.append(name)
+    if all((data_dir / f).is_file() for f in body_files):
+        for i, (name, is_body) in enumerate(zip(names, labelled)):
+            if not is_body:
+                continue
+            if "#proportions" in name:
+                k = int(name.split("#proportions")[1])
+                body = proportioned_body(base, random_proportions(np.random.default_rng([PROPORTION_SEED, i, k])))
+            else:
+                body = base = load_character_file(data_dir / name)
+            bodies.append(body)
+            body_codes.append(codes[i].numpy())
+            kept.append(name)
+    else:
+        manifest_path = data_dir / "manifest.json"
+        if not manifest_path.is_file():
+            raise FileNotFoundError(f"{data_dir}: no manifest.json; build the data first: "
+                                    f"python -m data_gen build --out {data_dir}")
+        for entry in json.loads(manifest_path.read_text())["bodies"]["train"]:
+            body = load_character_file(data_dir / entry["file"])
+            bodies.append(body)
+            body_codes.append(fit_character(shape_model, body, init=codes).code)
+            kept.append(entry["file"])
     euler = pose_library(data_dir, PRIOR_CLIPS_PER_MOTION[profile_name], seed)
     rotations = euler_to_rotmat(euler).float().numpy()
     library_codes = np.concatenate([encode(prior, rotations[a:a + 8192]) for a in range(0, len(rotations), 8192)])
@@ -481,13 +493,14 @@ class PoseEvalSet:
     vertex_index: list
 
     def pmd(self, field) -> float:
-        from zpt_lib.pose import deform, pmd
+        from zpt_lib.metrics import pmd
+        from zpt_lib.pose import deform
 
         return float(np.mean([pmd(deform(field, rest, s, self.pose_codes), target)
                               for rest, s, target in zip(self.rest, self.shape_codes, self.targets)]))
 
     def do_nothing_pmd(self) -> float:
-        from zpt_lib.pose import pmd
+        from zpt_lib.metrics import pmd
 
         return float(np.mean([pmd(np.broadcast_to(rest, t.shape), t) for rest, t in zip(self.rest, self.targets)]))
 
@@ -546,9 +559,9 @@ def _distributed():
     return rank, world, device
 
 
-def train_pose(data: PoseTrainData, prior, field_config=None, cfg: PoseTrainConfig = PoseTrainConfig(),
+def train_pose(data: PoseTrainData, prior, shape_model, field_config=None, cfg: PoseTrainConfig = PoseTrainConfig(),
                out=None, eval_set: PoseEvalSet | None = None, progress: bool = True, resume: bool = True) -> dict:
-    """Train M on pairs made on the fly; resumable from ``out + '.state'`` (written every
+    """Train M (with the frozen ``prior`` and ``shape_model`` inside) on pairs made on the fly; resumable from ``out + '.state'`` (written every
     ``checkpoint_every`` steps). Under ``torchrun`` every process draws its own pairs and
     DistributedDataParallel averages the gradients, so all processes hold the same weights; only
     rank 0 evaluates and writes. The record has the loss curve and PMD against training time."""
@@ -559,10 +572,9 @@ def train_pose(data: PoseTrainData, prior, field_config=None, cfg: PoseTrainConf
     from zpt_lib.pose import PoseFieldConfig, build_pose_field, pose_field_loss
 
     rank, world, device = _distributed()
-    field_config = field_config or PoseFieldConfig(prior=prior.config.to_dict(),
-                                                   code_dim=data.shape_codes.shape[1])
+    field_config = field_config or PoseFieldConfig(prior=prior.config.to_dict(), shape=shape_model.config.to_dict())
     torch.manual_seed(cfg.seed)  # the same initial weights in every process
-    field = build_pose_field(field_config, prior).to(device)
+    field = build_pose_field(field_config, prior, shape_model).to(device)
     model = field
     if world > 1:
         model = torch.nn.parallel.DistributedDataParallel(field, device_ids=[device.index] if device.type == "cuda" else None)

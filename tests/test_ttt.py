@@ -1,0 +1,70 @@
+"""Test-time training: it lowers its own objective, batched equals one-by-one, terms switch off."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import torch
+
+from zpt_lib import ttt as T
+from zpt_lib.config import REPO_ROOT
+
+
+@pytest.fixture(scope="module")
+def setup(bodies):
+    from zpt_lib.pose import PoseFieldConfig, build_pose_field
+    from zpt_lib.prior import load_prior
+    from zpt_lib.shape import ShapeConfig, build_model
+
+    torch.manual_seed(0)
+    prior, _ = load_prior(REPO_ROOT / "checkpoints" / "pose_prior_human.pt")
+    shape_model = build_model(ShapeConfig(code_dim=8, hidden=32, embed_dim=16, layers=2, n_frequencies=2))
+    config = PoseFieldConfig(prior=prior.config.to_dict(), shape=shape_model.config.to_dict(), hidden=32,
+                             weight_layers=2, residual_layers=2, joint_hidden=16)
+    field = build_pose_field(config, prior, shape_model)
+    with torch.no_grad():  # a residual head that does something, as after training
+        field.R[-1].weight.normal_(0, 0.05)
+    rng = np.random.default_rng(0)
+    b, c = bodies[0], bodies[3]
+    body = T.make_subject(field, b.vertices, b.faces, rng.normal(0, 0.1, 8), parts=b.parts,
+                          skin_weights=b.skin_weights, rig_joints=b.joints, rig_parents=b.joint_parents)
+    character = T.make_subject(field, c.vertices, c.faces, rng.normal(0, 0.1, 8), parts=c.parts)
+    codes = rng.normal(0, 0.7, (3, 32)).astype(np.float32)
+    return field, body, character, codes
+
+
+def test_ttt_lowers_its_objective(setup):
+    field, body, character, codes = setup
+    params, history = T.fine_tune(field, character, body, codes[:1], T.TTTConfig(steps=15))
+    assert len(history) == 16
+    assert history[-1]["objective"][0] < history[0]["objective"][0]
+    before = T.deform_with(field, character, codes[:1])
+    after = T.deform_with(field, character, codes[:1], params)
+    assert before.shape == after.shape == (1, len(character.vertices), 3)
+    assert not np.allclose(before, after)
+    # the field itself is untouched: TTT tuned copies
+    assert np.allclose(T.deform_with(field, character, codes[:1]), before)
+
+
+@pytest.mark.parametrize("heads", [("R",), ("W", "R")])
+def test_batched_and_one_by_one_agree(setup, heads):
+    field, body, character, codes = setup
+    cfg = T.TTTConfig(steps=5, heads=heads)
+    batched, _ = T.fine_tune(field, character, body, codes, cfg)
+    posed = T.deform_with(field, character, codes, batched)
+    for i in range(len(codes)):
+        single, _ = T.fine_tune(field, character, body, codes[i:i + 1], cfg)
+        for k in batched:
+            assert torch.allclose(batched[k][i], single[k][0], atol=1e-5), k
+        assert np.allclose(posed[i], T.deform_with(field, character, codes[i:i + 1], single)[0], atol=1e-5)
+
+
+def test_terms_switch_off(setup):
+    field, body, character, codes = setup
+    cfg = T.TTTConfig(steps=3, w_volume=0.0, w_edge=0.0)
+    _, history = T.fine_tune(field, character, body, codes[:1], cfg)
+    h = history[0]
+    assert np.allclose(h["objective"], h["driving"])
+    untouched, _ = T.fine_tune(field, character, body, codes[:1], replace(cfg, w_driving=0.0))
+    start = T.head_copies(field, 1)
+    assert all(torch.equal(untouched[k], start[k].detach()) for k in start)  # nothing to minimise, nothing moves

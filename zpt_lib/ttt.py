@@ -1,0 +1,226 @@
+"""Volume-based test-time training (paper Sec. 3.3 and supplementary B; design 4.3).
+
+For each (character, target pose) pair, a copy of the pose field M is fine-tuned for about 20
+Adam steps (lr 5e-3) on
+
+    L_T = 0.05 L_v + 0.01 L_e + 1 L_dr
+
+* ``L_v`` (volume): pairs of the character's surface points drawn within one *predicted* part
+  (the shape module's P) keep their distance: ``(|xi - xj| - |yi - yj|)^2``;
+* ``L_e`` (edge): on the character's own mesh, the relative change of every edge's length,
+  ``| |e'| / |e| - 1 |`` summed over a face's three edges, averaged over faces (the 3D-CODED /
+  Neural Pose Transfer form);
+* ``L_dr`` (driving): the source body, rest -> target pose, with its GT offsets (LBS), so that M
+  keeps understanding the pose while it adapts to the character.
+
+Each term has a weight in :class:`TTTConfig` (0 switches it off, for the ablations). What is
+fine-tuned is M's residual head ``R`` by default (``heads=("R",)``; add ``"W"`` to tune the skinning
+weights too, at several times the cost): the joints M found on the character and its blended
+rigid motions stay as they are, so they are computed once per pair. Several poses of one character are fine-tuned in one pass:
+every pair has its own copy of the heads (stacked), the objective is the *sum* of the pairs'
+objectives, and Adam works elementwise, so batched and one-by-one runs give the same result.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class TTTConfig:
+    """The paper's schedule and weights, except the step size: 5e-3 (the paper's) makes Adam
+    overshoot on our heads (the objective rises); 1e-3 lowers it in 20 steps."""
+
+    steps: int = 20
+    lr: float = 1e-3
+    heads: tuple = ("R",)
+    w_volume: float = 0.05
+    w_edge: float = 0.01
+    w_driving: float = 1.0
+    volume_pairs: int = 500
+    edge_faces: int = 500
+    driving_points: int = 400
+    seed: int = 0
+
+
+@dataclass
+class Subject:
+    """A mesh as M sees it, computed once: vertices, faces, parts, shape code, point features and
+    the joints M finds on it; a rig (skin weights, joints, parents) only for the driving body."""
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    parts: np.ndarray
+    code: np.ndarray
+    features: object  # torch (N, F)
+    joints: object  # torch (1, J, 3)
+    skin_weights: np.ndarray | None = None
+    rig_joints: np.ndarray | None = None
+    rig_parents: np.ndarray | None = None
+
+
+def make_subject(field, vertices, faces, code, parts=None, skin_weights=None, rig_joints=None, rig_parents=None,
+                 chunk: int = 20000) -> Subject:
+    """Features and joints of a mesh under ``field`` (no gradients: the shape features are frozen)."""
+    import torch
+
+    from zpt_lib.pose import character_joints
+
+    x = torch.as_tensor(np.asarray(vertices, np.float32))[None]
+    s = torch.as_tensor(np.asarray(code, np.float32)).reshape(1, -1)
+    with torch.no_grad():
+        feats = torch.cat([field.features(x[:, a:a + chunk], s) for a in range(0, x.shape[1], chunk)], 1)[0]
+    joints = character_joints(field, vertices, code, chunk)
+    return Subject(np.asarray(vertices, np.float32), np.asarray(faces, np.int64),
+                   None if parts is None else np.asarray(parts), np.asarray(code, np.float32), feats, joints,
+                   skin_weights, rig_joints, rig_parents)
+
+
+def head_copies(field, n: int, heads=("R",)) -> dict:
+    """``n`` stacked copies of the weights of ``heads``, ready to be optimised."""
+    return {k: v.detach().unsqueeze(0).repeat(n, *([1] * v.dim())).requires_grad_(True)
+            for k, v in field.named_parameters() if k.split(".")[0] in heads}
+
+
+@dataclass
+class _Samples:
+    """The points one TTT run looks at, drawn once (seeded): a few thousand, not the whole mesh."""
+
+    points: np.ndarray  # character vertex indices evaluated each step
+    pair_i: np.ndarray  # volume pairs, as indices into ``points``
+    pair_j: np.ndarray
+    faces: np.ndarray  # edge-loss faces, as indices into ``points``
+    rest_edges: np.ndarray  # (F, 3) rest lengths
+    driving: np.ndarray  # driving-body vertex indices
+
+
+def _draw(character: Subject, body: Subject, cfg: TTTConfig) -> _Samples:
+    rng = np.random.default_rng(cfg.seed)
+    faces = character.faces[rng.choice(len(character.faces), min(cfg.edge_faces, len(character.faces)), replace=False)]
+    parts = character.parts
+    labels, counts = np.unique(parts, return_counts=True)
+    labels, counts = labels[counts >= 2], counts[counts >= 2]
+    chosen = rng.choice(labels, cfg.volume_pairs, p=counts / counts.sum())
+    members = {c: np.flatnonzero(parts == c) for c in labels}
+    i = np.array([rng.choice(members[c]) for c in chosen])
+    j = np.array([rng.choice(members[c]) for c in chosen])
+    points, inverse = np.unique(np.concatenate([faces.ravel(), i, j]), return_inverse=True)
+    nf = faces.size
+    local_faces = inverse[:nf].reshape(-1, 3)
+    v = character.vertices
+    rest_edges = np.stack([np.linalg.norm(v[faces[:, (k + 1) % 3]] - v[faces[:, k]], axis=1) for k in range(3)], 1)
+    driving = rng.choice(len(body.vertices), min(cfg.driving_points, len(body.vertices)), replace=False)
+    return _Samples(points, inverse[nf:nf + len(i)], inverse[nf + len(i):], local_faces,
+                    np.maximum(rest_edges, 1e-9), driving)
+
+
+def driving_targets(prior, body: Subject, pose_codes, index):
+    """GT offsets (B, n, 3) of the driving body's vertices ``index`` in each pose: LBS with the
+    codes' decoded rotations on the body's own rig."""
+    import torch
+
+    from zpt_lib.skeleton import lbs
+
+    with torch.no_grad():
+        rotations = prior.decode(torch.as_tensor(np.asarray(pose_codes, np.float32)))
+        rest = torch.as_tensor(body.vertices[index])
+        posed, _ = lbs(rest, torch.as_tensor(body.skin_weights[index], dtype=torch.float32), rotations,
+                       body.rig_joints.astype(np.float32), body.rig_parents)
+    return posed - rest
+
+
+class _Pair:
+    """The tensors of one TTT run (B poses of one character), built once."""
+
+    def __init__(self, field, character: Subject, body: Subject, pose_codes, samples: _Samples, tune_weights: bool):
+        import torch
+
+        B = len(pose_codes)
+        self.m = torch.as_tensor(np.asarray(pose_codes, np.float32))
+        self.samples = samples
+        self.targets = driving_targets(field.prior, body, pose_codes, samples.driving)
+        self.rest_edges = torch.as_tensor(samples.rest_edges, dtype=torch.float32)
+        self.sides = []
+        for subject, index in ((character, samples.points), (body, samples.driving)):
+            x = torch.as_tensor(subject.vertices[index])[None].expand(B, -1, -1)
+            feats = subject.features[index][None].expand(B, -1, -1)
+            joints = subject.joints.expand(B, -1, -1)
+            skinned = None
+            if not tune_weights:  # W is frozen: its blended rigid motions never change
+                with torch.no_grad():
+                    skinned = field.skin(x, feats, self.m, joints)[0]
+            self.sides.append((x, feats, joints, skinned))
+
+    def offsets(self, field, side: int, params):
+        x, feats, joints, skinned = self.sides[side]
+        if skinned is None:
+            skinned = field.skin(x, feats, self.m, joints, params)[0]
+        return skinned - x + field.residual(feats, self.m, params)
+
+
+def ttt_losses(field, pair: _Pair, params) -> dict:
+    """The three TTT terms, one value per pose (B,), unweighted."""
+    import torch
+
+    s = pair.samples
+    x = pair.sides[0][0]
+    y = x + pair.offsets(field, 0, params)
+    rest_d = (x[:, s.pair_i] - x[:, s.pair_j]).norm(dim=-1)
+    new_d = (y[:, s.pair_i] - y[:, s.pair_j]).norm(dim=-1)
+    volume = ((rest_d - new_d) ** 2).mean(-1)
+    f = torch.as_tensor(s.faces)
+    edges = torch.stack([(y[:, f[:, (k + 1) % 3]] - y[:, f[:, k]]).norm(dim=-1) for k in range(3)], -1)
+    edge = (edges / pair.rest_edges - 1).abs().sum(-1).mean(-1)
+    driving = ((pair.offsets(field, 1, params) - pair.targets) ** 2).sum(-1).mean(-1)
+    return {"volume": volume, "edge": edge, "driving": driving}
+
+
+def objective(terms: dict, cfg: TTTConfig):
+    """``L_T`` per pair (B,): the weighted sum of the terms switched on."""
+    return cfg.w_volume * terms["volume"] + cfg.w_edge * terms["edge"] + cfg.w_driving * terms["driving"]
+
+
+def fine_tune(field, character: Subject, body: Subject, pose_codes, cfg: TTTConfig = TTTConfig()):
+    """Fine-tune one copy of M's tuned heads per pose code (B, latent) on ``character``.
+
+    Returns ``(params, history)``: the stacked heads (pass to :func:`deform_with`) and, per step,
+    the per-pair terms and objective (numpy arrays of length B).
+    """
+    import torch
+
+    pose_codes = np.asarray(pose_codes, np.float32).reshape(-1, field.prior.config.latent_dim)
+    pair = _Pair(field, character, body, pose_codes, _draw(character, body, cfg), "W" in cfg.heads)
+    params = head_copies(field, len(pose_codes), cfg.heads)
+    opt = torch.optim.Adam(params.values(), lr=cfg.lr)
+    history = []
+    for step in range(cfg.steps + 1):
+        terms = ttt_losses(field, pair, params)
+        total = objective(terms, cfg)
+        history.append({k: v.detach().numpy().copy() for k, v in {**terms, "objective": total}.items()})
+        if step == cfg.steps:
+            break  # the last entry measures the final weights
+        opt.zero_grad()
+        total.sum().backward()  # a sum: each pair's copy gets exactly its own gradient
+        opt.step()
+    return {k: v.detach() for k, v in params.items()}, history
+
+
+def deform_with(field, character: Subject, pose_codes, params=None, chunk: int = 20000) -> np.ndarray:
+    """All the character's vertices posed (B, N, 3) by M, with per-pair tuned heads ``params``
+    (from :func:`fine_tune`) or, when None, M as trained."""
+    import torch
+
+    pose_codes = np.asarray(pose_codes, np.float32).reshape(-1, field.prior.config.latent_dim)
+    B = len(pose_codes)
+    m = torch.as_tensor(pose_codes)
+    s = torch.as_tensor(character.code)[None].expand(B, -1)
+    joints = character.joints.expand(B, -1, -1)
+    out = np.empty((B, len(character.vertices), 3), np.float32)
+    with torch.no_grad():
+        for a in range(0, len(character.vertices), chunk):
+            x = torch.as_tensor(character.vertices[a:a + chunk])[None].expand(B, -1, -1)
+            feats = character.features[a:a + chunk][None].expand(B, -1, -1)
+            out[:, a:a + chunk] = (x + field(x, s, m, joints=joints, feats=feats, params=params)["offsets"]).numpy()
+    return out
