@@ -1,5 +1,5 @@
 # ZPT Workbook. Two commands set everything up on a fresh machine:
-#   make demo   creates .venv, installs, runs the main job (writes to out/)
+#   make demo   creates .venv, installs, runs the main job (pose transfer; writes to out/demo/)
 #   make test   the test command (unit tests, then every notebook under nbval); .ci/run calls it
 # Other targets: make lab (JupyterLab with the course), make data, make bench, make clean.
 
@@ -34,8 +34,9 @@ data/$(PROFILE)/manifest.json: $(VENV)/.installed
 
 data: data/$(PROFILE)/manifest.json
 
-demo: data/$(PROFILE)/manifest.json
-	$(PY) -m data_gen show --data data/$(PROFILE) --out out/dataset.png
+# The main job: an unseen stylized character takes a held-out clip (with test-time training); out/demo/
+demo: $(VENV)/.installed
+	$(PY) scripts/demo.py --out out/demo
 
 unit: $(VENV)/.installed
 	$(PY) -m pytest tests

@@ -4,7 +4,7 @@ import numpy as np
 
 from data_gen import bodies as B
 from data_gen import build as D
-from zpt_lib.parts import K, PART_NAMES
+from zpt_lib.parts import PART_NAMES, K
 
 
 def test_parts_cover_every_vertex_and_every_part_is_used(bodies):

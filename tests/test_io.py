@@ -121,3 +121,35 @@ def test_zpt_info(realdata, capsys, tmp_path):
     (tmp_path / "bad.obj").write_text("v 0 0 0\n")
     assert zpt(["info", str(tmp_path / "bad.obj")]) == 3
     assert "bad.obj" in capsys.readouterr().err
+
+
+def test_animated_glb_and_sequences_keep_vertex_order(tmp_path, sphere):
+    import trimesh
+
+    from zpt_lib.io import read_gltf, read_mesh, save_animated_glb, save_sequence
+
+    v, f = sphere
+    frames = np.stack([v * (1 + 0.1 * t) for t in range(4)]).astype(np.float32)
+    glb = save_animated_glb(tmp_path / "clip.glb", v, f, frames, fps=24)
+    rig = read_gltf(glb)
+    assert np.allclose(rig.rest_vertices(), v) and np.array_equal(rig.faces, f)
+    assert isinstance(trimesh.load(glb, process=False), (trimesh.Scene, trimesh.Trimesh))
+    files = save_sequence(tmp_path / "seq", frames, f, fmt="ply")
+    assert [p.name for p in files] == [f"frame_{i:04d}.ply" for i in range(4)]
+    back, back_faces = read_mesh(files[2])
+    assert np.allclose(back, frames[2], atol=1e-5) and np.array_equal(back_faces, f)
+
+
+def test_sequences_refuse_a_non_empty_folder_and_leave_nothing(tmp_path, sphere):
+    from zpt_lib.character import MeshError
+    from zpt_lib.io import save_animated_glb, save_sequence
+
+    v, f = sphere
+    (tmp_path / "taken").mkdir()
+    (tmp_path / "taken" / "keep.txt").write_text("mine")
+    with pytest.raises(MeshError, match="not empty"):
+        save_sequence(tmp_path / "taken", v[None], f)
+    with pytest.raises(MeshError, match="frames must be"):
+        save_animated_glb(tmp_path / "bad.glb", v, f, v[None, :-1])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["taken"]
+    assert [p.name for p in (tmp_path / "taken").iterdir()] == ["keep.txt"]

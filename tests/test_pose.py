@@ -242,3 +242,16 @@ def test_ddp_two_cpu_processes_end_with_identical_weights(prior, bodies, tmp_pat
     # each process drew its own pairs: their losses differ
     la, lb = torch.load(tmp_path / "losses0.pt"), torch.load(tmp_path / "losses1.pt")
     assert la[-1]["offsets"] != lb[-1]["offsets"]
+
+
+def test_pose_inputs_of_every_accepted_shape(prior):
+    from zpt_lib.pipeline import as_pose_codes
+
+    code = np.zeros(32, np.float32)
+    assert as_pose_codes(code, prior).shape == (1, 32)
+    assert as_pose_codes(np.zeros((5, 32)), prior).shape == (5, 32)
+    rotations = _held_out_rotations(3)
+    assert as_pose_codes(rotations, prior).shape == (3, 32)
+    assert np.allclose(as_pose_codes(rotations[0], prior), P.encode(prior, rotations[:1]), atol=1e-6)
+    with pytest.raises(ValueError, match=r"\(31, 3\)"):
+        as_pose_codes(np.zeros((31, 3)), prior)

@@ -1,7 +1,13 @@
 import numpy as np
 import torch
 
-from zpt_lib.skeleton import Skeleton, forward_kinematics, lbs, pose_character, rotation_between
+from zpt_lib.skeleton import (
+    Skeleton,
+    forward_kinematics,
+    lbs,
+    pose_character,
+    rotation_between,
+)
 
 
 def test_lbs_at_rest_is_identity(bodies):

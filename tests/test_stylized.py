@@ -56,7 +56,7 @@ def test_posing_with_the_gt_rig_at_rest_is_the_identity(test_pool):
 
 
 def test_gt_rig_moves_accessories_with_their_bone(test_pool):
-    from data_gen.poses import euler_to_rotmat, J, JOINT_NAMES
+    from data_gen.poses import JOINT_NAMES, J, euler_to_rotmat
     from zpt_lib.skeleton import pose_character
 
     euler = np.zeros((J, 3))

@@ -1,6 +1,13 @@
-"""The ``zpt`` command line. ``zpt info FILE`` says what a mesh file holds.
+"""The ``zpt`` command line.
 
-Exit codes: 0 success, 2 bad usage, 3 bad input file.
+    zpt info FILE                                   what a mesh file holds (vertices, skeleton, clips)
+    zpt prepare FILE                                shape code and parts of a character (cached)
+    zpt transfer FILE --pose-from SRC -o OUT        pose a character (BVH, glTF clip, .npy pose)
+    zpt train shape|prior|pose                      train a module (see --help of each)
+
+Exit codes: 0 success, 2 bad usage, 3 bad input (a file that cannot be read or used, a skeleton
+that cannot be mapped, a pose of the wrong shape), 4 the models are missing. Outputs are written
+to a temporary name and renamed into place: a failed run leaves nothing behind.
 """
 
 from __future__ import annotations
@@ -10,6 +17,143 @@ import sys
 from pathlib import Path
 
 EXIT_BAD_INPUT = 3
+EXIT_NO_MODELS = 4
+WRITABLE_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb")  # what save_mesh writes
+
+
+def _error(message, code=EXIT_BAD_INPUT) -> int:
+    print(f"zpt: error: {message}", file=sys.stderr)
+    return code
+
+
+def _load_input_character(path, up):
+    from zpt_lib.io import load_character
+
+    if not Path(path).is_file():
+        from zpt_lib.character import MeshError
+
+        raise MeshError(f"{path}: no such file")
+    return load_character(path, up=up)
+
+
+def _models(args):
+    from zpt_lib.checkpoints import CheckpointError
+    from zpt_lib.pipeline import load_models
+
+    try:
+        return load_models(args.checkpoints)
+    except (CheckpointError, FileNotFoundError) as err:
+        raise _NoModels(f"{err} (the shipped checkpoints live in checkpoints/; --checkpoints names another folder)")
+
+
+class _NoModels(Exception):
+    pass
+
+
+def _prepare(args) -> int:
+    import numpy as np
+
+    from zpt_lib.character import MeshError
+    from zpt_lib.parts import PART_NAMES
+    from zpt_lib.pipeline import prepare
+
+    try:
+        character = _load_input_character(args.file, args.up)
+        models = _models(args)
+    except MeshError as err:
+        return _error(err)
+    except _NoModels as err:
+        return _error(err, EXIT_NO_MODELS)
+    prepared = prepare(character, models)
+    counts = np.bincount(prepared.parts, minlength=len(PART_NAMES))
+    print(f"{args.file}: {character.n_vertices} vertices, shape code fitted in {prepared.seconds:.1f} s"
+          + (" (cached)" if prepared.meta["cached"] else ""))
+    print("  parts: " + ", ".join(f"{PART_NAMES[k]} {c}" for k, c in enumerate(counts) if c))
+    if args.parts_out:
+        from zpt_lib.io import atomic_path
+
+        with atomic_path(args.parts_out) as tmp:
+            with open(tmp, "wb") as fh:
+                np.save(fh, prepared.parts)
+        print(f"  wrote the part of every vertex (file order) to {args.parts_out}")
+    return 0
+
+
+def _pose_codes_from(args, prior):
+    """Pose codes (T, latent) from ``--pose-from`` and its frame options."""
+    import numpy as np
+
+    from zpt_lib import retarget
+
+    source = Path(args.pose_from)
+    if not source.is_file():
+        raise ValueError(f"{source}: no such file")
+    suffix = source.suffix.lower()
+    if suffix == ".bvh":
+        from zpt_lib.bvh import read_bvh
+
+        n = read_bvh(source).n_frames
+        frames = range(n) if args.all_frames else [args.frame]
+        if not args.all_frames and not 0 <= args.frame < n:
+            raise ValueError(f"{source}: frame {args.frame} out of range (the file has {n} frames)")
+        return retarget.code_from_motion(prior, retarget.motion_from_bvh(source, frames))[0]
+    if suffix in (".glb", ".gltf"):
+        from zpt_lib.io import read_gltf
+
+        rig = read_gltf(source)
+        clip = int(args.clip) if args.clip is not None and args.clip.isdigit() else args.clip
+        times = None if args.all_frames else [args.frame / 30.0]
+        return retarget.code_from_motion(prior, retarget.motion_from_gltf(rig, clip, times))[0]
+    if suffix == ".npy":
+        from zpt_lib.pipeline import as_pose_codes
+
+        try:
+            array = np.load(source, allow_pickle=False)
+        except ValueError as err:
+            raise ValueError(f"{source}: not a numpy array file ({err})") from err
+        try:
+            return as_pose_codes(array, prior)
+        except ValueError as err:
+            raise ValueError(f"{source}: {err}") from err
+    raise ValueError(f"{source}: unknown pose source; use a .bvh file, a rigged .glb/.gltf with animations, "
+                     "or a .npy array of pose codes or joint rotations")
+
+
+def _transfer(args) -> int:
+    from zpt_lib.bvh import BVHError
+    from zpt_lib.character import MeshError
+    from zpt_lib.io import save_animated_glb, save_mesh, save_sequence
+    from zpt_lib.pipeline import prepare, transfer_clip
+    from zpt_lib.retarget import UnmappedJointsError
+
+    out = Path(args.output)
+    if not args.all_frames and out.suffix.lower() not in WRITABLE_SUFFIXES:
+        return _error(f"{out}: the output of one pose is a mesh file ({', '.join(WRITABLE_SUFFIXES)})", 2)
+    try:
+        character = _load_input_character(args.file, args.up)
+        models = _models(args)
+        codes = _pose_codes_from(args, models.prior)
+    except (MeshError, BVHError, UnmappedJointsError, ValueError, KeyError) as err:
+        return _error(err.args[0] if isinstance(err, KeyError) else err)
+    except _NoModels as err:
+        return _error(err, EXIT_NO_MODELS)
+    prepared = prepare(character, models)
+    frames = transfer_clip(prepared, codes, ttt=not args.no_ttt, batch=args.batch, models=models)
+    if not args.all_frames:
+        save_mesh(out, frames[0], character.faces)
+        print(f"wrote {out} ({character.n_vertices} vertices, the input's order)")
+        return 0
+    try:
+        if out.suffix.lower() == ".glb":
+            save_animated_glb(out, character.vertices_in_file_frame(), character.faces, frames, fps=30.0)
+        else:
+            save_sequence(out, frames, character.faces, fmt=args.format)
+            save_animated_glb(out / f"{character.name}.glb", character.vertices_in_file_frame(), character.faces,
+                              frames, fps=30.0)
+    except MeshError as err:
+        return _error(err)
+    print(f"wrote {len(frames)} frames to {out}")
+    return 0
 
 
 def _info(args) -> int:
@@ -126,6 +270,14 @@ def _train_pose(args) -> int:
     print(f"training the pose field on {len(data.bodies)} bodies and {len(data.library_codes)} library poses "
           f"(plus prior samples) for {cfg.steps} steps")
     record = train_pose(data, prior, shape_model, cfg=cfg, out=args.out, eval_set=eval_set)
+    import torch.distributed as dist
+
+    if dist.is_initialized() and dist.get_rank() != 0:
+        return 0  # under torchrun, rank 0 writes and reports
+    from zpt_lib.ttt import save_driving_body
+
+    driving = Path(args.out).with_name("driving_body_human.npz")
+    save_driving_body(driving, data.bodies[0], data.shape_codes[0])  # the source human of test-time training
     if record["curve"]["pmd"]:
         print(f"wrote {args.out} ({record['seconds']:.0f} s): held-out PMD {record['curve']['pmd'][-1]:.2f} "
               f"(do nothing: {eval_set.do_nothing_pmd():.2f})")
@@ -139,6 +291,12 @@ def _set_threads(threads):
         torch.set_num_threads(threads)
 
 
+def _default_checkpoints():
+    from zpt_lib.config import REPO_ROOT
+
+    return REPO_ROOT / "checkpoints"
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="zpt", description="Zero-shot pose transfer tools.")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -146,6 +304,30 @@ def main(argv=None) -> int:
     info.add_argument("file", help="an OBJ, PLY, STL, OFF, GLB or glTF file")
     info.add_argument("--up", choices=["y", "z"], default="y", help="the file's up axis (default y)")
     info.set_defaults(func=_info)
+
+    prep = sub.add_parser("prepare", help="fit a character's shape code and parts (cached; 'transfer' does it too)")
+    prep.add_argument("file", help="an OBJ, PLY, STL, OFF, GLB or glTF character")
+    prep.add_argument("--up", choices=["y", "z"], default="y", help="the file's up axis (default y)")
+    prep.add_argument("--parts-out", default=None, help="write the part of every vertex to this .npy file")
+    prep.add_argument("--checkpoints", default=str(_default_checkpoints()), help="folder of the shipped models")
+    prep.set_defaults(func=_prepare)
+
+    tr = sub.add_parser("transfer", help="pose a character like a BVH frame, a glTF animation frame or a .npy pose",
+                        description="Pose an unrigged character. One pose: -o a mesh file. --all-frames: -o a "
+                                    "folder (one mesh per frame, plus an animated GLB) or an animated .glb.")
+    tr.add_argument("file", help="the character: OBJ, PLY, STL, OFF, GLB or glTF")
+    tr.add_argument("--pose-from", required=True, help="a .bvh, a rigged .glb/.gltf with animations, or a .npy "
+                                                        "of pose codes (32,) / (T, 32) or joint rotations (31, 3, 3)")
+    tr.add_argument("--frame", type=int, default=0, help="the frame to take (glTF: at 30 fps; default 0)")
+    tr.add_argument("--clip", default=None, help="glTF animation clip, by name or index (default: the first)")
+    tr.add_argument("--all-frames", action="store_true", help="every frame of the clip")
+    tr.add_argument("-o", "--output", required=True, help="mesh file (one pose) or folder / .glb (--all-frames)")
+    tr.add_argument("--format", choices=["obj", "ply"], default="obj", help="per-frame files (--all-frames)")
+    tr.add_argument("--no-ttt", action="store_true", help="skip test-time training (faster, rougher)")
+    tr.add_argument("--batch", type=int, default=8, help="frames per test-time training pass")
+    tr.add_argument("--up", choices=["y", "z"], default="y", help="the character file's up axis (default y)")
+    tr.add_argument("--checkpoints", default=str(_default_checkpoints()), help="folder of the shipped models")
+    tr.set_defaults(func=_transfer)
 
     train = sub.add_parser("train", help="train a module on a dataset built by 'python -m data_gen build'")
     train_sub = train.add_subparsers(dest="module", required=True)

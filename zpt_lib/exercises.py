@@ -71,3 +71,25 @@ def check_geodesic(rotation_angle) -> None:
         return _report(False, "rotation_angle still raises NotImplementedError; fill it in.")
     lib = float(geodesic_degrees(np.eye(3), R))
     return _report(True, f"your angles match, for every axis and from 0 to 179 degrees (library: {lib:.1f}).")
+
+
+def check_edge_loss(edge_loss) -> None:
+    """Exercise (05): the TTT edge loss, mean over faces of the three edges' | |e'| / |e| - 1 |."""
+    rng = np.random.default_rng(5)
+    rest = rng.normal(size=(6, 3))
+    faces = np.array([[0, 1, 2], [2, 3, 4], [4, 5, 0], [1, 3, 5]])
+    cases = [(rest, 0.0, "the rest mesh itself"), (2 * rest, 3.0, "the mesh scaled by 2"),
+             (rest + 0.1 * rng.normal(size=rest.shape), None, "a jittered mesh")]
+    try:
+        for posed, want, label in cases:
+            if want is None:
+                e = lambda v: np.stack([np.linalg.norm(v[faces[:, (k + 1) % 3]] - v[faces[:, k]], axis=1)  # noqa: E731
+                                        for k in range(3)], 1)
+                want = float(np.abs(e(posed) / e(rest) - 1).sum(1).mean())
+            got = float(edge_loss(rest, posed, faces))
+            if abs(got - want) > 1e-6:
+                hint = " (sum the three edges of a face, then average over faces)" if abs(got - want / 3) < 1e-6 else ""
+                return _report(False, f"for {label} you gave {got:.4f}, expected {want:.4f}{hint}")
+    except NotImplementedError:
+        return _report(False, "edge_loss still raises NotImplementedError; fill it in.")
+    return _report(True, "your edge loss matches on the rest, scaled and jittered meshes.")

@@ -160,6 +160,76 @@ def save_mesh(path, vertices, faces) -> Path:
     return path
 
 
+def save_animated_glb(path, rest_vertices, faces, frames, fps: float = 30.0) -> Path:
+    """Write a vertex animation as one GLB: the rest mesh plus one morph target per frame, played
+    one after the other (STEP keys at ``fps``). Viewers that play glTF animations (Blender,
+    three.js, the Khronos sample viewer) show the clip; the vertex order is the rest mesh's."""
+    import pygltflib as g
+
+    path = Path(path)
+    rest, faces = validate_mesh(rest_vertices, faces, str(path))
+    frames = np.asarray(frames, np.float32)
+    if frames.ndim != 3 or frames.shape[1:] != rest.shape:
+        raise MeshError(f"{path}: frames must be (T, {len(rest)}, 3), got {frames.shape}")
+    T = len(frames)
+    blobs, views, accessors = [], [], []
+
+    def add(array, kind, target=None, minmax=False):
+        data = np.ascontiguousarray(array).tobytes()
+        offset = sum(len(b) for b in blobs)
+        blobs.append(data + b"\0" * (-len(data) % 4))
+        views.append(g.BufferView(buffer=0, byteOffset=offset, byteLength=len(data), target=target))
+        comp = g.UNSIGNED_INT if array.dtype == np.uint32 else g.FLOAT
+        acc = g.Accessor(bufferView=len(views) - 1, componentType=comp, count=len(array), type=kind)
+        if minmax:
+            acc.min, acc.max = np.atleast_1d(array.min(0)).tolist(), np.atleast_1d(array.max(0)).tolist()
+        accessors.append(acc)
+        return len(accessors) - 1
+
+    position = add(rest, g.VEC3, g.ARRAY_BUFFER, minmax=True)
+    indices = add(faces.astype(np.uint32).ravel(), g.SCALAR, g.ELEMENT_ARRAY_BUFFER)
+    targets = [{"POSITION": add(f - rest, g.VEC3, g.ARRAY_BUFFER, minmax=True)} for f in frames]
+    times = add((np.arange(T) / fps).astype(np.float32), g.SCALAR, minmax=True)
+    weights = add(np.eye(T, dtype=np.float32).ravel(), g.SCALAR)
+    primitive = g.Primitive(attributes=g.Attributes(POSITION=position), indices=indices, targets=targets)
+    gltf = g.GLTF2(
+        scene=0, scenes=[g.Scene(nodes=[0])], nodes=[g.Node(mesh=0, name=path.stem)],
+        meshes=[g.Mesh(primitives=[primitive], weights=[1.0] + [0.0] * (T - 1))],
+        animations=[g.Animation(name="clip", samplers=[g.AnimationSampler(input=times, output=weights,
+                                                                          interpolation="STEP")],
+                                channels=[g.AnimationChannel(sampler=0, target=g.AnimationChannelTarget(node=0, path="weights"))])],
+        accessors=accessors, bufferViews=views, buffers=[g.Buffer(byteLength=sum(len(b) for b in blobs))])
+    gltf.set_binary_blob(b"".join(blobs))
+    with atomic_path(path) as tmp:
+        gltf.save_binary(str(tmp))
+    return path
+
+
+def save_sequence(folder, frames, faces, fmt: str = "obj", stem: str = "frame") -> list:
+    """Write frames (T, N, 3) as ``folder/stem_0000.fmt`` ... into a new folder, atomically: the
+    files go to a temporary folder renamed into place at the end (an existing non-empty folder is
+    an error, so nothing is overwritten half-way)."""
+    import shutil
+
+    folder = Path(folder)
+    if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
+        raise MeshError(f"{folder}: the folder exists and is not empty; choose a new one")
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".tmp-{folder.name}-", dir=folder.parent))
+    try:
+        names = [save_mesh(staging / f"{stem}_{i:04d}.{fmt}", v, faces).name for i, v in enumerate(frames)]
+        if folder.exists():
+            folder.rmdir()
+        umask = os.umask(0)
+        os.umask(umask)
+        staging.chmod(0o777 & ~umask)  # mkdtemp makes a private folder; give the usual mode
+        staging.rename(folder)
+    finally:
+        if staging.exists():
+            shutil.rmtree(staging)
+    return [folder / n for n in names]
+
+
 # ---------------------------------------------------------------------------------------------
 # glTF: meshes, skins, animations
 # ---------------------------------------------------------------------------------------------

@@ -103,9 +103,11 @@ def build_pose_field(config: PoseFieldConfig, prior=None, shape_model=None):
             attention = torch.softmax(self.A(feats), dim=1)  # over the points
             return torch.einsum("bnj,bnc->bjc", attention, x)
 
-        def skin(self, x, feats, m, joints, params=None):
-            """The blended rigid motions: ``(skinned points, weights, rotations)``."""
-            weights = torch.softmax(self.head("W", feats, params), dim=-1)
+        def skin(self, x, feats, m, joints, params=None, weights=None):
+            """The blended rigid motions: ``(skinned points, weights, rotations)``; ``weights`` may
+            be given when already known (they do not depend on the pose)."""
+            if weights is None:
+                weights = torch.softmax(self.head("W", feats, params), dim=-1)
             rotations = self.prior.decode(m)
             _, transforms = forward_kinematics(rotations, joints, self.parents)
             blended = torch.einsum("bnj,bjrc->bnrc", weights, transforms[..., :3, :])
@@ -166,10 +168,16 @@ def deform(field, vertices, shape_code, pose_codes, chunk: int = 20000) -> np.nd
     s = torch.as_tensor(np.asarray(shape_code, np.float32)).reshape(1, -1).expand(len(pose_codes), -1)
     m = torch.as_tensor(pose_codes)
     out = np.empty((len(pose_codes), len(x), 3), np.float32)
+    B = len(m)
     with torch.no_grad():
         for a in range(0, len(x), chunk):
-            xs = x[a:a + chunk][None].expand(len(m), -1, -1)
-            out[:, a:a + chunk] = (xs + field(xs, s, m, joints=joints.expand(len(m), -1, -1))["offsets"]).numpy()
+            # the shape features and skinning weights do not depend on the pose: once per chunk
+            x1 = x[a:a + chunk][None]
+            feats = field.features(x1, s[:1])
+            weights = torch.softmax(field.head("W", feats), dim=-1)
+            xs, fs = x1.expand(B, -1, -1), feats.expand(B, -1, -1)
+            skinned = field.skin(xs, fs, m, joints.expand(B, -1, -1), weights=weights.expand(B, -1, -1))[0]
+            out[:, a:a + chunk] = (skinned + field.residual(fs, m)).numpy()
     return out
 
 

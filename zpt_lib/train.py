@@ -615,9 +615,9 @@ def train_pose(data: PoseTrainData, prior, shape_model, field_config=None, cfg: 
             bar.set_postfix(loss=f"{running['total']:.2e}")
         if rank == 0 and eval_set is not None and ((step + 1) % cfg.eval_every == 0 or step == cfg.steps - 1):
             seconds = time.perf_counter() - clock
-            field.eval()
-            value = eval_set.pmd(field.cpu())
-            field.to(device).train()
+            import copy
+
+            value = eval_set.pmd(copy.deepcopy(field).cpu().eval())  # a copy: DDP keeps its own parameters
             record["curve"]["step"].append(step + 1)
             record["curve"]["seconds"].append(seconds)
             record["curve"]["pmd"].append(value)

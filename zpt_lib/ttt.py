@@ -14,9 +14,9 @@ Adam steps (lr 5e-3) on
   keeps understanding the pose while it adapts to the character.
 
 Each term has a weight in :class:`TTTConfig` (0 switches it off, for the ablations). What is
-fine-tuned is M's residual head ``R`` by default (``heads=("R",)``; add ``"W"`` to tune the skinning
-weights too, at several times the cost): the joints M found on the character and its blended
-rigid motions stay as they are, so they are computed once per pair. Several poses of one character are fine-tuned in one pass:
+fine-tuned is M's skinning-weight head ``W`` and residual head ``R`` (``heads``; ``("R",)`` alone
+is about twice as fast and gains less): the joints M found on the character (its attention head)
+stay as they are. Several poses of one character are fine-tuned in one pass:
 every pair has its own copy of the heads (stacked), the objective is the *sum* of the pairs'
 objectives, and Adam works elementwise, so batched and one-by-one runs give the same result.
 """
@@ -31,17 +31,19 @@ import numpy as np
 @dataclass
 class TTTConfig:
     """The paper's schedule and weights, except the step size: 5e-3 (the paper's) makes Adam
-    overshoot on our heads (the objective rises); 1e-3 lowers it in 20 steps."""
+    overshoot on our heads (the objective rises); 1e-3 lowers it in 20 steps. The sample counts
+    keep one pair under a second on 2 CPU cores (benchmarks/ttt.py); a sweep over these choices
+    on unseen stylized characters is in the issue notes."""
 
     steps: int = 20
     lr: float = 1e-3
-    heads: tuple = ("R",)
+    heads: tuple = ("W", "R")
     w_volume: float = 0.05
     w_edge: float = 0.01
     w_driving: float = 1.0
-    volume_pairs: int = 500
-    edge_faces: int = 500
-    driving_points: int = 400
+    volume_pairs: int = 300
+    edge_faces: int = 300
+    driving_points: int = 300
     seed: int = 0
 
 
@@ -78,7 +80,7 @@ def make_subject(field, vertices, faces, code, parts=None, skin_weights=None, ri
                    skin_weights, rig_joints, rig_parents)
 
 
-def head_copies(field, n: int, heads=("R",)) -> dict:
+def head_copies(field, n: int, heads=("W", "R")) -> dict:
     """``n`` stacked copies of the weights of ``heads``, ready to be optimised."""
     return {k: v.detach().unsqueeze(0).repeat(n, *([1] * v.dim())).requires_grad_(True)
             for k, v in field.named_parameters() if k.split(".")[0] in heads}
@@ -224,3 +226,38 @@ def deform_with(field, character: Subject, pose_codes, params=None, chunk: int =
             feats = character.features[a:a + chunk][None].expand(B, -1, -1)
             out[:, a:a + chunk] = (x + field(x, s, m, joints=joints, feats=feats, params=params)["offsets"]).numpy()
     return out
+
+
+# ---------------------------------------------------------------------------------------------
+# The driving body: the source human of L_dr, shipped beside the pose field
+# ---------------------------------------------------------------------------------------------
+
+def save_driving_body(path, body, code) -> None:
+    """Write a rigged training body (a Character) and its shape code: the human that test-time
+    training poses by LBS for its driving loss. Skin weights are kept sparse (the 4 largest)."""
+    from zpt_lib.io import atomic_path
+
+    order = np.argsort(-body.skin_weights, axis=1)[:, :4]
+    values = np.take_along_axis(body.skin_weights, order, axis=1)
+    values = values / values.sum(1, keepdims=True)
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(fh, vertices=body.vertices, faces=body.faces, parts=body.parts,
+                                weight_index=order.astype(np.uint8), weight_value=values.astype(np.float32),
+                                joints=body.joints, joint_parents=body.joint_parents, code=np.asarray(code, np.float32),
+                                name=np.array(body.name))
+
+
+def load_driving_body(field, path) -> Subject:
+    """Read :func:`save_driving_body`'s file into a :class:`Subject` for ``field``."""
+    from pathlib import Path
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no driving body; it is written by 'zpt train pose' beside the pose field")
+    with np.load(path) as z:
+        n, j = len(z["vertices"]), len(z["joints"])
+        weights = np.zeros((n, j), np.float32)
+        np.put_along_axis(weights, z["weight_index"].astype(np.int64), z["weight_value"], axis=1)
+        return make_subject(field, z["vertices"], z["faces"], z["code"], parts=z["parts"], skin_weights=weights,
+                            rig_joints=z["joints"], rig_parents=z["joint_parents"])

@@ -62,7 +62,8 @@ def gallery(items, path=None, spacing: float = 1.1, titles=None, columns: int | 
         add_character(plotter, vertices, faces, parts, offset=offset)
         if titles:
             plotter.add_point_labels([np.array(offset) + (0, 1.08, 0)], [titles[i]], font_size=14,
-                                     shape=None, show_points=False, text_color="black")
+                                     shape=None, show_points=False, text_color="black",
+                                     justification_horizontal="center")
     _frame_front(plotter, columns, rows, spacing, tile)
     if path is not None:
         from zpt_lib.io import atomic_path

@@ -1,0 +1,132 @@
+"""The pipeline and the ``zpt prepare`` / ``zpt transfer`` commands on the shipped checkpoints:
+vertex order kept, real characters round-trip, bad inputs exit non-zero and write nothing."""
+
+import numpy as np
+import pytest
+
+from zpt_lib.cli import EXIT_BAD_INPUT, main
+from zpt_lib.config import REPO_ROOT
+
+CHECKPOINTS = REPO_ROOT / "checkpoints"
+pytestmark = pytest.mark.skipif(not (CHECKPOINTS / "pose_human.pt").is_file(), reason="no shipped pose field")
+REAL = ["quaternius/KnightCharacter.glb", "quaternius/Adventurer_male.glb", "quaternius/Witch_female.glb",
+        "khronos/CesiumMan.glb"]
+
+
+@pytest.fixture(scope="module")
+def models():
+    from zpt_lib.pipeline import load_models
+
+    return load_models(CHECKPOINTS)
+
+
+@pytest.fixture
+def small_obj(tmp_path, bodies):
+    """A test body written as an OBJ with a shuffled vertex order (so order matters)."""
+    from zpt_lib.io import save_mesh
+
+    body = bodies[3]
+    perm = np.random.default_rng(0).permutation(body.n_vertices)
+    inverse = np.argsort(perm)
+    path = save_mesh(tmp_path / "body.obj", body.vertices[perm] * 1.8 + [0.3, 0, 0], inverse[body.faces])
+    return path, body, perm
+
+
+def test_transfer_keeps_vertex_order_and_the_file_frame(small_obj, models):
+    from zpt_lib.io import load_character
+    from zpt_lib.pipeline import prepare, transfer
+    from zpt_lib.skeleton import pose_character
+
+    path, body, perm = small_obj
+    character = load_character(path)
+    prepared = prepare(character, models)
+    code = np.zeros(32, np.float32)
+    code[:4] = [1.0, -0.5, 0.8, 0.3]
+    posed = transfer(prepared, code, ttt=False, models=models)
+    assert posed.shape == (body.n_vertices, 3)
+    # vertex i of the file is vertex perm[i] of the body: compare with the body posed the same way
+    gt = pose_character(body, models.prior.decode(__import__("torch").as_tensor(code[None]))[0].numpy())
+    in_file_frame = gt[perm] * 1.8 + [0.3, 0, 0]
+    assert np.linalg.norm(posed - in_file_frame, axis=1).mean() < 0.05 * 1.8
+    posed_ttt = transfer(prepared, code, models=models)
+    assert posed_ttt.shape == posed.shape and np.linalg.norm(posed_ttt - posed, axis=1).mean() < 0.05 * 1.8
+
+
+def test_prepare_command_and_its_cache(small_obj, tmp_path, capsys):
+    path, body, _ = small_obj
+    out = tmp_path / "parts.npy"
+    assert main(["prepare", str(path), "--parts-out", str(out)]) == 0
+    assert np.load(out).shape == (body.n_vertices,)
+    assert main(["prepare", str(path)]) == 0
+    assert "(cached)" in capsys.readouterr().out
+
+
+def _bad_mesh_files(tmp_path):
+    no_faces = tmp_path / "points.obj"
+    no_faces.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\n")
+    nans = tmp_path / "nans.obj"
+    nans.write_text("v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n")
+    not_mesh = tmp_path / "notes.obj"
+    not_mesh.write_bytes(b"\x00\x01 binary rubbish")
+    return {"missing file": tmp_path / "nowhere.obj", "no faces": no_faces, "NaN vertices": nans,
+            "not a mesh": not_mesh}
+
+
+@pytest.mark.parametrize("case", ["missing file", "no faces", "NaN vertices", "not a mesh"])
+def test_bad_character_files_exit_non_zero_and_write_nothing(case, tmp_path, small_obj, capsys):
+    bad = _bad_mesh_files(tmp_path)[case]
+    pose = tmp_path / "pose.npy"
+    np.save(pose, np.zeros(32, np.float32))
+    out = tmp_path / "out" / "posed.obj"
+    assert main(["transfer", str(bad), "--pose-from", str(pose), "-o", str(out)]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert "zpt: error:" in err and str(bad.name) in err
+    assert not out.exists() and not out.parent.exists()
+
+
+@pytest.mark.parametrize("shape", [(31, 3), (16,), (2, 31, 4, 4)])
+def test_a_pose_of_the_wrong_shape_is_refused(shape, tmp_path, small_obj, capsys):
+    path, _, _ = small_obj
+    pose = tmp_path / "pose.npy"
+    np.save(pose, np.zeros(shape, np.float32))
+    out = tmp_path / "posed.obj"
+    assert main(["transfer", str(path), "--pose-from", str(pose), "-o", str(out)]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert "pose.npy" in err and str(shape).replace(" ", "") in err.replace(" ", "")
+    assert not out.exists()
+
+
+def test_an_unmappable_skeleton_is_refused(tmp_path, small_obj, capsys):
+    path, _, _ = small_obj
+    bvh = tmp_path / "robot.bvh"
+    bvh.write_text("HIERARCHY\nROOT base\n{\n OFFSET 0 0 0\n CHANNELS 3 Zrotation Xrotation Yrotation\n"
+                   " JOINT arm\n {\n  OFFSET 0 1 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n"
+                   "  End Site\n  {\n   OFFSET 0 1 0\n  }\n }\n}\nMOTION\nFrames: 1\nFrame Time: 0.033\n0 0 0 0 0 0\n")
+    out = tmp_path / "posed.obj"
+    assert main(["transfer", str(path), "--pose-from", str(bvh), "-o", str(out)]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert "robot.bvh" in err and "base" in err and "arm" in err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("name", REAL)
+def test_realdata_characters_through_zpt_transfer(name, realdata, tmp_path):
+    from zpt_lib.io import load_character, read_mesh
+
+    source = realdata / name
+    rest = load_character(source)
+    out = tmp_path / "bvh.glb"
+    assert main(["transfer", str(source), "--pose-from", str(realdata / "cmu" / "131_01.bvh"), "--frame", "300",
+                 "-o", str(out)]) == 0
+    v, f = read_mesh(out)
+    assert v.shape == (rest.n_vertices, 3) and np.array_equal(f, rest.faces)
+    other = "khronos/CesiumMan.glb" if "quaternius" in name else "quaternius/KnightCharacter.glb"
+    folder = tmp_path / "clip"
+    assert main(["transfer", str(source), "--pose-from", str(realdata / other), "--frame", "10",
+                 "--all-frames", "-o", str(folder), "--no-ttt"]) == 0
+    frames = sorted(folder.glob("frame_*.obj"))
+    assert len(frames) > 10 and (folder / f"{source.stem}.glb").is_file()
+    v, f = read_mesh(frames[5])
+    assert v.shape == (rest.n_vertices, 3) and np.array_equal(f, rest.faces)
+    # the rest pose is not returned: the clip moved the character
+    assert np.abs(v - rest.vertices_in_file_frame()).max() > 0.01 / rest.transform.scale

@@ -1,0 +1,130 @@
+"""Pose transfer end to end (design sections 3-4): ``prepare`` a character once, then ``transfer``
+poses onto it, one at a time or a whole clip.
+
+    from zpt_lib.io import load_character
+    from zpt_lib.pipeline import prepare, transfer
+    knight = prepare(load_character("knight.obj"))          # occupancy, shape code, parts (cached)
+    posed = transfer(knight, pose_code)                      # (N, 3), the file's frame and vertex order
+
+``prepare`` fits the shape code (decoder frozen) and predicts a part per vertex; the fit is cached
+on disk by mesh and decoder hash (``.cache/shape_fits``), so a second ``prepare`` of the same mesh
+takes a fraction of a second. ``transfer`` runs the pose field, with test-time training by
+default, and maps the result back to the character's own frame and vertex order. The shipped
+checkpoints are loaded by default (:func:`load_models`), so no training is needed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from zpt_lib.config import REPO_ROOT
+
+DEFAULT_CHECKPOINTS = REPO_ROOT / "checkpoints"
+
+
+@dataclass
+class Models:
+    """The shipped (or given) modules: shape decoder with its training codes, prior, pose field,
+    and the driving body for test-time training."""
+
+    shape: object
+    shape_codes: object
+    prior: object
+    field: object
+    driving_body: object  # a zpt_lib.ttt.Subject with its rig
+    folder: Path
+
+
+_LOADED: dict = {}
+
+
+def load_models(folder=DEFAULT_CHECKPOINTS) -> Models:
+    """Load ``shape_human.pt``, ``pose_human.pt`` (which holds the prior's decoder) and
+    ``driving_body_human.npz`` from ``folder`` once per process."""
+    folder = Path(folder)
+    if folder not in _LOADED:
+        from zpt_lib.pose import load_pose_field
+        from zpt_lib.shape import load_shape
+        from zpt_lib.ttt import load_driving_body
+
+        shape, codes, _ = load_shape(folder / "shape_human.pt")
+        field_, _ = load_pose_field(folder / "pose_human.pt")
+        body = load_driving_body(field_, folder / "driving_body_human.npz")
+        _LOADED[folder] = Models(shape, codes, field_.prior, field_, body, folder)
+    return _LOADED[folder]
+
+
+@dataclass
+class Prepared:
+    """A character ready for posing: its shape code, a part per vertex, and M's view of it."""
+
+    character: object
+    code: np.ndarray
+    parts: np.ndarray
+    subject: object
+    seconds: float
+    meta: dict = field(default_factory=dict)
+
+
+def prepare(character, models: Models | None = None) -> Prepared:
+    """Fit the character's shape code and parts (cached on disk by mesh hash), and compute the
+    pose field's features and joints for its vertices."""
+    from zpt_lib.shape import fit_character
+    from zpt_lib.ttt import make_subject
+
+    models = models or load_models()
+    fit = fit_character(models.shape, character, init=models.shape_codes)
+    subject = make_subject(models.field, character.vertices, character.faces, fit.code, parts=fit.parts)
+    return Prepared(character, fit.code, fit.parts, subject, fit.seconds, {"cached": fit.meta.get("cached", False)})
+
+
+def as_pose_codes(pose, prior) -> np.ndarray:
+    """Pose codes (B, latent) from a code (latent,), codes (B, latent), or our skeleton's local
+    rotations (J, 3, 3) / (B, J, 3, 3). Anything else is an error that says what was expected."""
+    from zpt_lib.retarget import code_from_rotations
+
+    pose = np.asarray(pose, np.float32)
+    latent, joints = prior.config.latent_dim, prior.n_joints
+    if pose.shape[-1:] == (latent,) and pose.ndim in (1, 2):
+        return pose.reshape(-1, latent)
+    if pose.shape[-3:] == (joints, 3, 3) and pose.ndim in (3, 4):
+        return code_from_rotations(prior, pose.reshape(-1, joints, 3, 3))
+    raise ValueError(f"a pose must be a {latent}-D code, (B, {latent}) codes, or ({joints}, 3, 3) joint rotations "
+                     f"(optionally batched); got an array of shape {pose.shape}")
+
+
+def transfer(prepared: Prepared, pose, ttt: bool = True, models: Models | None = None, ttt_config=None,
+             frame: str = "file") -> np.ndarray:
+    """Pose the character: (N, 3) for one pose, (B, N, 3) for a batch, in the file's frame and
+    vertex order (``frame="normalised"`` for the normalised frame). ``ttt``: test-time training."""
+    from zpt_lib.ttt import TTTConfig, deform_with, fine_tune
+
+    models = models or load_models()
+    codes = as_pose_codes(pose, models.prior)
+    single = np.asarray(pose).ndim in (1, 3)
+    params = None
+    if ttt:
+        params, _ = fine_tune(models.field, prepared.subject, models.driving_body, codes, ttt_config or TTTConfig())
+    posed = deform_with(models.field, prepared.subject, codes, params)
+    if frame == "file":
+        posed = np.stack([prepared.character.vertices_in_file_frame(v) for v in posed])
+    return posed[0] if single else posed
+
+
+def transfer_clip(prepared: Prepared, codes, ttt: bool = True, batch: int = 8, models: Models | None = None,
+                  ttt_config=None, progress: bool = True, frame: str = "file") -> np.ndarray:
+    """A whole clip (T, latent) onto one prepared character, ``batch`` frames per pass, with a
+    progress bar. Returns (T, N, 3)."""
+    from tqdm.auto import tqdm
+
+    codes = np.asarray(codes, np.float32)
+    chunks = [codes[a:a + batch] for a in range(0, len(codes), batch)]
+    out = []
+    with tqdm(total=len(codes), desc=f"posing {prepared.character.name}", unit="frame", disable=not progress) as bar:
+        for chunk in chunks:
+            out.append(transfer(prepared, chunk, ttt, models, ttt_config, frame))
+            bar.update(len(chunk))
+    return np.concatenate(out)
