@@ -53,6 +53,16 @@ def read_info(path) -> dict:
     return json.loads(jp.read_text())
 
 
+def read_config(path, config_class, what: str):
+    """``(config_class(**info["config"]), info)`` of a checkpoint, or a clear error when its JSON
+    does not describe ``what`` (another kind of model)."""
+    info = read_info(path)
+    try:
+        return config_class(**info["config"]), info
+    except (TypeError, KeyError) as err:
+        raise CheckpointError(f"{path}: its config does not describe {what} ({err})") from err
+
+
 def load_state(model, path) -> None:
     """Load the state dict at ``path`` into ``model`` strictly, with a clear message on mismatch."""
     import torch

@@ -189,13 +189,9 @@ def save_pose_field(path, field, info: dict):
 
 def load_pose_field(path):
     """Load a pose-field checkpoint (its prior decoder included): returns ``(field, info)``."""
-    from zpt_lib.checkpoints import CheckpointError, load_state, read_info
+    from zpt_lib.checkpoints import load_state, read_config
 
-    info = read_info(path)
-    try:
-        config = PoseFieldConfig(**info["config"])
-    except (TypeError, KeyError) as err:
-        raise CheckpointError(f"{path}: its config does not describe a pose field ({err})") from err
+    config, info = read_config(path, PoseFieldConfig, "a pose field")
     field = build_pose_field(config)
     load_state(field, path)
     field.eval()

@@ -144,6 +144,8 @@ def train_prior(rotations: np.ndarray, config: PriorConfig, train: PriorTrainCon
     import torch
     from tqdm.auto import tqdm
 
+    from zpt_lib.train import cosine_lr_share
+
     torch.manual_seed(train.seed)
     rng = np.random.default_rng(train.seed)
     prior = build_prior(config)
@@ -153,8 +155,7 @@ def train_prior(rotations: np.ndarray, config: PriorConfig, train: PriorTrainCon
     start, running = time.perf_counter(), None
     for step in tqdm(range(train.steps), desc="pose prior", disable=not progress):
         for g in opt.param_groups:
-            g["lr"] = train.lr * (train.final_lr_share + (1 - train.final_lr_share) *
-                                  0.5 * (1 + np.cos(np.pi * step / train.steps)))
+            g["lr"] = train.lr * cosine_lr_share(train, step)
         batch = data[rng.integers(len(data), size=train.batch)]
         terms = prior_loss(prior, batch)
         opt.zero_grad()
@@ -232,13 +233,9 @@ def save_prior(path, prior, info: dict):
 
 def load_prior(path):
     """Load a prior checkpoint: returns ``(prior, info)``."""
-    from zpt_lib.checkpoints import CheckpointError, load_state, read_info
+    from zpt_lib.checkpoints import load_state, read_config
 
-    info = read_info(path)
-    try:
-        config = PriorConfig(**info["config"])
-    except (TypeError, KeyError) as err:
-        raise CheckpointError(f"{path}: its config does not describe a pose prior ({err})") from err
+    config, info = read_config(path, PriorConfig, "a pose prior")
     prior = build_prior(config)
     load_state(prior, path)
     prior.eval()

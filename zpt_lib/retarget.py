@@ -202,7 +202,7 @@ def _snap_to_axis(v, exclude=None):
     return axis
 
 
-def _frame_alignment(our_rest, src_rest, ours, mapping, names):
+def _frame_alignment(src_rest, mapping):
     """The rotation (3, 3) taking the source's file frame to ours (x = left, y = up, z = forward),
     read from its rest skeleton: the file axes nearest to hips-to-head (up) and to the hips'
     left-right direction (left)."""
@@ -245,7 +245,7 @@ def retarget_rotations(motion: SourceMotion, joint_names, parents, rest_joints, 
     """Map a source motion onto our skeleton (names, parents, rest joints (J, 3) in a T-pose)."""
     convention, mapping = match_joints(motion.names, motion.path)
     index = {n: i for i, n in enumerate(joint_names)}
-    A = _frame_alignment(rest_joints, motion.rest_positions, joint_names, mapping, motion.names)
+    A = _frame_alignment(motion.rest_positions, mapping)
     T, J = motion.n_frames, len(joint_names)
     # per our joint: the world change of its source bone, expressed in our frame
     delta = np.einsum("ab,tsbc,sdc,ed->tsae", A, motion.rotations, motion.rest_rotations, A)
@@ -373,7 +373,7 @@ def code_from_joint_positions(prior, positions, names=None, steps: int = 300) ->
         mapping, pos = {n: i for i, n in enumerate(ours)}, positions
     else:
         _, mapping = match_joints(names)
-        A = _frame_alignment(np.asarray(prior.config.mean_rest_joints), positions[0], ours, mapping, names)
+        A = _frame_alignment(positions[0], mapping)
         pos = positions @ A.T
         # remove each frame's heading: the turn about y that brings hips left-right back onto +x
         left = pos[:, mapping["LeftUpLeg"]] - pos[:, mapping["RightUpLeg"]]

@@ -162,10 +162,8 @@ def train_shape(data: ShapeData, shape_config=None, train_config: ShapeTrainConf
                initial=start_step, total=train_config.steps)
     running = None
     for step in bar:
-        share = train_config.final_lr_share + (1 - train_config.final_lr_share) * \
-            0.5 * (1 + np.cos(np.pi * step / train_config.steps))
         for g in opt.param_groups:
-            g["lr"] = train_config.lr * share
+            g["lr"] = train_config.lr * cosine_lr_share(train_config, step)
         ids, pts, inside, parts, labelled = _batch(data, rng, train_config)
         out_ = model(pts, codes[ids])
         terms = shape_loss(out_, pts, inside, parts, labelled, codes[ids], shape_config)
@@ -329,7 +327,7 @@ def train_pose_prior(data_dir, train_config=None, out=None, profile_name: str = 
     if out:
         out = Path(out)
         save_prior(out, prior, {"train_config": asdict(train_config), "metrics": record["metrics"],
-                                "data": {"poses": int(len(euler)), "dataset": str(data_dir.name if hasattr(data_dir, 'name') else data_dir),
+                                "data": {"poses": int(len(euler)), "dataset": Path(data_dir).name,
                                          "clips_per_motion": PRIOR_CLIPS_PER_MOTION[profile_name], "seed": train_config.seed},
                                 "trained_seconds": record["seconds"], "trained_on": machine_description(),
                                 "loss_curve": {"steps": record["steps"], "losses": record["losses"]}})
@@ -536,7 +534,8 @@ def pose_eval_set(data_dir, shape_model, prior, n_bodies: int | None = None, cli
     return out
 
 
-def _lr_share(cfg, step):
+def cosine_lr_share(cfg, step):
+    """The share of ``cfg.lr`` at ``step``: a cosine from 1 down to ``cfg.final_lr_share``."""
     return cfg.final_lr_share + (1 - cfg.final_lr_share) * 0.5 * (1 + np.cos(np.pi * step / cfg.steps))
 
 
@@ -600,7 +599,7 @@ def train_pose(data: PoseTrainData, prior, shape_model, field_config=None, cfg: 
                initial=start, total=cfg.steps)
     for step in bar:
         for g in opt.param_groups:
-            g["lr"] = cfg.lr * _lr_share(cfg, step)
+            g["lr"] = cfg.lr * cosine_lr_share(cfg, step)
         batch = {k: v.to(device) for k, v in sampler.sample().items()}
         out_ = model(batch["x"], batch["s"], batch["m"])
         terms = pose_field_loss(out_, batch["offsets"], batch["weights"], batch["joints"], field_config)

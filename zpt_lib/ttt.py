@@ -68,13 +68,12 @@ def make_subject(field, vertices, faces, code, parts=None, skin_weights=None, ri
     """Features and joints of a mesh under ``field`` (no gradients: the shape features are frozen)."""
     import torch
 
-    from zpt_lib.pose import character_joints
-
     x = torch.as_tensor(np.asarray(vertices, np.float32))[None]
     s = torch.as_tensor(np.asarray(code, np.float32)).reshape(1, -1)
     with torch.no_grad():
-        feats = torch.cat([field.features(x[:, a:a + chunk], s) for a in range(0, x.shape[1], chunk)], 1)[0]
-    joints = character_joints(field, vertices, code, chunk)
+        feats = torch.cat([field.features(x[:, a:a + chunk], s) for a in range(0, x.shape[1], chunk)], 1)
+        joints = field.joints(x, feats)  # as pose.character_joints, from the features just computed
+    feats = feats[0]
     return Subject(np.asarray(vertices, np.float32), np.asarray(faces, np.int64),
                    None if parts is None else np.asarray(parts), np.asarray(code, np.float32), feats, joints,
                    skin_weights, rig_joints, rig_parents)
