@@ -223,7 +223,6 @@ def test_pose_field_starts_as_skinning_with_zero_residual(prior, bodies):
     assert trainable and not any(n.startswith(("prior.", "shape.")) for n in trainable)
 
 
-@pytest.mark.skipif(shutil.which("true") is None, reason="needs a POSIX shell")
 def test_ddp_two_cpu_processes_end_with_identical_weights(prior, bodies, tmp_path):
     data, shape_model, field_config, cfg = _tiny_pose_setup(prior, bodies)
     with open(tmp_path / "data.pkl", "wb") as fh:

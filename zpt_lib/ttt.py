@@ -32,8 +32,8 @@ import numpy as np
 class TTTConfig:
     """The paper's schedule and weights, except the step size: 5e-3 (the paper's) makes Adam
     overshoot on our heads (the objective rises); 1e-3 lowers it in 20 steps. The sample counts
-    keep one pair under a second on 2 CPU cores (benchmarks/ttt.py); a sweep over these choices
-    on unseen stylized characters is in the issue notes."""
+    keep one pair under a second on 2 CPU cores (benchmarks/ttt.py); the sweep over these choices
+    on unseen stylized characters: benchmarks/ttt_sweep.py, results/ttt_sweep.txt."""
 
     steps: int = 20
     lr: float = 1e-3
