@@ -6,8 +6,9 @@
   ``ours_no_volume`` / ``ours_no_edge`` / ``ours_no_driving`` (that TTT term switched off), and
   the do-nothing reference (the rest mesh). TTT must improve ELS and not worsen PMD.
 * Speed, on this machine's CPU threads: seconds per pair unbatched (B = 1) and batched (B = 8),
-  and a 100-frame clip onto a prepared character (TTT on, batches of 8). Targets: at most 1 s per
-  pair; at most 60 s for the clip.
+  and a 100-frame clip onto a prepared character (TTT on, batches of 8), scored against its GT,
+  with our 12 steps and with the paper's 20. Targets: at most 1 s per pair; at most 60 s for the
+  clip.
 
     python benchmarks/ttt.py [--characters 10] [--poses 8]
 
@@ -57,8 +58,12 @@ def accuracy(models, characters, rotations, codes) -> dict:
             for m, v in rows.items()}
 
 
-def speed(models, character, codes, clip_codes) -> dict:
+def speed(models, character, codes, clip_rotations, clip_codes) -> dict:
+    """Seconds per pair (B = 1 and B = 8) and per 100-frame clip, the clip also scored against its
+    GT, with our schedule (12 steps) and the paper's step count (20)."""
+    from zpt_lib.metrics import els, pmd
     from zpt_lib.pipeline import prepare, transfer_clip
+    from zpt_lib.skeleton import pose_character
     from zpt_lib.ttt import TTTConfig, fine_tune
 
     prepared = prepare(character, models)
@@ -71,11 +76,16 @@ def speed(models, character, codes, clip_codes) -> dict:
     t = time.perf_counter()
     fine_tune(models.field, prepared.subject, models.driving_body, codes[:8], cfg)
     batched = (time.perf_counter() - t) / 8
-    t = time.perf_counter()
-    transfer_clip(prepared, clip_codes, ttt=True, batch=8, models=models, progress=False)
-    clip = time.perf_counter() - t
-    return {"seconds_per_pair": unbatched, "seconds_per_pair_batched": batched, "clip_100_frames_seconds": clip,
-            "character_vertices": character.n_vertices, "ttt_steps": cfg.steps}
+    out = {"seconds_per_pair": unbatched, "seconds_per_pair_batched": batched,
+           "character_vertices": character.n_vertices, "ttt_steps": cfg.steps}
+    gt = pose_character(character, clip_rotations)
+    for key, steps in (("clip_100_frames", cfg.steps), ("clip_100_frames_20_steps", 20)):
+        t = time.perf_counter()
+        posed = transfer_clip(prepared, clip_codes, ttt=True, batch=8, models=models, progress=False,
+                              ttt_config=replace(cfg, steps=steps), frame="normalised")
+        out[f"{key}_seconds"] = time.perf_counter() - t
+        out[f"{key}_pmd"], out[f"{key}_els"] = pmd(posed, gt), els(posed, gt, character.faces)
+    return out
 
 
 def main(argv=None):
@@ -101,8 +111,9 @@ def main(argv=None):
     characters = [sty.make_stylized(sty.sample_recipe(s, "test")) for s in sty.pool_seeds("test", args.characters)]
     metrics = {"stylized": accuracy(models, characters, rotations, codes)}
     clip = make_clip("walk", clip_seeds("test", 1)[0], n_frames=100)
-    clip_codes = encode(models.prior, clip.rotations().float().numpy())
-    metrics["speed"] = speed(models, characters[0], clip_codes[::12][:8], clip_codes)
+    clip_rotations = clip.rotations().float().numpy()
+    clip_codes = encode(models.prior, clip_rotations)
+    metrics["speed"] = speed(models, characters[0], clip_codes[::12][:8], clip_rotations, clip_codes)
     metrics["speed"]["torch_threads"] = torch.get_num_threads()
     metrics["motions"] = list(MOTIONS)
     path = record("ttt", metrics)
@@ -111,7 +122,9 @@ def main(argv=None):
         print(f"{name:<18}{row['pmd']:>8.2f}{row['els']:>8.3f}")
     s = metrics["speed"]
     print(f"TTT per pair {s['seconds_per_pair']:.2f} s (target 1 s), batched {s['seconds_per_pair_batched']:.2f} s; "
-          f"100-frame clip {s['clip_100_frames_seconds']:.1f} s (target 60 s)")
+          f"100-frame clip {s['clip_100_frames_seconds']:.1f} s (target 60 s; PMD {s['clip_100_frames_pmd']:.2f}, "
+          f"ELS {s['clip_100_frames_els']:.3f}), with 20 steps {s['clip_100_frames_20_steps_seconds']:.1f} s "
+          f"(PMD {s['clip_100_frames_20_steps_pmd']:.2f}, ELS {s['clip_100_frames_20_steps_els']:.3f})")
     print("wrote", path)
 
 

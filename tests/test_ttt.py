@@ -46,10 +46,10 @@ def test_ttt_lowers_its_objective(setup):
     assert np.allclose(T.deform_with(field, character, codes[:1]), before)
 
 
-@pytest.mark.parametrize("heads", [("R",), ("W", "R")])
-def test_batched_and_one_by_one_agree(setup, heads):
+@pytest.mark.parametrize("heads,layers", [(("R",), None), (("W", "R"), None), (("W", "R"), 1)])
+def test_batched_and_one_by_one_agree(setup, heads, layers):
     field, body, character, codes = setup
-    cfg = T.TTTConfig(steps=5, heads=heads)
+    cfg = T.TTTConfig(steps=5, heads=heads, layers=layers)
     batched, _ = T.fine_tune(field, character, body, codes, cfg)
     posed = T.deform_with(field, character, codes, batched)
     for i in range(len(codes)):
@@ -66,5 +66,19 @@ def test_terms_switch_off(setup):
     h = history[0]
     assert np.allclose(h["objective"], h["driving"])
     untouched, _ = T.fine_tune(field, character, body, codes[:1], replace(cfg, w_driving=0.0))
-    start = T.head_copies(field, 1)
+    start = T.head_copies(field, 1, cfg.heads, cfg.layers)
     assert all(torch.equal(untouched[k], start[k].detach()) for k in start)  # nothing to minimise, nothing moves
+
+
+def test_only_the_last_layers_are_tuned(setup):
+    field, body, character, codes = setup
+    cfg = T.TTTConfig(steps=5, layers=1)
+    params, history = T.fine_tune(field, character, body, codes[:1], cfg)
+    last = {name: len(getattr(field, name)) - 1 for name in ("W", "R")}
+    assert sorted(params) == sorted(f"{n}.{i}.{p}" for n, i in last.items() for p in ("weight", "bias"))
+    assert history[-1]["objective"][0] < history[0]["objective"][0]
+    # the frozen layers run once up front; the result is the same as running the whole head per step
+    full = {k: v for k, v in T.head_copies(field, 1).items()}
+    full.update(params)
+    assert np.allclose(T.deform_with(field, character, codes[:1], params),
+                       T.deform_with(field, character, codes[:1], full), atol=1e-6)

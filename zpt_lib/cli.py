@@ -3,6 +3,7 @@
     zpt info FILE                                   what a mesh file holds (vertices, skeleton, clips)
     zpt prepare FILE                                shape code and parts of a character (cached)
     zpt transfer FILE --pose-from SRC -o OUT        pose a character (BVH, glTF clip, .npy pose)
+    zpt eval [--profile quick|full]                 the evaluation suites and their report
     zpt train shape|prior|pose                      train a module (see --help of each)
 
 Exit codes: 0 success, 2 bad usage, 3 bad input (a file that cannot be read or used, a skeleton
@@ -16,8 +17,11 @@ import argparse
 import sys
 from pathlib import Path
 
+from zpt_lib.ttt import TTTConfig  # numpy only at import time
+
 EXIT_BAD_INPUT = 3
 EXIT_NO_MODELS = 4
+TTT_STEPS = TTTConfig.steps
 WRITABLE_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb")  # what save_mesh writes
 
 
@@ -138,7 +142,8 @@ def _transfer(args) -> int:
     except _NoModels as err:
         return _error(err, EXIT_NO_MODELS)
     prepared = prepare(character, models)
-    frames = transfer_clip(prepared, codes, ttt=not args.no_ttt, batch=args.batch, models=models)
+    frames = transfer_clip(prepared, codes, ttt=not args.no_ttt, batch=args.batch, models=models,
+                           ttt_config=TTTConfig(steps=args.ttt_steps))
     if not args.all_frames:
         save_mesh(out, frames[0], character.faces)
         print(f"wrote {out} ({character.n_vertices} vertices, the input's order)")
@@ -179,6 +184,24 @@ def _info(args) -> int:
             print(f"  clip {name!r}: {rig.clip_duration(name):.2f} s, {len(rig.frame_times(name))} frames at 30 fps")
         if not rig.clips:
             print("  clips: none")
+    return 0
+
+
+def _eval(args) -> int:
+    from zpt_lib.config import REPO_ROOT, profile
+    from zpt_lib.evaluate import evaluate, write_report
+
+    _set_threads(args.threads)
+    name = profile(args.profile)
+    # the full report is the recorded one; a quick run goes beside the other outputs
+    out = Path(args.out or (REPO_ROOT / ("benchmarks/results" if name == "full" else "out/eval_quick")))
+    try:
+        metrics = evaluate(name, folder=args.checkpoints)
+    except FileNotFoundError as err:
+        return _error(err, EXIT_NO_MODELS)
+    paths = write_report(metrics, out, command=f"zpt eval --profile {name}")
+    print(Path(paths["markdown"]).read_text().split("## per character")[0].rstrip())
+    print("wrote", ", ".join(str(p) for p in paths.values()))
     return 0
 
 
@@ -324,10 +347,23 @@ def main(argv=None) -> int:
     tr.add_argument("-o", "--output", required=True, help="mesh file (one pose) or folder / .glb (--all-frames)")
     tr.add_argument("--format", choices=["obj", "ply"], default="obj", help="per-frame files (--all-frames)")
     tr.add_argument("--no-ttt", action="store_true", help="skip test-time training (faster, rougher)")
+    tr.add_argument("--ttt-steps", type=int, default=TTT_STEPS,
+                    help=f"Adam steps of test-time training per pose (default {TTT_STEPS}; the paper: about 20)")
     tr.add_argument("--batch", type=int, default=8, help="frames per test-time training pass")
     tr.add_argument("--up", choices=["y", "z"], default="y", help="the character file's up axis (default y)")
     tr.add_argument("--checkpoints", default=str(_default_checkpoints()), help="folder of the shipped models")
     tr.set_defaults(func=_transfer)
+
+    ev = sub.add_parser("eval", help="run the evaluation suites and write the report (Markdown, JSON, plot)",
+                        description="Every method on the same pairs of the suites stylized, clothed, ablation, "
+                                    "parts and real (realdata characters, when ../shared/realdata is there).")
+    ev.add_argument("--profile", choices=["quick", "full"], default=None,
+                    help="quick: a small slice in minutes; full: the whole tables (default: $ZPT_PROFILE, quick in CI)")
+    ev.add_argument("--out", default=None, help="report folder (default: benchmarks/results for full, "
+                                                  "out/eval_quick for quick)")
+    ev.add_argument("--checkpoints", default=str(_default_checkpoints()), help="folder of the shipped models")
+    ev.add_argument("--threads", type=int, default=None, help="torch CPU threads")
+    ev.set_defaults(func=_eval)
 
     train = sub.add_parser("train", help="train a module on a dataset built by 'python -m data_gen build'")
     train_sub = train.add_subparsers(dest="module", required=True)

@@ -41,20 +41,21 @@ class Models:
 _LOADED: dict = {}
 
 
-def load_models(folder=DEFAULT_CHECKPOINTS) -> Models:
-    """Load ``shape_human.pt``, ``pose_human.pt`` (which holds the prior's decoder) and
-    ``driving_body_human.npz`` from ``folder`` once per process."""
+def load_models(folder=DEFAULT_CHECKPOINTS, shape=None) -> Models:
+    """Load ``shape_human.pt`` (or the shape checkpoint ``shape``), ``pose_human.pt`` (which holds
+    the prior's decoder) and ``driving_body_human.npz`` from ``folder``, once per process."""
     folder = Path(folder)
-    if folder not in _LOADED:
+    shape = Path(shape) if shape else folder / "shape_human.pt"
+    if (folder, shape) not in _LOADED:
         from zpt_lib.pose import load_pose_field
         from zpt_lib.shape import load_shape
         from zpt_lib.ttt import load_driving_body
 
-        shape, codes, _ = load_shape(folder / "shape_human.pt")
+        shape_model, codes, _ = load_shape(shape)
         field_, _ = load_pose_field(folder / "pose_human.pt")
         body = load_driving_body(field_, folder / "driving_body_human.npz")
-        _LOADED[folder] = Models(shape, codes, field_.prior, field_, body, folder)
-    return _LOADED[folder]
+        _LOADED[folder, shape] = Models(shape_model, codes, field_.prior, field_, body, folder)
+    return _LOADED[folder, shape]
 
 
 @dataclass

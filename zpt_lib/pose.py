@@ -79,15 +79,15 @@ def build_pose_field(config: PoseFieldConfig, prior=None, shape_model=None):
             nn.init.zeros_(self.R[-1].weight)  # start as "no residual"
             nn.init.zeros_(self.R[-1].bias)
 
-        def head(self, name, x, params=None):
-            """Run head ``name`` ("W", "A" or "R"); with ``params`` ({"W.0.weight": (B, out, in), ...}),
-            each of the B items uses its own copy of the head's weights (test-time training)."""
+        def head(self, name, x, params=None, start=0, stop=None):
+            """Run head ``name`` ("W", "A" or "R"), or its layers ``start:stop`` only. A layer whose
+            weights are in ``params`` ({"W.6.weight": (B, out, in), ...}) uses, for each of the B
+            items, that item's own copy (test-time training); the others use the module's."""
             seq = getattr(self, name)
-            if params is None or f"{name}.0.weight" not in params:
-                return seq(x)
-            for i, layer in enumerate(seq):
-                if isinstance(layer, nn.Linear):
-                    w, b = params[f"{name}.{i}.weight"], params[f"{name}.{i}.bias"]
+            for i in range(start, len(seq) if stop is None else stop):
+                layer, key = seq[i], f"{name}.{i}"
+                if params is not None and f"{key}.weight" in params:
+                    w, b = params[f"{key}.weight"], params[f"{key}.bias"]
                     x = torch.baddbmm(b[:, None, :], x, w.transpose(1, 2))
                 else:
                     x = layer(x)
@@ -114,8 +114,11 @@ def build_pose_field(config: PoseFieldConfig, prior=None, shape_model=None):
             skinned = (blended[..., :3] @ x.unsqueeze(-1)).squeeze(-1) + blended[..., 3]
             return skinned, weights, rotations
 
+        def residual_input(self, feats, m):
+            return torch.cat([feats, m[:, None, :].expand(-1, feats.shape[1], -1)], -1)
+
         def residual(self, feats, m, params=None):
-            return self.head("R", torch.cat([feats, m[:, None, :].expand(-1, feats.shape[1], -1)], -1), params)
+            return self.head("R", self.residual_input(feats, m), params)
 
         def forward(self, x, s, m, joints=None, feats=None, params=None):
             """x (B, N, 3) rest points, s (B, code), m (B, latent) -> a dict with ``offsets`` (B, N, 3),

@@ -1,7 +1,7 @@
 """Volume-based test-time training (paper Sec. 3.3 and supplementary B; design 4.3).
 
-For each (character, target pose) pair, a copy of the pose field M is fine-tuned for about 20
-Adam steps (lr 5e-3) on
+For each (character, target pose) pair, a copy of the pose field M is fine-tuned for a few Adam
+steps (the paper: about 20 at lr 5e-3; ours: 12 at 1e-3, see :class:`TTTConfig`) on
 
     L_T = 0.05 L_v + 0.01 L_e + 1 L_dr
 
@@ -30,14 +30,23 @@ import numpy as np
 
 @dataclass
 class TTTConfig:
-    """The paper's schedule and weights, except the step size: 5e-3 (the paper's) makes Adam
-    overshoot on our heads (the objective rises); 1e-3 lowers it in 20 steps. The sample counts
-    keep one pair under a second on 2 CPU cores (benchmarks/ttt.py); the sweep over these choices
-    on unseen stylized characters: benchmarks/ttt_sweep.py, results/ttt_sweep.txt."""
+    """The paper's loss weights, with two changes measured on unseen stylized characters
+    (benchmarks/ttt_sweep.py, results/ttt_sweep.txt):
 
-    steps: int = 20
+    * step size 1e-3, not the paper's 5e-3: 5e-3 makes Adam overshoot on our heads (the objective
+      rises); 1e-3 lowers it;
+    * 12 steps, not about 20: at 1e-3, steps 13-20 change PMD by under 0.01 and ELS by 1e-4
+      (4.326 / 0.9558 after 12, 4.318 / 0.9559 after 20) and cost 40% of the time, which is what
+      brings a 100-frame clip under a minute on 2 cores. ``steps=20`` gives the paper's schedule.
+
+    ``layers``: how many of each tuned head's last linear layers are tuned (None: all); tuning
+    only the last 2 is 2.6x faster but gains about half as much (the sweep). The sample counts keep
+    one pair well under a second on 2 CPU cores (benchmarks/ttt.py)."""
+
+    steps: int = 12
     lr: float = 1e-3
     heads: tuple = ("W", "R")
+    layers: int | None = None
     w_volume: float = 0.05
     w_edge: float = 0.01
     w_driving: float = 1.0
@@ -79,10 +88,27 @@ def make_subject(field, vertices, faces, code, parts=None, skin_weights=None, ri
                    skin_weights, rig_joints, rig_parents)
 
 
-def head_copies(field, n: int, heads=("W", "R")) -> dict:
-    """``n`` stacked copies of the weights of ``heads``, ready to be optimised."""
+def first_tuned_layers(field, heads=("W", "R"), layers: int | None = None) -> dict:
+    """For each of M's heads W and R, the index (in its ``nn.Sequential``) of the first layer that
+    test-time training tunes: the start of its last ``layers`` linear layers (None: all of them),
+    or past its end when the head is not tuned at all."""
+    from torch import nn
+
+    starts = {}
+    for name in ("W", "R"):
+        seq = getattr(field, name)
+        linear = [i for i, layer in enumerate(seq) if isinstance(layer, nn.Linear)]
+        starts[name] = len(seq) if name not in heads else linear[-layers] if layers else 0
+    return starts
+
+
+def head_copies(field, n: int, heads=("W", "R"), layers: int | None = None) -> dict:
+    """``n`` stacked copies of the weights that test-time training tunes, ready to be optimised:
+    the last ``layers`` linear layers (None: all) of each head in ``heads``."""
+    starts = first_tuned_layers(field, heads, layers)
     return {k: v.detach().unsqueeze(0).repeat(n, *([1] * v.dim())).requires_grad_(True)
-            for k, v in field.named_parameters() if k.split(".")[0] in heads}
+            for k, v in field.named_parameters()
+            if k.split(".")[0] in heads and int(k.split(".")[1]) >= starts[k.split(".")[0]]}
 
 
 @dataclass
@@ -133,9 +159,10 @@ def driving_targets(prior, body: Subject, pose_codes, index):
 
 
 class _Pair:
-    """The tensors of one TTT run (B poses of one character), built once."""
+    """The tensors of one TTT run (B poses of one character), built once. The layers of W and R
+    that stay frozen are run here, once: each step only runs the tuned layers on their output."""
 
-    def __init__(self, field, character: Subject, body: Subject, pose_codes, samples: _Samples, tune_weights: bool):
+    def __init__(self, field, character: Subject, body: Subject, pose_codes, samples: _Samples, cfg: TTTConfig):
         import torch
 
         B = len(pose_codes)
@@ -143,22 +170,23 @@ class _Pair:
         self.samples = samples
         self.targets = driving_targets(field.prior, body, pose_codes, samples.driving)
         self.rest_edges = torch.as_tensor(samples.rest_edges, dtype=torch.float32)
+        self.starts = first_tuned_layers(field, cfg.heads, cfg.layers)
         self.sides = []
         for subject, index in ((character, samples.points), (body, samples.driving)):
             x = torch.as_tensor(subject.vertices[index])[None].expand(B, -1, -1)
             feats = subject.features[index][None].expand(B, -1, -1)
-            joints = subject.joints.expand(B, -1, -1)
-            skinned = None
-            if not tune_weights:  # W is frozen: its blended rigid motions never change
-                with torch.no_grad():
-                    skinned = field.skin(x, feats, self.m, joints)[0]
-            self.sides.append((x, feats, joints, skinned))
+            with torch.no_grad():
+                w_in = field.head("W", feats, stop=self.starts["W"])
+                r_in = field.head("R", field.residual_input(feats, self.m), stop=self.starts["R"])
+            self.sides.append((x, feats, subject.joints.expand(B, -1, -1), w_in, r_in))
 
     def offsets(self, field, side: int, params):
-        x, feats, joints, skinned = self.sides[side]
-        if skinned is None:
-            skinned = field.skin(x, feats, self.m, joints, params)[0]
-        return skinned - x + field.residual(feats, self.m, params)
+        import torch
+
+        x, feats, joints, w_in, r_in = self.sides[side]
+        weights = torch.softmax(field.head("W", w_in, params, start=self.starts["W"]), dim=-1)
+        skinned = field.skin(x, feats, self.m, joints, weights=weights)[0]
+        return skinned - x + field.head("R", r_in, params, start=self.starts["R"])
 
 
 def ttt_losses(field, pair: _Pair, params) -> dict:
@@ -192,8 +220,8 @@ def fine_tune(field, character: Subject, body: Subject, pose_codes, cfg: TTTConf
     import torch
 
     pose_codes = np.asarray(pose_codes, np.float32).reshape(-1, field.prior.config.latent_dim)
-    pair = _Pair(field, character, body, pose_codes, _draw(character, body, cfg), "W" in cfg.heads)
-    params = head_copies(field, len(pose_codes), cfg.heads)
+    pair = _Pair(field, character, body, pose_codes, _draw(character, body, cfg), cfg)
+    params = head_copies(field, len(pose_codes), cfg.heads, cfg.layers)
     opt = torch.optim.Adam(params.values(), lr=cfg.lr)
     history = []
     for step in range(cfg.steps + 1):
