@@ -1,7 +1,7 @@
 # ZPT Workbook. Two commands set everything up on a fresh machine:
 #   make demo   creates .venv, installs, runs the main job (pose transfer; writes to out/demo/)
 #   make test   the test command (unit tests, then every notebook under nbval); .ci/run calls it
-# Other targets: make lab (JupyterLab with the course), make data, make bench, make clean.
+# Other targets: make lab (JupyterLab with the course), make data, make bench, make eval, make train, make clean.
 
 PYTHON ?= python3
 VENV   := .venv
@@ -15,7 +15,7 @@ export PYVISTA_JUPYTER_BACKEND ?= static
 export VTK_DEFAULT_OPENGL_WINDOW ?= vtkEGLRenderWindow
 export ANNY_CACHE_DIR ?= $(CURDIR)/.cache/anny
 
-.PHONY: demo test unit notebooks lab data bench train clean
+.PHONY: demo test unit notebooks lab data bench eval train clean
 
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -54,9 +54,15 @@ bench: $(VENV)/.bench
 	$(PY) benchmarks/shape_fit.py
 	$(PY) benchmarks/shape_eval.py
 	$(PY) benchmarks/pose_field.py
+	$(PY) benchmarks/ttt.py --characters 5 --poses 6
+
+# The recorded evaluation report (benchmarks/results/eval.md, .json, .png): every suite, full profile
+eval: $(VENV)/.installed
+	$(PY) -m zpt_lib.cli eval --profile full
 
 # The shipped checkpoints: the two shape decoders (about 25 min each on 2 CPU cores, side by side with
-# 1 thread each), then the pose prior (about 3 min) and the pose field (about 1 h, resumable).
+# 1 thread each), then the pose prior (about 3 min), the pose field (about 1 h, resumable) and the
+# ablation's pose field on the no-inverse shape decoder (2000 steps, about 20 min).
 train: $(VENV)/.installed
 	$(PY) -m data_gen build --profile full --out data/full
 	$(PY) -m zpt_lib.cli train shape --profile full --data data/full --out checkpoints/shape_human.pt --threads 1 & \
@@ -64,6 +70,8 @@ train: $(VENV)/.installed
 		--no-inverse --threads 1; wait
 	$(PY) -m zpt_lib.cli train prior --profile full --data data/full --out checkpoints/pose_prior_human.pt
 	$(PY) -m zpt_lib.cli train pose --profile full --data data/full --out checkpoints/pose_human.pt
+	$(PY) -m zpt_lib.cli train pose --profile full --data data/full --shape checkpoints/shape_human_no_inverse.pt \
+		--out checkpoints/no_inverse/pose_human.pt --steps 2000
 
 clean:
 	rm -rf out data .pytest_cache

@@ -223,7 +223,9 @@ def without_rig(character):
 # ---------------------------------------------------------------------------------------------
 
 def _part_accuracy(parts: dict, truth) -> dict:
-    return {name: 100 * float((p == truth).mean()) for name, p in parts.items()}
+    from zpt_lib.metrics import part_accuracy
+
+    return {name: part_accuracy(p, truth) for name, p in parts.items()}
 
 
 def evaluate(profile_name: str = "quick", folder=None, progress: bool = True) -> dict:

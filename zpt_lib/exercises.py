@@ -93,3 +93,27 @@ def check_edge_loss(edge_loss) -> None:
     except NotImplementedError:
         return _report(False, "edge_loss still raises NotImplementedError; fill it in.")
     return _report(True, "your edge loss matches on the rest, scaled and jittered meshes.")
+
+
+def check_els(my_els) -> None:
+    """The learner's ``my_els(predicted, target, faces)`` against :func:`zpt_lib.metrics.els` on a
+    rigid move, a uniform scale and a random squash of a sphere."""
+    import trimesh
+
+    from zpt_lib.metrics import els
+
+    sphere = trimesh.creation.icosphere(subdivisions=2, radius=0.5)
+    v, f = np.asarray(sphere.vertices), np.asarray(sphere.faces)
+    rng = np.random.default_rng(0)
+    cases = {"a rigid move": v + [0.1, 0.2, 0.0], "a 20% larger copy": 1.2 * v,
+             "a random squash": v * [1.0, 0.7, 1.3] + rng.normal(0, 0.01, v.shape)}
+    for name, posed in cases.items():
+        try:
+            got = float(my_els(posed, v, f))
+        except NotImplementedError:
+            return _report(False, "my_els still raises NotImplementedError; fill it in.")
+        want = els(posed, v, f)
+        if not np.isclose(got, want, atol=1e-6):
+            hint = " (a stretch and a shrink must not cancel: |l_pred / l_gt - 1|)" if got > want else ""
+            return _report(False, f"on {name} you get {got:.5f}, expected {want:.5f}{hint}.")
+    _report(True, "your ELS matches on a rigid move (1.0), a uniform scale (0.8) and a squash.")

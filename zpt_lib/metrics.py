@@ -1,11 +1,15 @@
 """The evaluation metrics (design section 5), on meshes already in the normalised frame of their
 GT rest mesh (height 1, bounding box centred).
 
-* PMD, the point-wise mesh distance of SPT/ZPT: the mean Euclidean distance between predicted and
-  GT posed vertices, x100 (centimetres on a 1 m character). Other papers' "PMD"s differ (Neural
-  Pose Transfer: mean squared error x1e-4; NBS: mean squared error in metres); ours is this one.
-* ELS, the edge-length score: the mean over the mesh's edges of ``1 - | l_pred / l_gt - 1 |``.
-  Doing nothing scores a high ELS, so ELS only means something next to PMD.
+* PMD, the point-wise mesh distance of SPT/ZPT, over the N vertices:
+  ``PMD = 100 / N * sum_i || v_i - v*_i ||`` (predicted ``v``, GT posed ``v*``): centimetres on a
+  1 m character. Other papers' "PMD"s differ (Neural Pose Transfer: mean squared error x1e-4; NBS:
+  mean squared error in metres); ours is this one.
+* ELS, the edge-length score, over the E unique edges ``(a, b)`` of the mesh:
+  ``ELS = 1 / E * sum_(a,b) (1 - | l_ab / l*_ab - 1 |)`` with ``l_ab = ||v_a - v_b||``. 1 when every
+  edge keeps its GT length; doing nothing also scores high, so ELS only means something next to PMD.
+* Part accuracy: ``100 / N * #{i : predicted part_i = GT part_i}``, the GT part being the argmax of
+  the GT skin weights merged into the K parts (:func:`zpt_lib.parts.parts_from_weights`).
 """
 
 from __future__ import annotations
@@ -32,3 +36,31 @@ def els(predicted, target, faces) -> float:
     lt = np.linalg.norm(np.asarray(target)[..., e[:, 0], :] - np.asarray(target)[..., e[:, 1], :], axis=-1)
     keep = lt > 1e-12  # degenerate GT edges carry no length to compare
     return float((1 - np.abs(lp[keep] / lt[keep] - 1)).mean())
+
+
+def part_accuracy(predicted, target) -> float:
+    """Part accuracy in %: the share of vertices whose predicted part is the GT part."""
+    predicted, target = np.asarray(predicted), np.asarray(target)
+    if predicted.shape != target.shape:
+        raise ValueError(f"part labels of shape {predicted.shape} against GT of shape {target.shape}")
+    return float(100 * (predicted == target).mean())
+
+
+def vertex_distances(predicted, target) -> np.ndarray:
+    """The PMD summand per vertex, x100: ``100 ||v_i - v*_i||`` (N,) for one pose. Its mean is PMD."""
+    return 100 * np.linalg.norm(np.asarray(predicted) - np.asarray(target), axis=-1)
+
+
+def vertex_edge_scores(predicted, target, faces) -> np.ndarray:
+    """The ELS summand averaged over the edges around each vertex (N,), for one pose: where on
+    the mesh edges stretch or shrink (1: every edge around the vertex keeps its GT length)."""
+    e = mesh_edges(faces)
+    predicted, target = np.asarray(predicted), np.asarray(target)
+    lp = np.linalg.norm(predicted[e[:, 0]] - predicted[e[:, 1]], axis=-1)
+    lt = np.linalg.norm(target[e[:, 0]] - target[e[:, 1]], axis=-1)
+    scores = np.where(lt > 1e-12, 1 - np.abs(lp / np.maximum(lt, 1e-12) - 1), 1.0)
+    total, count = np.zeros(len(target)), np.zeros(len(target))
+    for end in (0, 1):
+        np.add.at(total, e[:, end], scores)
+        np.add.at(count, e[:, end], 1)
+    return total / np.maximum(count, 1)

@@ -1,0 +1,92 @@
+"""The baseline, the methods of the evaluation, and ``zpt eval --profile quick`` end to end."""
+
+import json
+
+import numpy as np
+import pytest
+
+from zpt_lib import evaluate as E
+
+
+@pytest.fixture(scope="module")
+def ctx():
+    return E.Context.load()
+
+
+def test_skinning_transfer_onto_its_own_body_is_its_lbs(bodies):
+    from zpt_lib.baselines import SkinningTransfer
+    from zpt_lib.skeleton import pose_character
+
+    body = bodies[0]
+    baseline = SkinningTransfer(body.vertices, body.faces, body.skin_weights, body.joints, body.joint_parents)
+    weights = baseline.weights_for(body.vertices)
+    assert np.allclose(weights, body.skin_weights, atol=1e-5)  # every vertex is its own nearest point
+    rotations = np.tile(np.eye(3), (len(body.joints), 1, 1))
+    rotations[body.joint_names.index("LeftArm")] = [[0, -1, 0], [1, 0, 0], [0, 0, 1]]
+    assert np.allclose(baseline.pose(body.vertices, rotations[None])[0], pose_character(body, rotations), atol=1e-5)
+
+
+def test_skinning_transfer_weights_on_another_mesh(bodies):
+    from zpt_lib.baselines import SkinningTransfer
+
+    body, other = bodies[0], bodies[3]
+    weights = SkinningTransfer(body.vertices, body.faces, body.skin_weights, body.joints,
+                               body.joint_parents).weights_for(other.vertices)
+    assert weights.shape == (other.n_vertices, len(body.joints))
+    assert np.allclose(weights.sum(1), 1, atol=1e-5) and weights.min() >= 0
+    # two Anny bodies: the transferred weights name the same strongest bone for most vertices
+    assert (weights.argmax(1) == other.skin_weights.argmax(1)).mean() > 0.8
+
+
+def test_every_method_runs_on_one_pair(ctx):
+    from zpt_lib.prior import encode
+
+    character = E.test_characters("stylized", 1)[0]
+    rotations = E.test_poses(1, salt=0)
+    methods = tuple(dict.fromkeys(E.MAIN_METHODS + E.SUITE_METHODS["ablation"]))
+    posed = E.posed_by_methods(ctx, E.without_rig(character), encode(ctx.models.prior, rotations), methods)
+    expected = set(methods) - (set() if ctx.no_inverse else {"ours_no_inverse"})
+    assert set(posed) == expected
+    for name, p in posed.items():
+        assert p.shape == (1, character.n_vertices, 3) and np.isfinite(p).all(), name
+    assert not np.allclose(posed["ours"], posed["ours_no_ttt"])
+    assert not np.allclose(posed["ours"], posed["ours_no_volume"])
+    assert not np.allclose(posed["skinning_transfer"], posed["do_nothing"])
+
+
+def test_heading_turn():
+    for a, b in [([1.0, 0, 0], [0, 0, 1.0]), ([0.3, 0, -0.9], [-1.0, 0, 0.2])]:
+        a, b = np.array(a), np.array(b)
+        turned = E._turn_y(E._yaw(a) - E._yaw(b)) @ a
+        assert np.allclose(turned / np.linalg.norm(turned), b / np.linalg.norm(b))
+
+
+def test_goals_say_by_how_much():
+    suites = {"stylized": {"ours": {"pmd": 5.5, "els": 0.9}, "skinning_transfer": {"pmd": 9.0, "els": 0.85}},
+              "parts": {"stylized": {"ours": 86.0}}}
+    goals = {g["goal"].split(" (")[0]: g for g in E.goals(suites)}
+    assert not goals["stylized PMD <= 5.06"]["met"]
+    assert goals["stylized PMD <= 5.06"]["short_by"] == pytest.approx(0.44)
+    assert goals["stylized ELS >= 0.88"]["met"]
+    assert goals["stylized part accuracy >= 86.9%"]["short_by"] == pytest.approx(0.9)
+    assert goals["stylized PMD: ours better than skinning transfer"]["met"]
+
+
+def test_zpt_eval_quick(tmp_path):
+    from zpt_lib.cli import main
+
+    assert main(["eval", "--profile", "quick", "--out", str(tmp_path)]) == 0
+    record = json.loads((tmp_path / "eval.json").read_text())
+    assert {"command", "commit", "machine", "date"} <= set(record)
+    suites = record["metrics"]["suites"]
+    for suite in ("stylized", "clothed", "ablation"):
+        assert suites[suite]["ours"]["pairs"] > 0
+    stylized = suites["stylized"]
+    assert set(stylized) == set(E.MAIN_METHODS)
+    assert stylized["ours"]["pmd"] < stylized["do_nothing"]["pmd"]
+    assert 0 < suites["parts"]["stylized"]["ours"] <= 100
+    if E.REALDATA.is_dir():
+        assert suites["real"]["ours"]["pairs"] > 0 and "real" in suites["parts"]
+    report = (tmp_path / "eval.md").read_text()
+    assert "## goals" in report and "| ours |" in report
+    assert (tmp_path / "eval.png").stat().st_size > 10_000
