@@ -148,3 +148,18 @@ def test_fit_starts_from_the_best_candidate(sphere):
     assert torch.equal(chosen, good)
     code, _ = S.fit_code(model, points, inside, S.FitSchedule(steps=2, batch=1000, lr=1e-6), init=candidates)
     assert torch.allclose(code, good, atol=1e-3)  # started from the good candidate
+
+
+def test_the_race_of_starts_leaves_a_wrong_basin(sphere):
+    torch.manual_seed(0)
+    model = S.build_model(TINY)
+    points, inside = _sphere_data(sphere, np.random.default_rng(2))
+    bad = torch.full((8,), 4.0)  # far from every code a sphere needs
+    candidates = bad.expand(5, 8).clone()  # best candidate and mean are both the bad code; zero is the third start
+    schedule = S.FitSchedule(steps=60, batch=1000, lr=1e-2, race_steps=20, race_batch=500)
+    raced, history = S.fit_code(model, points, inside, schedule, init=candidates)
+    alone, alone_history = S.fit_code(model, points, inside, schedule, init=bad)
+    zero, zero_history = S.fit_code(model, points, inside, schedule, init=None)
+    assert alone_history[-1] > zero_history[-1]  # the bad start is a worse basin here
+    assert history[-1] < alone_history[-1]
+    assert torch.linalg.norm(raced) < torch.linalg.norm(alone)  # it went on from the zero start

@@ -128,23 +128,33 @@ def shape_loss(out: dict, points, inside, parts, labelled, codes, config: ShapeC
 
 @dataclass
 class FitSchedule:
-    """How a new code is fitted: ``steps`` Adam steps of ``batch`` points, lr cosine-decayed."""
+    """How a new code is fitted: ``steps`` Adam steps of ``batch`` points, lr cosine-decayed.
+
+    With candidate codes as the start, the first ``race_steps`` steps fit three starts side by
+    side (the best candidate, the zero code, the candidates' mean) and the one with the lowest
+    occupancy loss goes on alone: a fit can settle in a wrong basin (a right arm read as the head,
+    parts right on 20% of the vertices), and its loss says so (benchmarks/results/fit_starts.txt).
+    """
 
     steps: int = 200
     batch: int = 4000
     lr: float = 1e-2
     final_lr_share: float = 0.05
     n_points: int = 10_000
+    race_steps: int = 60
+    race_batch: int = 2000  # points per start and step during the race
 
 
-PAPER_SCHEDULE = FitSchedule(steps=2000, batch=2000, lr=5e-3, final_lr_share=1.0, n_points=10_000)
+PAPER_SCHEDULE = FitSchedule(steps=2000, batch=2000, lr=5e-3, final_lr_share=1.0, n_points=10_000, race_steps=0)
 
 
 def fit_code(model, points, inside, schedule: FitSchedule = FitSchedule(), init=None, seed: int = 0):
     """Optimise one shape code (d,) against occupancy samples; the decoder stays frozen.
 
     ``init`` is a start code (d,), or candidate codes (n, d) (pass the training codes): the fit
-    then starts from the candidate that explains the samples best. The first layer's point term
+    then races three starts, the candidate that explains the samples best, the zero code and the
+    candidates' mean, for ``schedule.race_steps`` steps, and goes on from the one whose loss is
+    lowest (see :class:`FitSchedule`). The first layer's point term
     is computed once for all samples (the decoder does not change), so each step costs the rest
     of the network only. Returns ``(code, loss_history)``.
     """
@@ -160,28 +170,46 @@ def fit_code(model, points, inside, schedule: FitSchedule = FitSchedule(), init=
     with torch.no_grad():
         point_term = model.point_term(x)
     init = torch.zeros(cfg.code_dim) if init is None else torch.as_tensor(init, dtype=torch.float32)
-    if init.dim() == 2:  # candidate codes (e.g. the training codes): start from the best one
-        init = _best_candidate(model, point_term, y, init, gen)
-    code = init.clone()[None].requires_grad_(True)
+    if init.dim() == 2:  # candidate codes (e.g. the training codes): race three starts
+        starts = torch.stack([_best_candidate(model, point_term, y, init, gen), torch.zeros(cfg.code_dim),
+                              init.mean(0)])
+        starts = starts if schedule.race_steps > 0 else starts[:1]
+    else:
+        starts = init[None]
+    code = starts.clone().requires_grad_(True)  # (S, d): each start is fitted on its own
     opt = torch.optim.Adam([code], lr=schedule.lr)
     lr_at = lambda step: schedule.lr * (schedule.final_lr_share + (1 - schedule.final_lr_share) *  # noqa: E731
                                         0.5 * (1 + np.cos(np.pi * step / max(1, schedule.steps))))
-    history = []
+    history, race = [], []
     n = x.shape[1]
     for step in range(schedule.steps):
+        if step == schedule.race_steps and len(code) > 1:  # the start with the lowest recent loss goes on
+            code = _race_winner(code, race).requires_grad_(True)
+            opt = torch.optim.Adam([code], lr=schedule.lr)
         for group in opt.param_groups:
             group["lr"] = lr_at(step)
-        idx = torch.randint(n, (min(schedule.batch, n),), generator=gen)
+        batch = schedule.race_batch if len(code) > 1 else schedule.batch
+        idx = torch.randint(n, (min(batch, n),), generator=gen)
         e = model.F(point_term[:, idx] + model.first_s(code)[:, None, :])
-        logit = model.O(e)[0, :, 0]
-        loss = Fn.binary_cross_entropy_with_logits(logit, y[idx]) + cfg.w_code * (code ** 2).sum()
+        logit = model.O(e)[..., 0]  # (S, batch)
+        per_start = Fn.binary_cross_entropy_with_logits(logit, y[idx].expand_as(logit), reduction="none").mean(1) \
+            + cfg.w_code * (code ** 2).sum(1)
         opt.zero_grad()
-        loss.backward()
+        per_start.sum().backward()  # a sum: every start gets exactly its own gradient
         opt.step()
-        history.append(float(loss.detach()))
+        race.append(per_start.detach())
+        history.append(float(per_start.detach().min()))
     for p in model.parameters():
         p.requires_grad_(True)
-    return code.detach()[0], history
+    return (_race_winner(code, race) if len(code) > 1 else code.detach())[0], history
+
+
+def _race_winner(codes, losses):
+    """The code (1, d) of the start whose loss was lowest over the last 10 steps."""
+    import torch
+
+    best = int(torch.stack(losses[-10:]).mean(0).argmin()) if losses else 0
+    return codes.detach()[best:best + 1].clone()
 
 
 def _best_candidate(model, point_term, inside, candidates, gen, n_points: int = 512, chunk: int = 64):
