@@ -64,7 +64,7 @@ def test_terms_switch_off(setup):
     cfg = T.TTTConfig(steps=3, w_volume=0.0, w_edge=0.0)
     _, history = T.fine_tune(field, character, body, codes[:1], cfg)
     h = history[0]
-    assert np.allclose(h["objective"], h["driving"])
+    assert np.allclose(h["objective"], cfg.w_driving * h["driving"])
     untouched, _ = T.fine_tune(field, character, body, codes[:1], replace(cfg, w_driving=0.0))
     start = T.head_copies(field, 1, cfg.heads, cfg.layers)
     assert all(torch.equal(untouched[k], start[k].detach()) for k in start)  # nothing to minimise, nothing moves

@@ -3,7 +3,7 @@
 For each (character, target pose) pair, a copy of the pose field M is fine-tuned for a few Adam
 steps (the paper: about 20 at lr 5e-3; ours: 12 at 1e-3, see :class:`TTTConfig`) on
 
-    L_T = 0.05 L_v + 0.01 L_e + 1 L_dr
+    L_T = 0.05 L_v + 0.01 L_e + 3 L_dr      (the paper: 1 L_dr, on bodies about 1.7 m tall)
 
 * ``L_v`` (volume): pairs of the character's surface points drawn within one *predicted* part
   (the shape module's P) keep their distance: ``(|xi - xj| - |yi - yj|)^2``;
@@ -30,13 +30,18 @@ import numpy as np
 
 @dataclass
 class TTTConfig:
-    """The paper's loss weights, with two changes measured on unseen stylized characters
+    """The paper's schedule and weights, with three changes measured on unseen stylized characters
     (benchmarks/ttt_sweep.py, results/ttt_sweep.txt):
 
+    * driving weight 3, not 1: our characters are 1 unit tall, the paper's SMPL bodies about 1.7 m,
+      so a squared-distance term is 1.7^2 = 2.9 times smaller here for the same relative error
+      while the edge term (a ratio) is not; with 1, test-time training worsened PMD on well-fitted
+      characters (2.293 against 2.261 without it), with 3 it improves PMD and ELS (2.255, 0.958
+      against 0.956);
     * step size 1e-3, not the paper's 5e-3: 5e-3 makes Adam overshoot on our heads (the objective
       rises); 1e-3 lowers it;
     * 12 steps, not about 20: at 1e-3, steps 13-20 change PMD by under 0.01 and ELS by 1e-4
-      (4.326 / 0.9558 after 12, 4.318 / 0.9559 after 20) and cost 40% of the time, which is what
+      (4.326 / 0.9558 after 12, 4.318 / 0.9559 after 20, in the sweep's first runs) and cost 40% of the time, which is what
       brings a 100-frame clip under a minute on 2 cores. ``steps=20`` gives the paper's schedule.
 
     ``layers``: how many of each tuned head's last linear layers are tuned (None: all); tuning
@@ -49,7 +54,7 @@ class TTTConfig:
     layers: int | None = None
     w_volume: float = 0.05
     w_edge: float = 0.01
-    w_driving: float = 1.0
+    w_driving: float = 3.0
     volume_pairs: int = 300
     edge_faces: int = 300
     driving_points: int = 300
