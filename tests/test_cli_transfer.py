@@ -8,7 +8,6 @@ from zpt_lib.cli import EXIT_BAD_INPUT, main
 from zpt_lib.config import REPO_ROOT
 
 CHECKPOINTS = REPO_ROOT / "checkpoints"
-pytestmark = pytest.mark.skipif(not (CHECKPOINTS / "pose_human.pt").is_file(), reason="no shipped pose field")
 REAL = ["quaternius/KnightCharacter.glb", "quaternius/Adventurer_male.glb", "quaternius/Witch_female.glb",
         "khronos/CesiumMan.glb"]
 
