@@ -29,26 +29,13 @@ sys.path.insert(0, str(ROOT))
 
 import numpy as np  # noqa: E402
 
-REAL = ["quaternius/KnightCharacter.glb", "quaternius/Adventurer_male.glb", "quaternius/Witch_female.glb",
-        "khronos/CesiumMan.glb"]
-
 
 def characters(n_stylized: int, n_clothed: int):
-    from data_gen import clothed, stylized
+    """The test pools and the realdata humanoids, as ``zpt eval`` draws them."""
+    from zpt_lib.evaluate import real_characters, test_characters
 
-    sty = [stylized.make_stylized(stylized.sample_recipe(s, "test")) for s in stylized.pool_seeds("test", n_stylized)]
-    clo = [clothed.make_clothed(clothed.sample_clothed_recipe(clothed.CLOTHED_SEED + i)) for i in range(n_clothed)]
-    real = []
-    realdata = ROOT.parent / "shared" / "realdata"
-    if realdata.is_dir():
-        from zpt_lib.io import load_character
-        from zpt_lib.parts import parts_from_weights, rig_bone_to_part
-
-        for name in REAL:
-            c = load_character(realdata / name)
-            c.parts = parts_from_weights(c.skin_weights, c.joint_names, rig_bone_to_part(c.joint_names, c.joint_parents))
-            real.append(c)
-    return {"stylized": sty, "clothed": clo, "real": real}
+    return {"stylized": test_characters("stylized", n_stylized), "clothed": test_characters("clothed", n_clothed),
+            "real": real_characters()}
 
 
 def evaluate(model, init, chars, seed=0):

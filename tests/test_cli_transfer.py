@@ -6,10 +6,9 @@ import pytest
 
 from zpt_lib.cli import EXIT_BAD_INPUT, main
 from zpt_lib.config import REPO_ROOT
+from zpt_lib.evaluate import REAL_HUMANOIDS as REAL
 
 CHECKPOINTS = REPO_ROOT / "checkpoints"
-REAL = ["quaternius/KnightCharacter.glb", "quaternius/Adventurer_male.glb", "quaternius/Witch_female.glb",
-        "khronos/CesiumMan.glb"]
 
 
 @pytest.fixture(scope="module")

@@ -94,14 +94,24 @@ class Context:
         return cls(models, no_inverse, SkinningTransfer.from_subject(models.driving_body))
 
 
-def posed_by_methods(ctx: Context, character, codes, methods) -> dict:
+def prepare_for(ctx: Context, character) -> dict:
+    """The character prepared (shape code, parts, M's features) by each set of models there is:
+    ``ours`` and, when its models are there, ``ours_no_inverse``. Done once per character."""
+    from zpt_lib.pipeline import prepare
+
+    runs = {"ours": ctx.models, "ours_no_inverse": ctx.no_inverse}
+    return {name: prepare(character, models) for name, models in runs.items() if models is not None}
+
+
+def posed_by_methods(ctx: Context, character, codes, methods, prepared: dict | None = None) -> dict:
     """Every method's posed vertices (B, N, 3) of ``character`` (its rest mesh; no rig is read)
-    for the pose codes (B, latent). ``ours_no_inverse`` is left out when its models are missing."""
+    for the pose codes (B, latent). ``prepared``: :func:`prepare_for`'s result, when already made.
+    ``ours_no_inverse`` is left out when its models are missing."""
     import torch
 
-    from zpt_lib.pipeline import prepare
     from zpt_lib.ttt import TTTConfig, deform_with, fine_tune
 
+    prepared = prepare_for(ctx, character) if prepared is None else prepared
     codes = np.asarray(codes, np.float32)
     posed = {}
     for name in methods:
@@ -112,10 +122,11 @@ def posed_by_methods(ctx: Context, character, codes, methods) -> dict:
                 rotations = ctx.models.prior.decode(torch.as_tensor(codes)).numpy()
             posed[name] = ctx.baseline.pose(character.vertices, rotations)
         else:
-            models = ctx.no_inverse if name == "ours_no_inverse" else ctx.models
-            if models is None:
+            key = "ours_no_inverse" if name == "ours_no_inverse" else "ours"
+            if key not in prepared:
                 continue
-            subject = prepare(character, models).subject  # the shape fit is cached on disk
+            models = ctx.no_inverse if key == "ours_no_inverse" else ctx.models
+            subject = prepared[key].subject
             params = None
             if name != "ours_no_ttt":
                 cfg = replace(TTTConfig(), **TTT_CHANGES[name])
@@ -124,12 +135,10 @@ def posed_by_methods(ctx: Context, character, codes, methods) -> dict:
     return posed
 
 
-def predicted_parts(ctx: Context, character) -> dict:
+def predicted_parts(ctx: Context, character, prepared: dict | None = None) -> dict:
     """The part per vertex predicted by each shape module there is (``ours``, ``ours_no_inverse``)."""
-    from zpt_lib.pipeline import prepare
-
-    runs = {"ours": ctx.models, "ours_no_inverse": ctx.no_inverse}
-    return {name: prepare(character, models).parts for name, models in runs.items() if models is not None}
+    prepared = prepare_for(ctx, character) if prepared is None else prepared
+    return {name: p.parts for name, p in prepared.items()}
 
 
 def score(posed: dict, truth, faces) -> dict:
@@ -247,28 +256,30 @@ def evaluate(profile_name: str = "quick", folder=None, progress: bool = True) ->
             rotations = test_poses(prof.poses, salt=i)
             codes = encode(ctx.models.prior, rotations)
             bare = without_rig(character)
+            prepared = prepare_for(ctx, bare)
             suites = (suite, "ablation") if suite == "stylized" else (suite,)
             methods = tuple(dict.fromkeys(m for s in suites for m in SUITE_METHODS[s]))
-            scores = score(posed_by_methods(ctx, bare, codes, methods), pose_character(character, rotations),
-                           character.faces)
+            scores = score(posed_by_methods(ctx, bare, codes, methods, prepared),
+                           pose_character(character, rotations), character.faces)
             for s in suites:
                 rows[s].append({"character": character.name, "pairs": len(codes),
                                 **{m: scores[m] for m in SUITE_METHODS[s] if m in scores}})
             rows["parts"].append({"suite": suite, "character": character.name,
-                                  **_part_accuracy(predicted_parts(ctx, bare), character.parts)})
+                                  **_part_accuracy(predicted_parts(ctx, bare, prepared), character.parts)})
             bar.update()
         for character in real:
             bare = without_rig(character)
+            prepared = prepare_for(ctx, bare)
             for clip in list(character.meta.get("clips", []))[:prof.real_clips]:
                 duration = character.meta["rig"].clip_duration(clip)
                 times = np.linspace(0, duration, prof.real_frames + 2)[1:-1]  # inside the clip
                 truth, codes = real_frames(character, clip, times, ctx.models.prior)
-                posed = posed_by_methods(ctx, bare, codes, SUITE_METHODS["real"])
+                posed = posed_by_methods(ctx, bare, codes, SUITE_METHODS["real"], prepared)
                 rows["real"].append({"character": character.name, "clip": clip, "pairs": len(codes),
                                      **score(posed, truth, character.faces)})
                 bar.update()
             rows["parts"].append({"suite": "real", "character": character.name,
-                                  **_part_accuracy(predicted_parts(ctx, bare), character.parts)})
+                                  **_part_accuracy(predicted_parts(ctx, bare, prepared), character.parts)})
             bar.update()
     return summarise(rows, profile_name, ctx)
 

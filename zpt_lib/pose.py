@@ -103,13 +103,20 @@ def build_pose_field(config: PoseFieldConfig, prior=None, shape_model=None):
             attention = torch.softmax(self.A(feats), dim=1)  # over the points
             return torch.einsum("bnj,bnc->bjc", attention, x)
 
-        def skin(self, x, feats, m, joints, params=None, weights=None):
-            """The blended rigid motions: ``(skinned points, weights, rotations)``; ``weights`` may
-            be given when already known (they do not depend on the pose)."""
-            if weights is None:
-                weights = torch.softmax(self.head("W", feats, params), dim=-1)
+        def joint_motions(self, m, joints):
+            """``(rotations, transforms)``: the joint rotations the prior decodes from ``m`` and the
+            rigid motion of each joint about ``joints`` (forward kinematics)."""
             rotations = self.prior.decode(m)
             _, transforms = forward_kinematics(rotations, joints, self.parents)
+            return rotations, transforms
+
+        def skin(self, x, feats, m, joints, params=None, weights=None, motions=None):
+            """The blended rigid motions: ``(skinned points, weights, rotations)``. ``weights`` and
+            ``motions`` (:meth:`joint_motions`) may be given when already known: neither depends
+            on the points' positions, and the motions not on the weights."""
+            if weights is None:
+                weights = torch.softmax(self.head("W", feats, params), dim=-1)
+            rotations, transforms = self.joint_motions(m, joints) if motions is None else motions
             blended = torch.einsum("bnj,bjrc->bnrc", weights, transforms[..., :3, :])
             skinned = (blended[..., :3] @ x.unsqueeze(-1)).squeeze(-1) + blended[..., 3]
             return skinned, weights, rotations

@@ -180,17 +180,19 @@ class _Pair:
         for subject, index in ((character, samples.points), (body, samples.driving)):
             x = torch.as_tensor(subject.vertices[index])[None].expand(B, -1, -1)
             feats = subject.features[index][None].expand(B, -1, -1)
-            with torch.no_grad():
+            joints = subject.joints.expand(B, -1, -1)
+            with torch.no_grad():  # neither the joints' motions nor the frozen layers change per step
+                motions = field.joint_motions(self.m, joints)
                 w_in = field.head("W", feats, stop=self.starts["W"])
                 r_in = field.head("R", field.residual_input(feats, self.m), stop=self.starts["R"])
-            self.sides.append((x, feats, subject.joints.expand(B, -1, -1), w_in, r_in))
+            self.sides.append((x, feats, joints, motions, w_in, r_in))
 
     def offsets(self, field, side: int, params):
         import torch
 
-        x, feats, joints, w_in, r_in = self.sides[side]
+        x, feats, joints, motions, w_in, r_in = self.sides[side]
         weights = torch.softmax(field.head("W", w_in, params, start=self.starts["W"]), dim=-1)
-        skinned = field.skin(x, feats, self.m, joints, weights=weights)[0]
+        skinned = field.skin(x, feats, self.m, joints, weights=weights, motions=motions)[0]
         return skinned - x + field.head("R", r_in, params, start=self.starts["R"])
 
 
