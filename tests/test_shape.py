@@ -146,7 +146,8 @@ def test_fit_starts_from_the_best_candidate(sphere):
     chosen = S._best_candidate(model, term, torch.as_tensor(inside, dtype=torch.float32), candidates,
                                torch.Generator().manual_seed(0))
     assert torch.equal(chosen, good)
-    code, _ = S.fit_code(model, points, inside, S.FitSchedule(steps=2, batch=1000, lr=1e-6), init=candidates)
+    code, _ = S.fit_code(model, points, inside, S.FitSchedule(steps=2, batch=1000, lr=1e-6, lbfgs_steps=0),
+                           init=candidates)
     assert torch.allclose(code, good, atol=1e-3)  # started from the good candidate
 
 
@@ -156,10 +157,28 @@ def test_the_race_of_starts_leaves_a_wrong_basin(sphere):
     points, inside = _sphere_data(sphere, np.random.default_rng(2))
     bad = torch.full((8,), 4.0)  # far from every code a sphere needs
     candidates = bad.expand(5, 8).clone()  # best candidate and mean are both the bad code; zero is the third start
-    schedule = S.FitSchedule(steps=60, batch=1000, lr=1e-2, race_steps=20, race_batch=500)
+    schedule = S.FitSchedule(steps=60, batch=1000, lr=1e-2, race_steps=20, race_batch=500, lbfgs_steps=0)
     raced, history = S.fit_code(model, points, inside, schedule, init=candidates)
     alone, alone_history = S.fit_code(model, points, inside, schedule, init=bad)
     zero, zero_history = S.fit_code(model, points, inside, schedule, init=None)
     assert alone_history[-1] > zero_history[-1]  # the bad start is a worse basin here
     assert history[-1] < alone_history[-1]
     assert torch.linalg.norm(raced) < torch.linalg.norm(alone)  # it went on from the zero start
+
+
+def test_the_lbfgs_polish_lowers_the_full_batch_loss(sphere):
+    torch.manual_seed(0)
+    model = S.build_model(TINY)
+    with torch.no_grad():
+        model.first_s.weight *= 20  # an untrained decoder barely reads its code; make it matter
+    points, inside = _sphere_data(sphere, np.random.default_rng(2))
+    adam_only = S.FitSchedule(steps=20, batch=500, lr=1e-2, lbfgs_steps=0)
+    adam, _ = S.fit_code(model, points, inside, adam_only)
+    polished, history = S.fit_code(model, points, inside, S.FitSchedule(**{**adam_only.__dict__, "lbfgs_steps": 30}))
+    with torch.no_grad():
+        term = model.point_term(torch.as_tensor(points)[None])
+        y = torch.as_tensor(inside, dtype=torch.float32)
+        loss_adam, loss_polished = (float(S._occupancy_loss(model, term, y, c[None], TINY.w_code))
+                                    for c in (adam, polished))
+    assert len(history) > 20  # the L-BFGS evaluations follow the Adam steps
+    assert loss_polished < loss_adam - 1e-3, (loss_adam, loss_polished)

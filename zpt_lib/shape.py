@@ -128,24 +128,30 @@ def shape_loss(out: dict, points, inside, parts, labelled, codes, config: ShapeC
 
 @dataclass
 class FitSchedule:
-    """How a new code is fitted: ``steps`` Adam steps of ``batch`` points, lr cosine-decayed.
+    """How a new code is fitted: ``steps`` Adam steps of ``batch`` points, then ``lbfgs_steps``
+    L-BFGS iterations on all ``n_points`` samples at once.
 
-    With candidate codes as the start, the first ``race_steps`` steps fit three starts side by
-    side (the best candidate, the zero code, the candidates' mean) and the one with the lowest
+    With candidate codes as the start, the first ``race_steps`` Adam steps fit three starts side
+    by side (the best candidate, the zero code, the candidates' mean) and the one with the lowest
     occupancy loss goes on alone: a fit can settle in a wrong basin (a right arm read as the head,
-    parts right on 20% of the vertices), and its loss says so (benchmarks/results/fit_starts.txt).
+    parts right on 20% of the vertices), and its loss says so. The Adam phase only has to find the
+    basin; inside it, a code of 64 numbers with an exact full-batch gradient is a small smooth
+    problem where a quasi-Newton step goes much further than an Adam step
+    (benchmarks/results/fit_starts.txt).
     """
 
-    steps: int = 200
+    steps: int = 60
     batch: int = 4000
     lr: float = 1e-2
-    final_lr_share: float = 0.05
+    final_lr_share: float = 1.0
     n_points: int = 10_000
     race_steps: int = 60
     race_batch: int = 2000  # points per start and step during the race
+    lbfgs_steps: int = 50
 
 
-PAPER_SCHEDULE = FitSchedule(steps=2000, batch=2000, lr=5e-3, final_lr_share=1.0, n_points=10_000, race_steps=0)
+PAPER_SCHEDULE = FitSchedule(steps=2000, batch=2000, lr=5e-3, final_lr_share=1.0, n_points=10_000, race_steps=0,
+                             lbfgs_steps=0)
 
 
 def fit_code(model, points, inside, schedule: FitSchedule = FitSchedule(), init=None, seed: int = 0):
@@ -154,12 +160,12 @@ def fit_code(model, points, inside, schedule: FitSchedule = FitSchedule(), init=
     ``init`` is a start code (d,), or candidate codes (n, d) (pass the training codes): the fit
     then races three starts, the candidate that explains the samples best, the zero code and the
     candidates' mean, for ``schedule.race_steps`` steps, and goes on from the one whose loss is
-    lowest (see :class:`FitSchedule`). The first layer's point term
-    is computed once for all samples (the decoder does not change), so each step costs the rest
-    of the network only. Returns ``(code, loss_history)``.
+    lowest (see :class:`FitSchedule`); an L-BFGS polish on all samples ends it. The first layer's
+    point term is computed once for all samples (the decoder does not change), so each step costs
+    the rest of the network only. Returns ``(code, loss_history)``, the Adam steps' losses
+    followed by those of the L-BFGS evaluations.
     """
     import torch
-    import torch.nn.functional as Fn
 
     cfg = model.config
     gen = torch.Generator().manual_seed(seed)
@@ -190,18 +196,46 @@ def fit_code(model, points, inside, schedule: FitSchedule = FitSchedule(), init=
             group["lr"] = lr_at(step)
         batch = schedule.race_batch if len(code) > 1 else schedule.batch
         idx = torch.randint(n, (min(batch, n),), generator=gen)
-        e = model.F(point_term[:, idx] + model.first_s(code)[:, None, :])
-        logit = model.O(e)[..., 0]  # (S, batch)
-        per_start = Fn.binary_cross_entropy_with_logits(logit, y[idx].expand_as(logit), reduction="none").mean(1) \
-            + cfg.w_code * (code ** 2).sum(1)
+        per_start = _occupancy_loss(model, point_term[:, idx], y[idx], code, cfg.w_code)
         opt.zero_grad()
         per_start.sum().backward()  # a sum: every start gets exactly its own gradient
         opt.step()
         race.append(per_start.detach())
         history.append(float(per_start.detach().min()))
+    code = _race_winner(code, race) if len(code) > 1 else code.detach()
+    if schedule.lbfgs_steps > 0:
+        code = _polish(model, point_term, y, code, schedule.lbfgs_steps, history)
     for p in model.parameters():
         p.requires_grad_(True)
-    return (_race_winner(code, race) if len(code) > 1 else code.detach())[0], history
+    return code[0], history
+
+
+def _occupancy_loss(model, point_term, inside, codes, w_code: float):
+    """Per code (S,): occupancy BCE at the points (whose first-layer term is given) + code penalty."""
+    import torch.nn.functional as Fn
+
+    logit = model.O(model.F(point_term + model.first_s(codes)[:, None, :]))[..., 0]
+    bce = Fn.binary_cross_entropy_with_logits(logit, inside.expand_as(logit), reduction="none").mean(1)
+    return bce + w_code * (codes ** 2).sum(1)
+
+
+def _polish(model, point_term, inside, code, steps: int, history: list):
+    """``steps`` L-BFGS iterations on one code (1, d) over all samples; appends each loss evaluation."""
+    import torch
+
+    code = code.clone().requires_grad_(True)
+    opt = torch.optim.LBFGS([code], lr=1.0, max_iter=steps, history_size=10, line_search_fn="strong_wolfe",
+                            tolerance_grad=1e-9, tolerance_change=1e-12)
+
+    def closure():
+        opt.zero_grad()
+        loss = _occupancy_loss(model, point_term, inside, code, model.config.w_code).sum()
+        loss.backward()
+        history.append(float(loss.detach()))
+        return loss
+
+    opt.step(closure)
+    return code.detach()
 
 
 def _race_winner(codes, losses):
@@ -216,16 +250,12 @@ def _best_candidate(model, point_term, inside, candidates, gen, n_points: int = 
     """The candidate code with the lowest occupancy loss on a few of the samples (a cheap
     multi-start: a good start saves most of the steps a fit from the mean code needs)."""
     import torch
-    import torch.nn.functional as Fn
 
     idx = torch.randperm(point_term.shape[1], generator=gen)[:n_points]
     pt, y = point_term[:, idx], inside[idx]
-    losses = []
     with torch.no_grad():
-        for start in range(0, len(candidates), chunk):
-            c = candidates[start:start + chunk]
-            logit = model.O(model.F(pt + model.first_s(c)[:, None, :]))[..., 0]
-            losses.append(Fn.binary_cross_entropy_with_logits(logit, y.expand_as(logit), reduction="none").mean(1))
+        losses = [_occupancy_loss(model, pt, y, candidates[start:start + chunk], 0.0)
+                  for start in range(0, len(candidates), chunk)]
     return candidates[int(torch.cat(losses).argmin())]
 
 

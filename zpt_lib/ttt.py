@@ -1,11 +1,11 @@
 """Volume-based test-time training (paper Sec. 3.3 and supplementary B; design 4.3).
 
 For each (character, target pose) pair, a copy of the pose field M is fine-tuned for a few Adam
-steps (the paper: about 20 at lr 5e-3; ours: 12 at 1e-3, see :class:`TTTConfig`) on
+steps (the paper: about 20 at lr 5e-3; ours: 8 at 1e-3, see :class:`TTTConfig`) on
 
     L_T = 0.05 L_v + 0.01 L_e + 3 L_dr      (the paper: 1 L_dr, on bodies about 1.7 m tall)
 
-* ``L_v`` (volume): pairs of the character's surface points drawn within one *predicted* part
+* ``L_v`` (volume): pairs of the character's vertices drawn within one *predicted* part
   (the shape module's P) keep their distance: ``(|xi - xj| - |yi - yj|)^2``;
 * ``L_e`` (edge): on the character's own mesh, the relative change of every edge's length,
   ``| |e'| / |e| - 1 |`` summed over a face's three edges, averaged over faces (the 3D-CODED /
@@ -30,33 +30,36 @@ import numpy as np
 
 @dataclass
 class TTTConfig:
-    """The paper's schedule and weights, with three changes measured on unseen stylized characters
+    """The paper's schedule and weights, with four changes measured on unseen stylized characters
     (benchmarks/ttt_sweep.py, results/ttt_sweep.txt):
 
+    * many samples, drawn so that each point serves both terms: 1,500 faces for the edge term and
+      3,000 volume pairs among those faces' vertices. The tuned heads act on every vertex, and
+      with 300 faces and 300 pairs the run fitted those few points at the rest's expense (PMD
+      worse than without TTT on the evaluation: 2.37 against 2.27); with 1,500 / 3,000, TTT
+      improves PMD and ELS (2.191 / 0.965 against 2.266 / 0.955 without it, the fourth sweep);
     * driving weight 3, not 1: our characters are 1 unit tall, the paper's SMPL bodies about 1.7 m,
       so a squared-distance term is 1.7^2 = 2.9 times smaller here for the same relative error
-      while the edge term (a ratio) is not; with 1, test-time training worsened PMD on well-fitted
-      characters (2.293 against 2.261 without it), with 3 it improves PMD and ELS (2.255, 0.958
-      against 0.956);
+      while the edge term (a ratio) is not;
     * step size 1e-3, not the paper's 5e-3: 5e-3 makes Adam overshoot on our heads (the objective
       rises); 1e-3 lowers it;
-    * 12 steps, not about 20: at 1e-3, steps 13-20 change PMD by under 0.01 and ELS by 1e-4
-      (4.326 / 0.9558 after 12, 4.318 / 0.9559 after 20, in the sweep's first runs) and cost 40% of the time, which is what
-      brings a 100-frame clip under a minute on 2 cores. ``steps=20`` gives the paper's schedule.
+    * 8 steps, not about 20: with the larger samples, steps 9-12 change PMD by 0.001 and ELS by
+      0.002 and cost a third of the time, which keeps a 100-frame clip under a minute on 2 cores.
+      ``steps=20`` gives the paper's schedule.
 
     ``layers``: how many of each tuned head's last linear layers are tuned (None: all); tuning
-    only the last 2 is 2.6x faster but gains about half as much (the sweep). The sample counts keep
-    one pair well under a second on 2 CPU cores (benchmarks/ttt.py)."""
+    only the last 2 is faster but gains much less (the sweep). The sample counts keep one pair
+    under a second on 2 CPU cores (benchmarks/ttt.py)."""
 
-    steps: int = 12
+    steps: int = 8
     lr: float = 1e-3
     heads: tuple = ("W", "R")
     layers: int | None = None
     w_volume: float = 0.05
     w_edge: float = 0.01
     w_driving: float = 3.0
-    volume_pairs: int = 300
-    edge_faces: int = 300
+    volume_pairs: int = 3000
+    edge_faces: int = 1500
     driving_points: int = 300
     seed: int = 0
 
@@ -129,23 +132,22 @@ class _Samples:
 
 
 def _draw(character: Subject, body: Subject, cfg: TTTConfig) -> _Samples:
+    """Faces for the edge term, then volume pairs among those faces' vertices (both ends in one
+    predicted part): every point evaluated serves both terms."""
     rng = np.random.default_rng(cfg.seed)
     faces = character.faces[rng.choice(len(character.faces), min(cfg.edge_faces, len(character.faces)), replace=False)]
-    parts = character.parts
+    points, local_faces = np.unique(faces.ravel(), return_inverse=True)
+    parts = character.parts[points]
     labels, counts = np.unique(parts, return_counts=True)
     labels, counts = labels[counts >= 2], counts[counts >= 2]
     chosen = rng.choice(labels, cfg.volume_pairs, p=counts / counts.sum())
     members = {c: np.flatnonzero(parts == c) for c in labels}
     i = np.array([rng.choice(members[c]) for c in chosen])
     j = np.array([rng.choice(members[c]) for c in chosen])
-    points, inverse = np.unique(np.concatenate([faces.ravel(), i, j]), return_inverse=True)
-    nf = faces.size
-    local_faces = inverse[:nf].reshape(-1, 3)
     v = character.vertices
     rest_edges = np.stack([np.linalg.norm(v[faces[:, (k + 1) % 3]] - v[faces[:, k]], axis=1) for k in range(3)], 1)
     driving = rng.choice(len(body.vertices), min(cfg.driving_points, len(body.vertices)), replace=False)
-    return _Samples(points, inverse[nf:nf + len(i)], inverse[nf + len(i):], local_faces,
-                    np.maximum(rest_edges, 1e-9), driving)
+    return _Samples(points, i, j, local_faces.reshape(-1, 3), np.maximum(rest_edges, 1e-9), driving)
 
 
 def driving_targets(prior, body: Subject, pose_codes, index):
