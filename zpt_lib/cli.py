@@ -248,15 +248,16 @@ def _train_prior(args) -> int:
     _set_threads(args.threads)
     name = profile(args.profile)
     data_dir = Path(args.data or default_data_dir(name))
-    if not (data_dir / "manifest.json").is_file():
+    if args.category == "human" and not (data_dir / "manifest.json").is_file():
         print(f"zpt: error: {data_dir}: no manifest.json; build the data first: "
               f"python -m data_gen build --out {data_dir}", file=sys.stderr)
         return EXIT_BAD_INPUT
     cfg = PriorTrainConfig(steps=600) if name == "quick" else PriorTrainConfig()
     if args.steps:
         cfg = replace(cfg, steps=args.steps)
-    record = train_pose_prior(data_dir, cfg, out=args.out, profile_name=name)
-    print(f"wrote {args.out} ({record['seconds']:.0f} s): {record['metrics']}")
+    out = args.out or f"checkpoints/pose_prior_{args.category}.pt"
+    record = train_pose_prior(data_dir, cfg, out=out, profile_name=name, category=args.category)
+    print(f"wrote {out} ({record['seconds']:.0f} s): {record['metrics']}")
     return 0
 
 
@@ -381,7 +382,9 @@ def main(argv=None) -> int:
     prior = train_sub.add_parser("prior", help="the VPoser-style pose prior (a VAE over joint rotations)")
     prior.add_argument("--data", default=None, help="dataset folder (default: data/<profile>)")
     prior.add_argument("--profile", choices=["quick", "full"], default=None)
-    prior.add_argument("--out", default="checkpoints/pose_prior_human.pt", help="checkpoint to write")
+    prior.add_argument("--category", choices=["human", "quadruped"], default="human",
+                       help="whose poses: humans (the dataset's library and motions) or quadrupeds (generated)")
+    prior.add_argument("--out", default=None, help="checkpoint to write (default: checkpoints/pose_prior_<category>.pt)")
     prior.add_argument("--steps", type=int, default=None, help="training steps (default: the profile's)")
     prior.add_argument("--threads", type=int, default=None, help="torch CPU threads")
     prior.set_defaults(func=_train_prior)

@@ -19,6 +19,12 @@ PART_NAMES = [
 ]
 K = len(PART_NAMES)
 
+#: The quadrupeds' parts (``data_gen.quadrupeds``): the trunk in three, neck, head (jaw, ears and
+#: whatever sits on the head), tail, and each leg in three.
+_QUADRUPED_LEGS = [f"{end}_{side}" for end in ("front", "back") for side in ("left", "right")]
+QUADRUPED_PART_NAMES = ["pelvis", "spine", "chest", "neck", "head", "tail",
+                        *[f"{leg}_{seg}" for leg in _QUADRUPED_LEGS for seg in ("upper_leg", "lower_leg", "foot")]]
+
 #: Anny ``cmu_mb`` bone -> part (the merge table).
 CMU_BONE_TO_PART = {
     "Hips": "pelvis", "LHipJoint": "pelvis", "RHipJoint": "pelvis",
@@ -65,6 +71,39 @@ OTHER_RIG_BONE_TO_PART = {
 }
 
 
+def _quadruped_legs(table_left: dict) -> dict:
+    """Expand ``{bone: part}`` written for the left side with ``{S}`` (L/R) and ``{side}`` (left/right)."""
+    return {b.format(S=S, side=side): p.format(S=S, side=side)
+            for b, p in table_left.items() for S, side in (("L", "left"), ("R", "right"))}
+
+
+#: Bone names of real quadruped rigs -> quadruped part: the Quaternius animals (Husky, Wolf: one
+#: shared 38-bone skeleton) and the Khronos Fox. Unlisted bones (IK targets, ear tips) take their
+#: nearest listed ancestor's part, as for humans.
+QUADRUPED_RIG_BONE_TO_PART = {
+    # Quaternius animals
+    "Body": "pelvis", "Back": "pelvis", "Torso": "spine", "Torso2": "chest", "Torso3": "chest",
+    "Neck1": "neck", "Neck2": "neck", "Neck3": "neck", "Head": "head",
+    **{f"Tail{i}": "tail" for i in range(1, 7)},
+    **_quadruped_legs({"Ear1.{S}": "head",
+                       "FrontShoulder.{S}": "front_{side}_upper_leg", "FrontUpperLeg.{S}": "front_{side}_lower_leg",
+                       "FrontLowerLeg.{S}": "front_{side}_foot", "BackShoulder.{S}": "pelvis",
+                       "BackLeg.{S}": "back_{side}_upper_leg", "BackUpperLeg.{S}": "back_{side}_lower_leg",
+                       "BackLowerLeg.{S}": "back_{side}_foot"}),
+    # Khronos Fox
+    "_rootJoint": "pelvis", "b_Root_00": "pelvis", "b_Hip_01": "pelvis", "b_Spine01_02": "spine",
+    "b_Spine02_03": "chest", "b_Neck_04": "neck", "b_Head_05": "head",
+    "b_Tail01_012": "tail", "b_Tail02_013": "tail", "b_Tail03_014": "tail",
+    "b_LeftUpperArm_09": "front_left_upper_leg", "b_LeftForeArm_010": "front_left_lower_leg",
+    "b_LeftHand_011": "front_left_foot", "b_RightUpperArm_06": "front_right_upper_leg",
+    "b_RightForeArm_07": "front_right_lower_leg", "b_RightHand_08": "front_right_foot",
+    "b_LeftLeg01_015": "back_left_upper_leg", "b_LeftLeg02_016": "back_left_lower_leg",
+    "b_LeftFoot01_017": "back_left_foot", "b_LeftFoot02_018": "back_left_foot",
+    "b_RightLeg01_019": "back_right_upper_leg", "b_RightLeg02_020": "back_right_lower_leg",
+    "b_RightFoot01_021": "back_right_foot", "b_RightFoot02_022": "back_right_foot",
+}
+
+
 def rig_bone_to_part(names, parents, table=OTHER_RIG_BONE_TO_PART) -> dict:
     """A part for every bone of a rig: its own entry in ``table``, else its nearest listed
     ancestor's, else the pelvis (roots and IK helpers)."""
@@ -77,18 +116,20 @@ def rig_bone_to_part(names, parents, table=OTHER_RIG_BONE_TO_PART) -> dict:
     return out
 
 
-def bone_part_matrix(bone_names, bone_to_part=CMU_BONE_TO_PART) -> np.ndarray:
-    """(J, K) 0/1 matrix sending each bone to its part; unknown bones raise with their names."""
+def bone_part_matrix(bone_names, bone_to_part=CMU_BONE_TO_PART, part_names=PART_NAMES) -> np.ndarray:
+    """(J, K) 0/1 matrix sending each bone to its part (one of ``part_names``: the human parts, or
+    a category's own, e.g. ``data_gen.quadrupeds.QUADRUPED_PART_NAMES``); unknown bones raise with
+    their names."""
     missing = [b for b in bone_names if b not in bone_to_part]
     if missing:
         raise KeyError(f"no part for bones: {', '.join(missing)}")
-    matrix = np.zeros((len(bone_names), K), dtype=np.float32)
+    matrix = np.zeros((len(bone_names), len(part_names)), dtype=np.float32)
     for j, bone in enumerate(bone_names):
-        matrix[j, PART_NAMES.index(bone_to_part[bone])] = 1
+        matrix[j, part_names.index(bone_to_part[bone])] = 1
     return matrix
 
 
-def parts_from_weights(skin_weights: np.ndarray, bone_names, bone_to_part=CMU_BONE_TO_PART):
-    """GT part per vertex: argmax over the skin weights merged into the K parts."""
-    merged = np.asarray(skin_weights, np.float32) @ bone_part_matrix(bone_names, bone_to_part)
+def parts_from_weights(skin_weights: np.ndarray, bone_names, bone_to_part=CMU_BONE_TO_PART, part_names=PART_NAMES):
+    """GT part per vertex: argmax over the skin weights merged into the parts."""
+    merged = np.asarray(skin_weights, np.float32) @ bone_part_matrix(bone_names, bone_to_part, part_names)
     return merged.argmax(axis=1).astype(np.int64)

@@ -261,13 +261,26 @@ def machine_description() -> str:
 PRIOR_CLIPS_PER_MOTION = {"quick": 6, "full": 60}
 
 
-def pose_library(data_dir, clips_per_motion: int, seed: int = 0) -> np.ndarray:
-    """Training poses (P, J, 3) in degrees: the dataset's pose library, generated training clips
-    (seeds below the test range) and extra random poses; every pose also mirrored."""
-    from data_gen import poses as pose_lib
+#: category -> its pose library: modules with the same names (JOINT_NAMES, JOINT_LIMITS, MOTIONS,
+#: make_clip, clip_seeds, random_pose, mirror_pose), so one training code serves every category
+POSE_LIBRARIES = {"human": "data_gen.poses", "quadruped": "data_gen.quadruped_poses"}
 
-    data_dir = Path(data_dir)
-    library = [np.load(data_dir / "poses" / "train.npz")["euler"]]
+
+def pose_module(category: str = "human"):
+    """The pose library module of ``category`` (see :data:`POSE_LIBRARIES`)."""
+    import importlib
+
+    if category not in POSE_LIBRARIES:
+        raise ValueError(f"unknown category {category!r}: choose from {', '.join(POSE_LIBRARIES)}")
+    return importlib.import_module(POSE_LIBRARIES[category])
+
+
+def pose_library(data_dir, clips_per_motion: int, seed: int = 0, category: str = "human") -> np.ndarray:
+    """Training poses (P, J, 3) in degrees: the dataset's pose library (when ``data_dir`` is
+    given), generated training clips (seeds below the test range) and extra random poses; every
+    pose also mirrored."""
+    pose_lib = pose_module(category)
+    library = [np.load(Path(data_dir) / "poses" / "train.npz")["euler"]] if data_dir is not None else []
     for motion in pose_lib.MOTIONS:
         for clip_seed in pose_lib.clip_seeds("train", clips_per_motion):
             library.append(pose_lib.make_clip(motion, clip_seed).euler)
@@ -278,36 +291,44 @@ def pose_library(data_dir, clips_per_motion: int, seed: int = 0) -> np.ndarray:
     return np.concatenate([euler, pose_lib.mirror_pose(euler).astype(np.float32)])
 
 
-def held_out_clip_poses(per_motion: int = 2) -> np.ndarray:
+def held_out_clip_poses(per_motion: int = 2, category: str = "human") -> np.ndarray:
     """Every frame (P, J, 3) of ``per_motion`` held-out test clips of each motion."""
-    from data_gen import poses as pose_lib
-
+    pose_lib = pose_module(category)
     return np.concatenate([pose_lib.make_clip(m, s).euler for m in pose_lib.MOTIONS
                            for s in pose_lib.clip_seeds("test", per_motion)])
 
 
-def prior_config_from_data(data_dir):
-    """The prior's skeleton: Anny's joint names and parents, the moving joints (non-zero limits)
-    and the mean rest joints of the dataset's training bodies."""
-    from data_gen import poses as pose_lib
+def prior_config_from_data(data_dir, category: str = "human"):
+    """The prior's skeleton: the category's joint names and parents, the moving joints (non-zero
+    limits) and the mean rest joints of the training bodies (humans: the dataset's; quadrupeds:
+    the first 20 animals of the training pool, generated here)."""
     from zpt_lib.prior import PriorConfig
 
-    data_dir = Path(data_dir)
-    manifest = json.loads((data_dir / "manifest.json").read_text())
+    pose_lib = pose_module(category)
     joints, parents = [], None
-    for entry in manifest["bodies"]["train"]:
-        with np.load(data_dir / entry["file"]) as z:
-            joints.append(z["joints"])
-            parents = z["joint_parents"].tolist()
+    if category == "human":
+        data_dir = Path(data_dir)
+        manifest = json.loads((data_dir / "manifest.json").read_text())
+        for entry in manifest["bodies"]["train"]:
+            with np.load(data_dir / entry["file"]) as z:
+                joints.append(z["joints"])
+                parents = z["joint_parents"].tolist()
+    else:
+        from data_gen import quadrupeds as Q
+
+        for seed in Q.quadruped_pool_seeds("train", 20):
+            joints.append(Q.make_quadruped(Q.sample_quadruped_params(seed, "train"), resolution=32).joints)
+        parents = Q.QUADRUPED_PARENTS.tolist()
     active = np.flatnonzero(np.ptp(pose_lib.JOINT_LIMITS, axis=-1).max(-1) > 0).tolist()
     return PriorConfig(joint_names=list(pose_lib.JOINT_NAMES), parents=parents, active=active,
                        mean_rest_joints=np.mean(joints, axis=0).round(6).tolist())
 
 
 def train_pose_prior(data_dir, train_config=None, out=None, profile_name: str = "full",
-                     progress: bool = True) -> dict:
-    """Train the pose prior on :func:`pose_library`; report its reconstruction error on held-out
-    clips; write ``out`` (+ JSON, loss curve) when given. Returns the record (with the prior)."""
+                     progress: bool = True, category: str = "human") -> dict:
+    """Train the pose prior of ``category`` on :func:`pose_library`; report its reconstruction
+    error on held-out clips; write ``out`` (+ JSON, loss curve) when given. Returns the record
+    (with the prior). Quadrupeds need no dataset (``data_dir`` None): their poses are generated."""
     from data_gen.poses import euler_to_rotmat
     from zpt_lib.prior import (
         PriorTrainConfig,
@@ -317,17 +338,19 @@ def train_pose_prior(data_dir, train_config=None, out=None, profile_name: str = 
     )
 
     train_config = train_config or PriorTrainConfig()
-    config = prior_config_from_data(data_dir)
-    euler = pose_library(data_dir, PRIOR_CLIPS_PER_MOTION[profile_name], train_config.seed)
+    config = prior_config_from_data(data_dir, category)
+    euler = pose_library(data_dir if category == "human" else None, PRIOR_CLIPS_PER_MOTION[profile_name],
+                         train_config.seed, category)
     rotations = euler_to_rotmat(euler).float().numpy()
     prior, record = train_prior(rotations, config, train_config, progress=progress)
-    held_out = euler_to_rotmat(held_out_clip_poses()).float().numpy()
+    held_out = euler_to_rotmat(held_out_clip_poses(category=category)).float().numpy()
     record["metrics"] = {"held_out_clips": reconstruction_error(prior, held_out),
                          "training_poses": reconstruction_error(prior, rotations[:: max(1, len(rotations) // 5000)])}
     if out:
         out = Path(out)
         save_prior(out, prior, {"train_config": asdict(train_config), "metrics": record["metrics"],
-                                "data": {"poses": int(len(euler)), "dataset": Path(data_dir).name,
+                                "data": {"category": category, "poses": int(len(euler)),
+                                         "dataset": Path(data_dir).name if category == "human" else "generated",
                                          "clips_per_motion": PRIOR_CLIPS_PER_MOTION[profile_name], "seed": train_config.seed},
                                 "trained_seconds": record["seconds"], "trained_on": machine_description(),
                                 "loss_curve": {"steps": record["steps"], "losses": record["losses"]}})
