@@ -78,3 +78,31 @@ def check_rigid_weights(rigid_weights, character) -> None:
     if np.linalg.norm(posed - points, axis=1).mean() < 0.01:
         return _report(False, "the wand did not move with the waving hand: bind it to the RightHand bone")
     return _report(True, "the wand stays rigid and follows the right hand.")
+
+
+def check_smooth_min(smooth_min) -> None:
+    """Exercise (07): the log-sum-exp smooth minimum over the last axis with blend width ``k``.
+    Checked by its properties: never above the minimum, at most ``k log n`` below it, equal to
+    ``min - k log 2`` for two equal values, the plain minimum for values far apart."""
+    rng = np.random.default_rng(0)
+    d = rng.normal(0, 0.05, (200, 6))
+    k = 0.01
+    try:
+        out = np.asarray(smooth_min(d, k), float)
+    except NotImplementedError:
+        return _report(False, "smooth_min still raises NotImplementedError; fill it in.")
+    if out.shape != (200,):
+        return _report(False, f"expected one value per row, shape (200,), got {out.shape}")
+    low = d.min(1)
+    if np.any(out > low + 1e-9):
+        return _report(False, "a smooth minimum is never above the plain minimum")
+    if np.any(out < low - k * np.log(6) - 1e-9):
+        return _report(False, "with 6 values it is at most k log 6 below the minimum")
+    twins = float(np.asarray(smooth_min(np.array([[0.3, 0.3]]), k))[0])
+    if abs(twins - (0.3 - k * np.log(2))) > 1e-9:
+        return _report(False, f"two equal values 0.3 should give 0.3 - k log 2 = {0.3 - k * np.log(2):.6f}, got {twins:.6f}")
+    far = np.asarray(smooth_min(np.array([[1.0, 50.0]]), k), float)
+    if not np.isfinite(far).all() or abs(far[0] - 1.0) > 1e-9:
+        return _report(False, "for values far apart it should be the plain minimum (mind overflow: subtract the "
+                              "minimum before taking exp)")
+    return _report(True, "below the minimum by at most k log n, exact for equal and for far-apart values.")

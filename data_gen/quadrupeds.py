@@ -231,11 +231,21 @@ def make_quadruped(params: QuadrupedParams, name: str = "quadruped", resolution:
 
     ``resolution``: marching-cubes cells along the longest side of the bounding box.
     """
+    joints = rest_joints(params)
+    vertices, faces, weights = mesh_capsules(capsules(params, joints), blend_width(params), resolution)
+    return rigged_character(vertices, faces, weights, joints, name, {"kind": "quadruped", **params.to_dict()})
+
+
+def blend_width(params: QuadrupedParams) -> float:
+    """The smooth minimum's ``k``: a fraction of the limbs' thickness."""
+    return 0.12 * params.leg_radius
+
+
+def mesh_capsules(caps: list, k: float, resolution: int = 96):
+    """The smooth union of ``caps`` meshed by marching cubes, with its skin weights:
+    ``(vertices (n, 3) in metres, faces (m, 3), weights (n, J))``. One closed surface, flat soles."""
     from skimage.measure import marching_cubes
 
-    joints = rest_joints(params)
-    caps = capsules(params, joints)
-    k = 0.12 * params.leg_radius  # blend width: a fraction of the limbs' thickness
     ends = np.concatenate([np.stack([c.a, c.b]) for c in caps])
     pad = max(max(c.ra, c.rb) for c in caps) + 2 * k
     lo, hi = ends.min(0) - pad, ends.max(0) + pad
@@ -248,14 +258,17 @@ def make_quadruped(params: QuadrupedParams, name: str = "quadruped", resolution:
     field[[0, -1]], field[:, [0, -1]], field[:, :, [0, -1]] = 1.0, 1.0, 1.0  # a closed surface
     vertices, faces, _, _ = marching_cubes(field, level=0.0, spacing=(step,) * 3)
     vertices = vertices + lo
-    weights = skin_weights(vertices, caps, len(QUADRUPED_JOINT_NAMES), k)
+    return vertices, faces.astype(np.int64), skin_weights(vertices, caps, len(QUADRUPED_JOINT_NAMES), k)
+
+
+def rigged_character(vertices, faces, weights, joints, name: str, meta: dict) -> Character:
+    """Normalise a quadruped mesh (metres) and attach its GT rig: parts from the weights."""
     normalised, transform = normalise(vertices)
     return Character(
         vertices=normalised, faces=faces, name=name, transform=transform,
         parts=parts_from_weights(weights, QUADRUPED_JOINT_NAMES, QUADRUPED_BONE_TO_PART, QUADRUPED_PART_NAMES),
-        skin_weights=weights, joints=transform.to_normalised(joints).astype(np.float32),
-        joint_names=list(QUADRUPED_JOINT_NAMES), joint_parents=QUADRUPED_PARENTS.copy(),
-        meta={"kind": "quadruped", **params.to_dict()},
+        skin_weights=np.asarray(weights, np.float32), joints=transform.to_normalised(joints).astype(np.float32),
+        joint_names=list(QUADRUPED_JOINT_NAMES), joint_parents=QUADRUPED_PARENTS.copy(), meta=meta,
     )
 
 

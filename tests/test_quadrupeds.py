@@ -87,7 +87,12 @@ def test_pools_hold_their_species_and_are_deterministic():
 @pytest.mark.parametrize("name", ["quaternius/Husky.glb", "quaternius/Wolf.glb", "khronos/Fox.glb"])
 def test_real_quadrupeds_get_gt_parts_from_their_bones(realdata, name):
     from zpt_lib.io import load_character
-    from zpt_lib.parts import QUADRUPED_PART_NAMES, QUADRUPED_RIG_BONE_TO_PART, parts_from_weights, rig_bone_to_part
+    from zpt_lib.parts import (
+        QUADRUPED_PART_NAMES,
+        QUADRUPED_RIG_BONE_TO_PART,
+        parts_from_weights,
+        rig_bone_to_part,
+    )
 
     c = load_character(realdata / name)
     table = rig_bone_to_part(c.joint_names, c.joint_parents, QUADRUPED_RIG_BONE_TO_PART)
