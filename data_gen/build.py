@@ -87,6 +87,8 @@ def character_arrays(body, occupancy_points: int, seed: int) -> dict:
         "occupancy_points": points, "occupancy_inside": inside,
         "transform_scale": np.float64(body.transform.scale), "transform_offset": body.transform.offset,
         "transform_rotation": body.transform.rotation,
+        # another skeleton than Anny's (quadrupeds) is named in the file; human files stay as they were
+        **({"joint_names": np.array(body.joint_names)} if list(body.joint_names) != pose_lib.JOINT_NAMES else {}),
     }
 
 
@@ -103,7 +105,8 @@ def load_character_file(path):
             z["vertices"], z["faces"], name=Path(path).stem,
             transform=Similarity(float(z["transform_scale"]), z["transform_offset"], z["transform_rotation"]),
             parts=z["parts"].astype(np.int64), skin_weights=weights, joints=z["joints"],
-            joint_names=list(pose_lib.JOINT_NAMES), joint_parents=z["joint_parents"].astype(np.int64),
+            joint_names=[str(n) for n in z["joint_names"]] if "joint_names" in z else list(pose_lib.JOINT_NAMES),
+            joint_parents=z["joint_parents"].astype(np.int64),
             meta={"occupancy_points": z["occupancy_points"], "occupancy_inside": z["occupancy_inside"]})
 
 
@@ -172,6 +175,22 @@ def build(out, profile: str = "quick", preview: bool = True, progress: bool = Tr
 
     _build_characters(staging, spec, files, manifest, progress)
 
+    _write_clips_and_poses(staging, spec, files, manifest, pose_lib, progress)
+
+    manifest["files"] = files
+    (staging / "manifest.json").write_text(json.dumps(manifest, indent=1, sort_keys=True))
+    if preview:
+        _preview(staging / "preview.png", made["train"][:4] + made["test"][:2])
+    shutil.rmtree(out, ignore_errors=True)
+    staging.rename(out)
+    return manifest
+
+
+def _write_clips_and_poses(staging: Path, spec: Profile, files: dict, manifest: dict, pose_lib, progress: bool):
+    """Motion clips of every motion of ``pose_lib`` (the human or the quadruped library) and the
+    single-pose files: random poses within the limits plus every 5th clip frame."""
+    from tqdm.auto import tqdm
+
     clip_jobs = [(split, motion, seed) for split, per in (("train", spec.clips_per_motion_train),
                                                           ("test", spec.clips_per_motion_test))
                  for motion in pose_lib.MOTIONS for seed in pose_lib.clip_seeds(split, per)]
@@ -193,14 +212,6 @@ def build(out, profile: str = "quick", preview: bool = True, progress: bool = Tr
         source = np.array(["random"] * len(random) + ["clip"] * len(frames))
         _save(staging / "poses" / f"{split}.npz", staging, files, euler=euler, source=source)
         manifest["poses"][split] = {"file": f"poses/{split}.npz", "random": len(random), "clip_frames": len(frames)}
-
-    manifest["files"] = files
-    (staging / "manifest.json").write_text(json.dumps(manifest, indent=1, sort_keys=True))
-    if preview:
-        _preview(staging / "preview.png", made["train"][:4] + made["test"][:2])
-    shutil.rmtree(out, ignore_errors=True)
-    staging.rename(out)
-    return manifest
 
 
 def _build_characters(staging: Path, spec: Profile, files: dict, manifest: dict, progress: bool):
@@ -227,6 +238,69 @@ def _build_characters(staging: Path, spec: Profile, files: dict, manifest: dict,
             {"file": name, "seed": seed, "n_vertices": character.n_vertices, **extra})
 
 
+#: Quadruped datasets (``--category quadruped``): training animals (cats, dogs, horses, blends) with
+#: their GT parts, hippos as test bodies, the unlabelled stylized training pool and the stylized
+#: hippo test pool (the paper's Table 3 role), clips and poses of the quadruped motion library.
+QUADRUPED_PROFILES = {
+    "quick": Profile(6, 3, 1, 1, 200, 50, 20_000, stylized_train=12, stylized_test=6),
+    "full": Profile(60, 10, 8, 2, 5_000, 500, 100_000, stylized_train=300, stylized_test=40),
+}
+
+
+def build_quadrupeds(out, profile: str = "quick", progress: bool = True, spec: Profile | None = None,
+                     resolution: int = 96) -> dict:
+    """Build the quadruped dataset of ``profile`` (or ``spec``) into ``out``, laid out as the human
+    one (bodies/, stylized/, clips/, poses/, manifest.json with ``"category": "quadruped"``), so
+    the same training code reads it. ``resolution``: the animals' marching-cubes grid."""
+    from tqdm.auto import tqdm
+
+    from data_gen import quadruped_poses as qposes
+    from data_gen import quadrupeds as quad
+    from data_gen import stylized_quadrupeds as squad
+    from zpt_lib.parts import QUADRUPED_PART_NAMES
+
+    if spec is None and profile not in QUADRUPED_PROFILES:
+        raise ValueError(f"unknown profile {profile!r}: use one of {', '.join(QUADRUPED_PROFILES)}")
+    spec = spec or QUADRUPED_PROFILES[profile]
+    out = Path(out)
+    staging = out.with_name(out.name + ".building")
+    shutil.rmtree(staging, ignore_errors=True)
+    staging.mkdir(parents=True)
+    files: dict = {}
+    manifest = {"category": "quadruped", "profile": profile, "spec": spec.__dict__, "versions": _versions(),
+                "part_names": QUADRUPED_PART_NAMES, "joint_names": qposes.JOINT_NAMES,
+                "seeds": {"train_bodies": quad.QUADRUPED_SEEDS["train"], "test_bodies": quad.QUADRUPED_SEEDS["test"],
+                          "stylized_train": squad.STYLIZED_QUADRUPED_SEEDS["train"],
+                          "stylized_test": squad.STYLIZED_QUADRUPED_SEEDS["test"]},
+                "accessory_kinds": {"train": squad.TRAIN_KINDS, "test": squad.TRAIN_KINDS + squad.TEST_ONLY_KINDS},
+                "bodies": {}, "stylized": {}, "clips": {}, "poses": {}}
+    jobs = [("bodies", split, seed) for split, count in (("train", spec.train_bodies), ("test", spec.test_bodies))
+            for seed in quad.quadruped_pool_seeds(split, count)]
+    jobs += [("stylized", pool, seed) for pool, count in (("train", spec.stylized_train), ("test", spec.stylized_test))
+             for seed in squad.quadruped_recipe_seeds(pool, count)]
+    counters: dict = {}
+    for family, split, seed in tqdm(jobs, desc="animals", disable=not progress):
+        i = counters[(family, split)] = counters.get((family, split), -1) + 1
+        if family == "bodies":
+            params = quad.sample_quadruped_params(seed, split)
+            animal = quad.make_quadruped(params, name=f"{split}_animal_{i:03d}", resolution=resolution)
+            name, extra = f"bodies/{split}/body_{i:03d}.npz", params.to_dict()
+        else:
+            recipe = squad.sample_quadruped_recipe(seed, split)
+            animal = squad.make_stylized_quadruped(recipe, resolution=resolution)
+            name, extra = f"stylized/{split}/char_{i:03d}.npz", {"accessories": recipe.accessories,
+                                                                   "recipe": recipe.to_dict()}
+        _save(staging / name, staging, files, **character_arrays(animal, spec.occupancy_points, seed))
+        manifest[family].setdefault(split, []).append({"file": name, "seed": seed, "n_vertices": animal.n_vertices,
+                                                       **extra})
+    _write_clips_and_poses(staging, spec, files, manifest, qposes, progress)
+    manifest["files"] = files
+    (staging / "manifest.json").write_text(json.dumps(manifest, indent=1, sort_keys=True))
+    shutil.rmtree(out, ignore_errors=True)
+    staging.rename(out)
+    return manifest
+
+
 def _preview(path: Path, bodies) -> None:
     """A picture of some bodies at rest and in a few clip poses (skipped without pyvista)."""
     try:
@@ -250,16 +324,20 @@ def _preview(path: Path, bodies) -> None:
 def summary(manifest: dict, out) -> str:
     b, c, p = manifest["bodies"], manifest["clips"], manifest["poses"]
     sty, clo = manifest.get("stylized", {}), manifest.get("clothed", {})
-    lines = [f"dataset ({manifest['profile']} profile) in {out}",
+    motions = sorted({e["motion"] for e in c.get("train", [])}, key=[e["motion"] for e in c["train"]].index)
+    sizes = sorted({e["n_vertices"] for e in b["train"]})
+    category = "" if manifest.get("category", "human") == "human" else f"{manifest['category']}s, "
+    lines = [f"dataset ({category}{manifest['profile']} profile) in {out}",
              f"  bodies: {len(b.get('train', []))} train, {len(b.get('test', []))} test "
-             f"({b['train'][0]['n_vertices']} vertices each, {len(PART_NAMES)} parts)",
+             f"({f'{sizes[0]} vertices each' if len(sizes) == 1 else f'{sizes[0]}-{sizes[-1]} vertices'}, "
+             f"{len(manifest['part_names'])} parts)",
              f"  clips:  {len(c.get('train', []))} train, {len(c.get('test', []))} test "
-             f"over {len(pose_lib.MOTIONS)} motions ({', '.join(pose_lib.MOTIONS)})",
+             f"over {len(motions)} motions ({', '.join(motions)})",
              f"  poses:  {p['train']['random'] + p['train']['clip_frames']} train, "
              f"{p['test']['random'] + p['test']['clip_frames']} test",
              f"  stylized characters: {len(sty.get('train', []))} train (rest pose, unlabelled for training), "
              f"{len(sty.get('test', []))} test",
-             f"  clothed humans: {len(clo.get('test', []))} test",
+             *([f"  clothed humans: {len(clo.get('test', []))} test"] if clo else []),
              f"  files:  {len(manifest['files'])} data files and manifest.json"]
     return "\n".join(lines)
 

@@ -14,6 +14,7 @@ to a temporary name and renamed into place: a failed run leaves nothing behind.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -205,6 +206,12 @@ def _eval(args) -> int:
     return 0
 
 
+def _dataset_category(data_dir) -> str:
+    """The category a dataset folder holds ("human" unless its manifest says otherwise)."""
+    manifest = Path(data_dir) / "manifest.json"
+    return json.loads(manifest.read_text()).get("category", "human") if manifest.is_file() else "human"
+
+
 def _train_shape(args) -> int:
     from dataclasses import replace
 
@@ -225,16 +232,20 @@ def _train_shape(args) -> int:
         cfg = replace(cfg, steps=args.steps)
     if args.proportion_copies is not None:
         cfg = replace(cfg, proportion_copies=args.proportion_copies)
+    category = _dataset_category(data_dir)
+    if category != "human" and args.proportion_copies is None:
+        cfg = replace(cfg, proportion_copies=0)  # proportion copies are made of human bodies
     try:
         data = load_shape_data(data_dir, proportion_copies=cfg.proportion_copies)
-    except FileNotFoundError as err:
+    except (FileNotFoundError, ValueError) as err:
         print(f"zpt: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    shape_cfg = ShapeConfig(w_inverse=0.0) if args.no_inverse else ShapeConfig()
-    print(f"training the shape decoder on {int(data.labelled.sum())} labelled bodies and "
+    shape_cfg = ShapeConfig(n_parts=len(data.part_names), w_inverse=0.0 if args.no_inverse else 1.0)
+    out = args.out or f"checkpoints/shape_{category}.pt"
+    print(f"training the shape decoder ({category}s) on {int(data.labelled.sum())} labelled bodies and "
           f"{int((~data.labelled).sum())} unlabelled stylized characters for {cfg.steps} steps")
-    record = train_shape(data, shape_cfg, cfg, out=args.out)
-    print(f"wrote {args.out} ({record['seconds']:.0f} s): {record['metrics']}")
+    record = train_shape(data, shape_cfg, cfg, out=out)
+    print(f"wrote {out} ({record['seconds']:.0f} s): {record['metrics']}")
     return 0
 
 
@@ -371,7 +382,8 @@ def main(argv=None) -> int:
     shape = train_sub.add_parser("shape", help="the shape auto-decoder (occupancy, parts, inverse constraint)")
     shape.add_argument("--data", default=None, help="dataset folder (default: data/<profile>)")
     shape.add_argument("--profile", choices=["quick", "full"], default=None)
-    shape.add_argument("--out", default="checkpoints/shape_human.pt", help="checkpoint to write")
+    shape.add_argument("--out", default=None,
+                       help="checkpoint to write (default: checkpoints/shape_<category of the data>.pt)")
     shape.add_argument("--steps", type=int, default=None, help="training steps (default: the profile's)")
     shape.add_argument("--no-inverse", action="store_true", help="switch the inverse constraint off (ablation)")
     shape.add_argument("--threads", type=int, default=None, help="torch CPU threads")

@@ -9,10 +9,12 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from zpt_lib.parts import PART_NAMES
 
 
 @dataclass
@@ -49,6 +51,8 @@ class ShapeData:
     surface_points: list
     surface_parts: list
     labelled: np.ndarray
+    #: the dataset's parts (the manifest's ``part_names``): the shape decoder's P predicts one of them
+    part_names: list = field(default_factory=list)
 
 
 def _surface_with_parts(character, n, rng, labelled: bool):
@@ -79,10 +83,13 @@ def load_shape_data(data_dir, surface_points: int = 20_000, seed: int = 0, propo
         raise FileNotFoundError(f"{data_dir}: no manifest.json; build the data first: "
                                 f"python -m data_gen build --out {data_dir}")
     manifest = json.loads(manifest_path.read_text())
+    if proportion_copies and manifest.get("category", "human") != "human":
+        raise ValueError(f"{data_dir}: proportion copies are made of human bodies; this dataset holds "
+                         f"{manifest['category']}s (use proportion_copies=0)")
     entries = [(e["file"], True) for e in manifest["bodies"]["train"]]
     entries += [(e["file"], False) for e in manifest.get("stylized", {}).get("train", [])]
     rng = np.random.default_rng(seed)
-    data = ShapeData([], [], [], [], [], np.zeros(0, bool))
+    data = ShapeData([], [], [], [], [], np.zeros(0, bool), list(manifest.get("part_names", PART_NAMES)))
     def add(name, c, occ_points, occ_inside, labelled):
         pts, parts = _surface_with_parts(c, surface_points, rng, labelled)
         data.names.append(name)
