@@ -55,14 +55,16 @@ bench: $(VENV)/.bench
 	$(PY) benchmarks/shape_eval.py
 	$(PY) benchmarks/pose_field.py
 	$(PY) benchmarks/ttt.py --characters 5 --poses 6
+	$(PY) benchmarks/quadruped_parts.py
 
 # The recorded evaluation report (benchmarks/results/eval.md, .json, .png): every suite, full profile
 eval: $(VENV)/.installed
 	$(PY) -m zpt_lib.cli eval --profile full
 
 # The shipped checkpoints: the two shape decoders (about 25 min each on 2 CPU cores, side by side with
-# 1 thread each), then the human and quadruped pose priors (about 3 min each), the pose field (about 1 h,
-# resumable) and the ablation's pose field on the no-inverse shape decoder (2000 steps, about 20 min).
+# 1 thread each), then the human and quadruped pose priors (about 3 min each), the quadruped data and shape
+# decoder (about 8 + 25 min), the pose field (about 1 h, resumable) and the ablation's pose field on the
+# no-inverse shape decoder (2000 steps, about 20 min).
 train: $(VENV)/.installed
 	$(PY) -m data_gen build --profile full --out data/full
 	$(PY) -m zpt_lib.cli train shape --profile full --data data/full --out checkpoints/shape_human.pt --threads 1 & \
@@ -70,6 +72,8 @@ train: $(VENV)/.installed
 		--no-inverse --threads 1; wait
 	$(PY) -m zpt_lib.cli train prior --profile full --data data/full --out checkpoints/pose_prior_human.pt
 	$(PY) -m zpt_lib.cli train prior --category quadruped --profile full --out checkpoints/pose_prior_quadruped.pt
+	$(PY) -m data_gen build --profile full --category quadruped --out data/full_quadruped
+	$(PY) -m zpt_lib.cli train shape --profile full --data data/full_quadruped --out checkpoints/shape_quadruped.pt
 	$(PY) -m zpt_lib.cli train pose --profile full --data data/full --out checkpoints/pose_human.pt
 	$(PY) -m zpt_lib.cli train pose --profile full --data data/full --shape checkpoints/shape_human_no_inverse.pt \
 		--out checkpoints/no_inverse/pose_human.pt --steps 2000

@@ -38,7 +38,9 @@ def characters(n_stylized: int, n_clothed: int):
             "real": real_characters()}
 
 
-def evaluate(model, init, chars, seed=0):
+def evaluate(model, init, chars, seed=0, head=None):
+    """A row per character: part accuracy, IoU, fit seconds; with ``head`` (a part index), also
+    the share of its GT head vertices (hats, antlers included) predicted as head."""
     from zpt_lib.geometry import sample_occupancy
     from zpt_lib.shape import fit_character, occupancy_iou
 
@@ -49,6 +51,8 @@ def evaluate(model, init, chars, seed=0):
         rows.append({"character": c.name, "vertices": c.n_vertices,
                      "part_accuracy_pct": 100 * float((fit.parts == c.parts).mean()),
                      "iou": occupancy_iou(model, fit.code, *held_out), "seconds": fit.seconds})
+        if head is not None:
+            rows[-1]["head_recall_pct"] = 100 * float((fit.parts[c.parts == head] == head).mean())
     return rows
 
 

@@ -1,0 +1,91 @@
+"""Part accuracy and occupancy IoU of the quadruped shape module on animals it never saw.
+
+Suites (the paper's Sec. 4.6 and Fig. 8 roles), with checkpoints/shape_quadruped.pt:
+
+* ``stylized_hippo``: the stylized quadruped test pool (hippos, with antlers, a kind never seen in
+  training), GT parts from the GT rig (antlers and hats belong to the head);
+* ``hippo``: the plain hippo test bodies;
+* ``real``: the realdata Husky, Wolf and Fox, GT parts from their skin weights through
+  ``zpt_lib.parts.QUADRUPED_RIG_BONE_TO_PART``, when ../shared/realdata is there.
+
+Each animal is fitted as any new character (decoder frozen, code only, the fast schedule), then
+every vertex of its own mesh gets a part; ``head_recall_pct`` is the share of GT head vertices
+(antlers, hats and ears included) predicted as head. Writes benchmarks/results/parts_quadruped.json.
+
+    python benchmarks/quadruped_parts.py [--stylized 40] [--bodies 10]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+import numpy as np  # noqa: E402
+
+REAL_QUADRUPEDS = ("quaternius/Husky.glb", "quaternius/Wolf.glb", "khronos/Fox.glb")
+
+
+def real_quadrupeds() -> list:
+    from zpt_lib.evaluate import REALDATA
+    from zpt_lib.io import load_character
+    from zpt_lib.parts import QUADRUPED_PART_NAMES, QUADRUPED_RIG_BONE_TO_PART, parts_from_weights, rig_bone_to_part
+
+    out = []
+    for name in REAL_QUADRUPEDS:
+        if (REALDATA / name).is_file():
+            c = load_character(REALDATA / name)
+            table = rig_bone_to_part(c.joint_names, c.joint_parents, QUADRUPED_RIG_BONE_TO_PART)
+            c.parts = parts_from_weights(c.skin_weights, c.joint_names, table, QUADRUPED_PART_NAMES)
+            out.append(c)
+    return out
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--stylized", type=int, default=40)
+    parser.add_argument("--bodies", type=int, default=10)
+    args = parser.parse_args()
+    import torch
+    from shape_eval import evaluate, summarise
+
+    from data_gen import quadrupeds as Q
+    from data_gen import stylized_quadrupeds as SQ
+    from zpt_lib.parts import QUADRUPED_PART_NAMES
+    from zpt_lib.shape import load_shape
+
+    torch.set_num_threads(2)
+    model, codes, _ = load_shape(ROOT / "checkpoints" / "shape_quadruped.pt")
+    suites_chars = {
+        "stylized_hippo": [SQ.make_stylized_quadruped(SQ.sample_quadruped_recipe(s, "test"))
+                           for s in SQ.quadruped_recipe_seeds("test", args.stylized)],
+        "hippo": [Q.make_quadruped(Q.sample_quadruped_params(s, "test"), name=f"hippo_{s}")
+                  for s in Q.quadruped_pool_seeds("test", args.bodies)],
+        "real": real_quadrupeds(),
+    }
+    head = QUADRUPED_PART_NAMES.index("head")
+    suites = {}
+    for suite, chars in suites_chars.items():
+        if not chars:
+            continue
+        rows = evaluate(model, codes, chars, head=head)
+        for row, c in zip(rows, chars):
+            row["accessories"] = c.meta.get("accessories", [])
+        suites[suite] = summarise(rows)
+        suites[suite]["head_recall_pct"] = float(np.mean([r["head_recall_pct"] for r in rows]))
+        s = suites[suite]
+        print(f"{suite:16s} part accuracy {s['part_accuracy_pct']:5.1f}%  head recall {s['head_recall_pct']:5.1f}%  "
+              f"IoU {s['iou']:.3f}  ({s['characters']} animals)")
+    metrics = {"part_accuracy_pct": {k: v["part_accuracy_pct"] for k, v in suites.items()},
+               "head_recall_pct": {k: v["head_recall_pct"] for k, v in suites.items()},
+               "iou": {k: v["iou"] for k, v in suites.items()}, "suites": suites}
+    from _record import record
+
+    print("written", record("parts_quadruped", metrics))
+
+
+if __name__ == "__main__":
+    main()
