@@ -176,11 +176,15 @@ def build(out, profile: str = "quick", preview: bool = True, progress: bool = Tr
     _build_characters(staging, spec, files, manifest, progress)
 
     _write_clips_and_poses(staging, spec, files, manifest, pose_lib, progress)
-
-    manifest["files"] = files
-    (staging / "manifest.json").write_text(json.dumps(manifest, indent=1, sort_keys=True))
     if preview:
         _preview(staging / "preview.png", made["train"][:4] + made["test"][:2])
+    return _finish(staging, out, manifest, files)
+
+
+def _finish(staging: Path, out: Path, manifest: dict, files: dict) -> dict:
+    """Write the manifest (with every file's hash) and move the staged folder into place."""
+    manifest["files"] = files
+    (staging / "manifest.json").write_text(json.dumps(manifest, indent=1, sort_keys=True))
     shutil.rmtree(out, ignore_errors=True)
     staging.rename(out)
     return manifest
@@ -294,11 +298,7 @@ def build_quadrupeds(out, profile: str = "quick", progress: bool = True, spec: P
         manifest[family].setdefault(split, []).append({"file": name, "seed": seed, "n_vertices": animal.n_vertices,
                                                        **extra})
     _write_clips_and_poses(staging, spec, files, manifest, qposes, progress)
-    manifest["files"] = files
-    (staging / "manifest.json").write_text(json.dumps(manifest, indent=1, sort_keys=True))
-    shutil.rmtree(out, ignore_errors=True)
-    staging.rename(out)
-    return manifest
+    return _finish(staging, out, manifest, files)
 
 
 def _preview(path: Path, bodies) -> None:

@@ -63,20 +63,21 @@ def mirror_euler(euler: np.ndarray) -> np.ndarray:
     return np.asarray(euler) * np.array([1.0, -1.0, -1.0])
 
 
-def _build_limits() -> np.ndarray:
-    limits = np.zeros((J, 3, 2))
-    for name, ranges in _LIMITS_LEFT_AND_CENTRE.items():
+def build_limits(joint_names, left_and_centre: dict, mirror_name) -> np.ndarray:
+    """(J, 3, 2) limits from the left-side and centre joints' ranges; each left joint's right
+    twin (``mirror_name``) gets the mirror image (x, -y, -z); joints not listed are fixed."""
+    limits = np.zeros((len(joint_names), 3, 2))
+    for name, ranges in left_and_centre.items():
         r = np.asarray(ranges, dtype=float)
-        limits[JOINT_NAMES.index(name)] = r
-        mirrored = _mirror_name(name)
+        limits[joint_names.index(name)] = r
+        mirrored = mirror_name(name)
         if mirrored != name:
-            m = r * np.array([[1.0], [-1.0], [-1.0]])
-            limits[JOINT_NAMES.index(mirrored)] = np.sort(m, axis=1)
+            limits[joint_names.index(mirrored)] = np.sort(r * np.array([[1.0], [-1.0], [-1.0]]), axis=1)
     return limits
 
 
 #: (J, 3, 2) anatomical limits in degrees: [joint, axis, (min, max)].
-JOINT_LIMITS = _build_limits()
+JOINT_LIMITS = build_limits(JOINT_NAMES, _LIMITS_LEFT_AND_CENTRE, _mirror_name)
 
 
 def clamp_to_limits(euler: np.ndarray) -> np.ndarray:

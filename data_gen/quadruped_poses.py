@@ -24,8 +24,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from data_gen.poses import Clip, clip_seeds, mirror_euler  # noqa: F401  (clip_seeds: the same seed ranges)
+from data_gen.poses import Clip, build_limits, clip_seeds, mirror_euler  # noqa: F401  (clip_seeds: the same seed ranges)
 from data_gen.quadrupeds import QUADRUPED_JOINT_NAMES as JOINT_NAMES
+from zpt_lib.parts import QUADRUPED_LEGS as _LEGS
 
 J = len(JOINT_NAMES)
 _I = {n: i for i, n in enumerate(JOINT_NAMES)}
@@ -54,18 +55,8 @@ def _mirror_name(name: str) -> str:
     return name.replace("_left_", "_right_") if "_left_" in name else name.replace("_right_", "_left_")
 
 
-def _build_limits() -> np.ndarray:
-    limits = np.zeros((J, 3, 2))
-    for name, ranges in _LIMITS_LEFT_AND_CENTRE.items():
-        r = np.asarray(ranges, dtype=float)
-        limits[_I[name]] = r
-        if _mirror_name(name) != name:
-            limits[_I[_mirror_name(name)]] = np.sort(r * np.array([[1.0], [-1.0], [-1.0]]), axis=1)
-    return limits
-
-
 #: (J, 3, 2) limits in degrees: [joint, axis, (min, max)].
-JOINT_LIMITS = _build_limits()
+JOINT_LIMITS = build_limits(JOINT_NAMES, _LIMITS_LEFT_AND_CENTRE, _mirror_name)
 
 
 def clamp_to_limits(euler: np.ndarray) -> np.ndarray:
@@ -95,8 +86,7 @@ class _Pose:
         return self.set(_mirror_name(name), m[..., 0], m[..., 1], m[..., 2])
 
 
-#: the legs and the phase offsets (share of a stride) of each gait
-_LEGS = ("front_left", "front_right", "back_left", "back_right")
+#: the phase offsets (share of a stride) of each leg (zpt_lib.parts.QUADRUPED_LEGS order) in each gait
 _GAIT_PHASES = {"walk": (0.25, 0.75, 0.0, 0.5), "trot": (0.0, 0.5, 0.5, 0.0), "gallop": (0.0, 0.1, 0.5, 0.6)}
 
 

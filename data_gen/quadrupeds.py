@@ -28,6 +28,7 @@ import numpy as np
 
 from zpt_lib.character import Character
 from zpt_lib.geometry import normalise
+from zpt_lib.parts import QUADRUPED_LEGS as _LEGS
 from zpt_lib.parts import QUADRUPED_PART_NAMES, parts_from_weights
 
 #: The quadruped skeleton, parents first: (joint, parent). A joint's rotation moves the segment
@@ -43,7 +44,6 @@ QUADRUPED_JOINT_NAMES = [name for name, _ in _SKELETON]
 QUADRUPED_PARENTS = np.array([-1 if p is None else QUADRUPED_JOINT_NAMES.index(p) for _, p in _SKELETON])
 _J = {n: i for i, n in enumerate(QUADRUPED_JOINT_NAMES)}
 
-_LEGS = [f"{end}_{side}" for end in ("front", "back") for side in ("left", "right")]
 QUADRUPED_K = len(QUADRUPED_PART_NAMES)
 
 #: Joint -> part (the merge table): the jaw and the ears belong to the head, the tail joints to the tail.

@@ -21,9 +21,9 @@ K = len(PART_NAMES)
 
 #: The quadrupeds' parts (``data_gen.quadrupeds``): the trunk in three, neck, head (jaw, ears and
 #: whatever sits on the head), tail, and each leg in three.
-_QUADRUPED_LEGS = [f"{end}_{side}" for end in ("front", "back") for side in ("left", "right")]
+QUADRUPED_LEGS = ["front_left", "front_right", "back_left", "back_right"]
 QUADRUPED_PART_NAMES = ["pelvis", "spine", "chest", "neck", "head", "tail",
-                        *[f"{leg}_{seg}" for leg in _QUADRUPED_LEGS for seg in ("upper_leg", "lower_leg", "foot")]]
+                        *[f"{leg}_{seg}" for leg in QUADRUPED_LEGS for seg in ("upper_leg", "lower_leg", "foot")]]
 
 #: Anny ``cmu_mb`` bone -> part (the merge table).
 CMU_BONE_TO_PART = {
@@ -118,7 +118,7 @@ def rig_bone_to_part(names, parents, table=OTHER_RIG_BONE_TO_PART) -> dict:
 
 def bone_part_matrix(bone_names, bone_to_part=CMU_BONE_TO_PART, part_names=PART_NAMES) -> np.ndarray:
     """(J, K) 0/1 matrix sending each bone to its part (one of ``part_names``: the human parts, or
-    a category's own, e.g. ``data_gen.quadrupeds.QUADRUPED_PART_NAMES``); unknown bones raise with
+    a category's own, e.g. :data:`QUADRUPED_PART_NAMES`); unknown bones raise with
     their names."""
     missing = [b for b in bone_names if b not in bone_to_part]
     if missing:
