@@ -247,7 +247,7 @@ def _build_characters(staging: Path, spec: Profile, files: dict, manifest: dict,
 #: hippo test pool (the paper's Table 3 role), clips and poses of the quadruped motion library.
 QUADRUPED_PROFILES = {
     "quick": Profile(6, 3, 1, 1, 200, 50, 20_000, stylized_train=12, stylized_test=6),
-    "full": Profile(60, 10, 8, 2, 5_000, 500, 100_000, stylized_train=300, stylized_test=40),
+    "full": Profile(240, 10, 8, 2, 5_000, 500, 100_000, stylized_train=300, stylized_test=40),
 }
 
 

@@ -104,9 +104,18 @@ TEST_SPECIES = ["hippo"]
 #: Seed ranges of the quadruped pools (disjoint from every human pool).
 QUADRUPED_SEEDS = {"train": 60_000, "test": 70_000}
 
+#: Training animals: every length is scaled by exp(U(-w, w)) around its preset, and the neck
+#: angle moved by up to ``PROPORTION_JITTER["neck_angle"]`` degrees. Three narrow presets alone
+#: gave a decoder that fits its training animals and nothing else (parts 41% on unseen stylized
+#: hippos, benchmarks/results/parts_quadruped.json); jittered proportions are the quadruped
+#: counterpart of the human bodies' proportion copies. Hippos stay heavier and shorter-legged
+#: than every training animal (tests/test_quadrupeds.py checks it).
+PROPORTION_JITTER = {"lengths": 0.45, "neck_angle": 15.0}
+
 
 def sample_quadruped_params(seed: int, pool: str = "train") -> QuadrupedParams:
-    """Proportions for one animal: a training species, or a blend of two (train); a hippo (test)."""
+    """Proportions for one animal: a training species, or a blend of two, with jittered
+    proportions (train, see :data:`PROPORTION_JITTER`); a hippo (test)."""
     if pool not in QUADRUPED_SEEDS:
         raise ValueError(f"pool must be one of {sorted(QUADRUPED_SEEDS)}, got {pool!r}")
     rng = np.random.default_rng([seed, 11])
@@ -119,6 +128,13 @@ def sample_quadruped_params(seed: int, pool: str = "train") -> QuadrupedParams:
     for key in SPECIES["cat"]:
         a, b = (rng.uniform(*SPECIES[n][key]) for n in names)
         values[key] = float((1 - mix) * a + mix * b)
+    if pool == "train":
+        jitter = np.random.default_rng([seed, 12])  # its own stream: the presets' draws stay as they were
+        for key in values:
+            if key == "neck_angle":
+                values[key] += float(jitter.uniform(-1, 1) * PROPORTION_JITTER["neck_angle"])
+            elif key != "tail_angle":
+                values[key] *= float(np.exp(jitter.uniform(-1, 1) * PROPORTION_JITTER["lengths"]))
     species = names[0] if mix == 0.0 else f"{names[0]}+{names[1]}"
     return QuadrupedParams(species=species, **values)
 
