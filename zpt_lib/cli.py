@@ -46,7 +46,7 @@ def _models(args):
     from zpt_lib.pipeline import load_models
 
     try:
-        return load_models(args.checkpoints)
+        return load_models(args.checkpoints, category=args.category)
     except (CheckpointError, FileNotFoundError) as err:
         raise _NoModels(f"{err} (the shipped checkpoints live in checkpoints/; --checkpoints names another folder)")
 
@@ -59,7 +59,7 @@ def _prepare(args) -> int:
     import numpy as np
 
     from zpt_lib.character import MeshError
-    from zpt_lib.parts import PART_NAMES
+    from zpt_lib.parts import CATEGORY_PART_NAMES
     from zpt_lib.pipeline import prepare
 
     try:
@@ -70,10 +70,11 @@ def _prepare(args) -> int:
     except _NoModels as err:
         return _error(err, EXIT_NO_MODELS)
     prepared = prepare(character, models)
-    counts = np.bincount(prepared.parts, minlength=len(PART_NAMES))
+    part_names = CATEGORY_PART_NAMES[args.category]
+    counts = np.bincount(prepared.parts, minlength=len(part_names))
     print(f"{args.file}: {character.n_vertices} vertices, shape code fitted in {prepared.seconds:.1f} s"
           + (" (cached)" if prepared.meta["cached"] else ""))
-    print("  parts: " + ", ".join(f"{PART_NAMES[k]} {c}" for k, c in enumerate(counts) if c))
+    print("  parts: " + ", ".join(f"{part_names[k]} {c}" for k, c in enumerate(counts) if c))
     if args.parts_out:
         from zpt_lib.io import atomic_path
 
@@ -206,12 +207,6 @@ def _eval(args) -> int:
     return 0
 
 
-def _dataset_category(data_dir) -> str:
-    """The category a dataset folder holds ("human" unless its manifest says otherwise)."""
-    manifest = Path(data_dir) / "manifest.json"
-    return json.loads(manifest.read_text()).get("category", "human") if manifest.is_file() else "human"
-
-
 def _train_shape(args) -> int:
     from dataclasses import replace
 
@@ -220,6 +215,7 @@ def _train_shape(args) -> int:
     from zpt_lib.train import (
         QUICK_TRAIN,
         ShapeTrainConfig,
+        dataset_category,
         load_shape_data,
         train_shape,
     )
@@ -232,7 +228,7 @@ def _train_shape(args) -> int:
         cfg = replace(cfg, steps=args.steps)
     if args.proportion_copies is not None:
         cfg = replace(cfg, proportion_copies=args.proportion_copies)
-    category = _dataset_category(data_dir)
+    category = dataset_category(data_dir)
     if category != "human" and args.proportion_copies is None:
         cfg = replace(cfg, proportion_copies=0)  # proportion copies are made of human bodies
     try:
@@ -282,6 +278,7 @@ def _train_pose(args) -> int:
     from zpt_lib.train import (
         QUICK_POSE_TRAIN,
         PoseTrainConfig,
+        dataset_category,
         load_pose_data,
         pose_eval_set,
         train_pose,
@@ -290,10 +287,13 @@ def _train_pose(args) -> int:
     _set_threads(args.threads)
     name = profile(args.profile)
     data_dir = Path(args.data or default_data_dir(name))
+    category = dataset_category(data_dir)
+    shape_path = args.shape or f"checkpoints/shape_{category}.pt"
+    out = args.out or f"checkpoints/pose_{category}.pt"
     try:
-        prior, _ = load_prior(args.prior)
-        shape_model, _, _ = load_shape(args.shape)
-        data = load_pose_data(data_dir, args.shape, prior, profile_name=name)
+        prior, _ = load_prior(args.prior or f"checkpoints/pose_prior_{category}.pt")
+        shape_model, _, _ = load_shape(shape_path)
+        data = load_pose_data(data_dir, shape_path, prior, profile_name=name)
     except (CheckpointError, FileNotFoundError) as err:
         print(f"zpt: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -302,19 +302,19 @@ def _train_pose(args) -> int:
         cfg = replace(cfg, steps=args.steps)
     # the learning curve: PMD on a few held-out bodies and clip frames (the benchmark uses them all)
     eval_set = pose_eval_set(data_dir, shape_model, prior, n_bodies=3, frame_stride=40, n_vertices=2000)
-    print(f"training the pose field on {len(data.bodies)} bodies and {len(data.library_codes)} library poses "
-          f"(plus prior samples) for {cfg.steps} steps")
-    record = train_pose(data, prior, shape_model, cfg=cfg, out=args.out, eval_set=eval_set)
+    print(f"training the pose field ({category}s) on {len(data.bodies)} bodies and {len(data.library_codes)} "
+          f"library poses (plus prior samples) for {cfg.steps} steps")
+    record = train_pose(data, prior, shape_model, cfg=cfg, out=out, eval_set=eval_set)
     import torch.distributed as dist
 
     if dist.is_initialized() and dist.get_rank() != 0:
         return 0  # under torchrun, rank 0 writes and reports
     from zpt_lib.ttt import save_driving_body
 
-    driving = Path(args.out).with_name("driving_body_human.npz")
-    save_driving_body(driving, data.bodies[0], data.shape_codes[0])  # the source human of test-time training
+    driving = Path(out).with_name(f"driving_body_{category}.npz")
+    save_driving_body(driving, data.bodies[0], data.shape_codes[0])  # the source body of test-time training
     if record["curve"]["pmd"]:
-        print(f"wrote {args.out} ({record['seconds']:.0f} s): held-out PMD {record['curve']['pmd'][-1]:.2f} "
+        print(f"wrote {out} ({record['seconds']:.0f} s): held-out PMD {record['curve']['pmd'][-1]:.2f} "
               f"(do nothing: {eval_set.do_nothing_pmd():.2f})")
     return 0
 
@@ -345,6 +345,8 @@ def main(argv=None) -> int:
     prep.add_argument("--up", choices=["y", "z"], default="y", help="the file's up axis (default y)")
     prep.add_argument("--parts-out", default=None, help="write the part of every vertex to this .npy file")
     prep.add_argument("--checkpoints", default=str(_default_checkpoints()), help="folder of the shipped models")
+    prep.add_argument("--category", choices=["human", "quadruped"], default="human",
+                      help="the character's kind: a biped (default) or a four-legged animal")
     prep.set_defaults(func=_prepare)
 
     tr = sub.add_parser("transfer", help="pose a character like a BVH frame, a glTF animation frame or a .npy pose",
@@ -364,6 +366,9 @@ def main(argv=None) -> int:
     tr.add_argument("--batch", type=int, default=8, help="frames per test-time training pass")
     tr.add_argument("--up", choices=["y", "z"], default="y", help="the character file's up axis (default y)")
     tr.add_argument("--checkpoints", default=str(_default_checkpoints()), help="folder of the shipped models")
+    tr.add_argument("--category", choices=["human", "quadruped"], default="human",
+                    help="human (default): poses from human motion; quadruped: a four-legged character posed "
+                         "from an animal's clips (the Quaternius animals, the Khronos Fox)")
     tr.set_defaults(func=_transfer)
 
     ev = sub.add_parser("eval", help="run the evaluation suites and write the report (Markdown, JSON, plot)",
@@ -404,9 +409,10 @@ def main(argv=None) -> int:
     pose = train_sub.add_parser("pose", help="the pose deformation field M([x, s, m]); also under torchrun (DDP)")
     pose.add_argument("--data", default=None, help="dataset folder (default: data/<profile>)")
     pose.add_argument("--profile", choices=["quick", "full"], default=None)
-    pose.add_argument("--shape", default="checkpoints/shape_human.pt", help="shape checkpoint (bodies' codes)")
-    pose.add_argument("--prior", default="checkpoints/pose_prior_human.pt", help="pose prior checkpoint")
-    pose.add_argument("--out", default="checkpoints/pose_human.pt", help="checkpoint to write")
+    pose.add_argument("--shape", default=None,
+                      help="shape checkpoint (bodies' codes; default: checkpoints/shape_<category of the data>.pt)")
+    pose.add_argument("--prior", default=None, help="pose prior checkpoint (default: checkpoints/pose_prior_<category>.pt)")
+    pose.add_argument("--out", default=None, help="checkpoint to write (default: checkpoints/pose_<category>.pt)")
     pose.add_argument("--steps", type=int, default=None, help="training steps (default: the profile's)")
     pose.add_argument("--threads", type=int, default=None, help="torch CPU threads per process")
     pose.set_defaults(func=_train_pose)

@@ -15,6 +15,12 @@ mesh's normalised frame (height 1, bounding box centred):
   skinning at a clip frame, with the root's travel and heading taken out (our poses are root-relative
   and face forward, as every pose code is); the pose = a code fitted to that frame's joint positions
   (the paper's Mixamo protocol); our transfer starts from the rest mesh with the rig removed.
+* ``hippo`` (Table 3's role, quadruped models): the held-out hippo bodies (heavier and shorter-legged
+  than every training animal) x frames of held-out quadruped clips; GT = their own rig.
+  ``stylized-hippo``: the stylized hippo test pool (cartoon proportions, antlers, hats...) the same way.
+* ``real-quadruped``: the realdata animals. Husky <-> Wolf cross-character: GT = the target animal
+  posed by its own rig with the source animal's joint rotations copied by name (they share a
+  skeleton), the pose = the source's clip frame retargeted to our skeleton; the Fox with its own clips.
 
 Methods: ``do_nothing`` (the rest mesh: a high ELS with a large PMD, printed beside every table),
 ``ours`` (shape code fitted, M, test-time training), ``ours_no_ttt``, ``ours_no_inverse`` (shape
@@ -38,6 +44,10 @@ REAL_HUMANOIDS = ["quaternius/KnightCharacter.glb", "quaternius/Adventurer_male.
 NO_INVERSE = {"folder": REPO_ROOT / "checkpoints" / "no_inverse",
               "shape": REPO_ROOT / "checkpoints" / "shape_human_no_inverse.pt"}
 
+#: realdata animal -> the animal whose clips pose it (None: its own clips)
+REAL_QUADRUPEDS = {"quaternius/Husky.glb": "quaternius/Wolf.glb", "quaternius/Wolf.glb": "quaternius/Husky.glb",
+                   "khronos/Fox.glb": None}
+
 TTT_CHANGES = {"ours": {}, "ours_no_volume": {"w_volume": 0.0}, "ours_no_edge": {"w_edge": 0.0},
                "ours_no_driving": {"w_driving": 0.0}, "ours_no_inverse": {}}
 MAIN_METHODS = ("do_nothing", "ours", "ours_no_ttt", "skinning_transfer")
@@ -46,7 +56,12 @@ SUITE_METHODS = {
     "clothed": MAIN_METHODS,
     "ablation": ("ours", "ours_no_ttt", "ours_no_inverse", "ours_no_volume", "ours_no_edge", "ours_no_driving"),
     "real": MAIN_METHODS,
+    "hippo": MAIN_METHODS,
+    "stylized-hippo": MAIN_METHODS,
+    "real-quadruped": MAIN_METHODS,
 }
+#: the suites run with the quadruped models
+QUADRUPED_SUITES = ("hippo", "stylized-hippo", "real-quadruped")
 
 #: The paper's figures (Tables 1-4): PMD x100, ELS, part accuracy in %.
 PAPER = {
@@ -57,6 +72,7 @@ PAPER = {
     "ablation (MGN)": {"ours": {"pmd": 0.99, "els": 0.89}, "ours_no_inverse": {"pmd": 1.26, "els": 0.88},
                        "ours_no_volume": {"pmd": 1.02, "els": 0.88}},
     "parts": {"ours": 86.9, "SPT": 75.6, "NBS": 67.8},
+    "hippo": {"ours": {"pmd": 8.28, "els": 0.86}, "SPT": {"pmd": 10.28, "els": 0.28}},
 }
 
 
@@ -67,10 +83,13 @@ class EvalProfile:
     poses: int  # held-out clip frames per character
     real_clips: int | None  # clips per real character (None: all)
     real_frames: int  # frames per clip
+    hippo: int = 0  # hippo test bodies
+    stylized_hippo: int = 0  # stylized hippo test characters
 
 
-PROFILES = {"quick": EvalProfile(stylized=2, clothed=1, poses=2, real_clips=1, real_frames=2),
-            "full": EvalProfile(stylized=20, clothed=10, poses=8, real_clips=None, real_frames=4)}
+PROFILES = {"quick": EvalProfile(stylized=2, clothed=1, poses=2, real_clips=1, real_frames=2, hippo=1, stylized_hippo=1),
+            "full": EvalProfile(stylized=20, clothed=10, poses=8, real_clips=None, real_frames=4, hippo=10,
+                                stylized_hippo=10)}
 
 
 @dataclass
@@ -83,13 +102,13 @@ class Context:
     baseline: object
 
     @classmethod
-    def load(cls, folder=None) -> "Context":
+    def load(cls, folder=None, category: str = "human") -> "Context":
         from zpt_lib.baselines import SkinningTransfer
         from zpt_lib.pipeline import DEFAULT_CHECKPOINTS, load_models
 
-        models = load_models(folder or DEFAULT_CHECKPOINTS)
+        models = load_models(folder or DEFAULT_CHECKPOINTS, category=category)
         no_inverse = None
-        if (NO_INVERSE["folder"] / "pose_human.pt").is_file() and NO_INVERSE["shape"].is_file():
+        if category == "human" and (NO_INVERSE["folder"] / "pose_human.pt").is_file() and NO_INVERSE["shape"].is_file():
             no_inverse = load_models(NO_INVERSE["folder"], shape=NO_INVERSE["shape"])
         return cls(models, no_inverse, SkinningTransfer.from_subject(models.driving_body))
 
@@ -153,35 +172,46 @@ def score(posed: dict, truth, faces) -> dict:
 # ---------------------------------------------------------------------------------------------
 
 def test_characters(kind: str, count: int) -> list:
-    """The first ``count`` characters of the stylized or clothed test pool (never seen in training)."""
-    from data_gen import clothed, stylized
+    """The first ``count`` characters of a test pool (never seen in training): ``stylized``,
+    ``clothed``, ``hippo`` (the hippo test bodies) or ``stylized-hippo``."""
+    from data_gen import clothed, quadrupeds, stylized, stylized_quadrupeds
 
     if kind == "stylized":
         return [stylized.make_stylized(stylized.sample_recipe(s, "test")) for s in stylized.pool_seeds("test", count)]
+    if kind == "hippo":
+        return [quadrupeds.make_quadruped(quadrupeds.sample_quadruped_params(s, "test"), f"hippo_{s}")
+                for s in quadrupeds.quadruped_pool_seeds("test", count)]
+    if kind == "stylized-hippo":
+        return [stylized_quadrupeds.make_stylized_quadruped(stylized_quadrupeds.sample_quadruped_recipe(s, "test"))
+                for s in stylized_quadrupeds.quadruped_recipe_seeds("test", count)]
     return [clothed.make_clothed(clothed.sample_clothed_recipe(clothed.CLOTHED_SEED + i)) for i in range(count)]
 
 
-def test_poses(count: int, salt: int) -> np.ndarray:
-    """``count`` frames (count, J, 3, 3) of the held-out motion clips (one test clip per motion),
-    drawn for one character (``salt``): different characters see different frames."""
+def test_poses(count: int, salt: int, category: str = "human") -> np.ndarray:
+    """``count`` frames (count, J, 3, 3) of the held-out motion clips of ``category`` (one test
+    clip per motion), drawn for one character (``salt``): different characters see different frames."""
     from data_gen.poses import euler_to_rotmat
     from zpt_lib.train import held_out_clip_poses
 
-    frames = held_out_clip_poses(1)
+    frames = held_out_clip_poses(1, category)
     pick = np.random.default_rng([salt, 7]).choice(len(frames), count, replace=False)
     return euler_to_rotmat(frames[np.sort(pick)]).float().numpy()
 
 
-def real_characters(names=REAL_HUMANOIDS) -> list:
-    """The rigged realdata humanoids there are, with GT parts from their skin weights."""
+def real_characters(names=REAL_HUMANOIDS, category: str = "human") -> list:
+    """The rigged realdata characters there are (humanoids, or ``category="quadruped"`` animals),
+    with GT parts from their skin weights."""
+    from zpt_lib import parts as P
     from zpt_lib.io import load_character
-    from zpt_lib.parts import parts_from_weights, rig_bone_to_part
 
+    table, part_names = ((P.QUADRUPED_RIG_BONE_TO_PART, P.QUADRUPED_PART_NAMES) if category == "quadruped"
+                         else (P.OTHER_RIG_BONE_TO_PART, P.PART_NAMES))
     out = []
     for name in names:
         if (REALDATA / name).is_file():
             c = load_character(REALDATA / name)
-            c.parts = parts_from_weights(c.skin_weights, c.joint_names, rig_bone_to_part(c.joint_names, c.joint_parents))
+            bone_to_part = P.rig_bone_to_part(c.joint_names, c.joint_parents, table)
+            c.parts = P.parts_from_weights(c.skin_weights, c.joint_names, bone_to_part, part_names)
             out.append(c)
     return out
 
@@ -196,27 +226,45 @@ def _turn_y(angle: float) -> np.ndarray:
     return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]], np.float64)
 
 
-def real_frames(character, clip: str, times, prior):
+def real_frames(character, clip: str, times, prior, source=None):
     """For a rigged glTF character: the GT posed vertices (T, N, 3) at ``times`` of ``clip``, in
-    its normalised frame, root travel and heading removed; and the pose codes (T, latent) fitted
-    to those frames' joint positions."""
-    from zpt_lib.retarget import code_from_joint_positions, match_joints
+    its normalised frame, root travel and heading removed; and the pose codes (T, latent).
+
+    ``source``: another rig (a :class:`zpt_lib.io.GltfRig` with the same joint names) whose clip
+    poses the character, its joint rotations copied by name (a cross-character pair); the codes
+    then come from the source's motion. Humans: codes fitted to the frames' joint positions (the
+    paper's Mixamo protocol). Animals: codes from the retargeted rotations and bone directions
+    (:func:`zpt_lib.retarget.code_from_motion`), because the Quaternius animals' front legs end
+    without a foot joint, so their joint positions leave the lower leg's direction open."""
+    from zpt_lib.retarget import (
+        HUMAN_SKELETON,
+        code_from_joint_positions,
+        code_from_motion,
+        match_joints,
+        motion_from_gltf,
+        skeleton_for,
+    )
 
     rig, transform = character.meta["rig"], character.transform
-    _, mapping = match_joints(rig.joint_names, str(character.meta.get("file", character.name)))
-    hips, left, right = mapping["Hips"], mapping["LeftUpLeg"], mapping["RightUpLeg"]
+    skeleton = skeleton_for(prior.config.joint_names)
+    _, mapping = match_joints(rig.joint_names, str(character.meta.get("file", character.name)), skeleton)
+    hips = mapping[skeleton.axis_pair[0]]
+    left, right = (mapping[j] for j in skeleton.left_pair)
     rest = transform.to_normalised(rig.rest_joint_positions())
     truths, joints = [], [rig.rest_joint_positions()]
     for t in times:
-        verts = transform.to_normalised(rig.posed_vertices(clip, t)).astype(np.float64)
-        j_file = rig.joint_positions(clip, t)
+        verts = transform.to_normalised(rig.posed_vertices(clip, t, source)).astype(np.float64)
+        j_file = rig.joint_positions(clip, t, source)
         j = transform.to_normalised(j_file)
         # turn about +y so that the hips face as in the rest pose, then put them back at rest
         turn = _turn_y(_yaw(j[left] - j[right]) - _yaw(rest[left] - rest[right]))
         truths.append((verts - j[hips]) @ turn.T + rest[hips])
         joints.append(j_file)
-    # the rest skeleton first: the code fit reads the file's axes from the first frame
-    codes = code_from_joint_positions(prior, np.stack(joints), rig.joint_names)[1:]
+    if skeleton is HUMAN_SKELETON:
+        # the rest skeleton first: the code fit reads the file's axes from the first frame
+        codes = code_from_joint_positions(prior, np.stack(joints), rig.joint_names)[1:]
+    else:
+        codes = code_from_motion(prior, motion_from_gltf(source or rig, clip, np.asarray(times)))[0]
     return np.stack(truths).astype(np.float32), codes
 
 
@@ -237,49 +285,76 @@ def _part_accuracy(parts: dict, truth) -> dict:
     return {name: part_accuracy(p, truth) for name, p in parts.items()}
 
 
+def quadruped_context(folder=None):
+    """The quadruped models' :class:`Context`, or None when their checkpoints are not there."""
+    from zpt_lib.pipeline import DEFAULT_CHECKPOINTS
+
+    folder = Path(folder or DEFAULT_CHECKPOINTS)
+    needed = ("shape_quadruped.pt", "pose_quadruped.pt", "driving_body_quadruped.npz")
+    return Context.load(folder, "quadruped") if all((folder / n).is_file() for n in needed) else None
+
+
+def _real_cases(prof: EvalProfile, ctx: Context, quad: Context | None) -> list:
+    """(suite, character, context, clips, source rig or None) of every realdata character there is."""
+    cases = [("real", c, ctx, list(c.meta.get("clips", []))[:prof.real_clips], None) for c in real_characters()]
+    if quad is not None:
+        for name, source_name in REAL_QUADRUPEDS.items():
+            found = real_characters([name], "quadruped")
+            source = real_characters([source_name], "quadruped") if source_name else found
+            if found and source:
+                rig = source[0].meta["rig"] if source_name else None
+                cases.append(("real-quadruped", found[0], quad, list(source[0].meta.get("clips", []))[:prof.real_clips], rig))
+    return cases
+
+
 def evaluate(profile_name: str = "quick", folder=None, progress: bool = True) -> dict:
-    """Run every suite of the profile; returns the report's metrics (see :func:`write_report`)."""
+    """Run every suite of the profile; returns the report's metrics (see :func:`write_report`).
+    The quadruped suites run when the quadruped checkpoints are in ``folder``."""
     from tqdm.auto import tqdm
 
     from zpt_lib.prior import encode
     from zpt_lib.skeleton import pose_character
 
     prof = PROFILES[profile_name]
-    ctx = Context.load(folder)
+    ctx, quad = Context.load(folder), quadruped_context(folder)
     rows = {suite: [] for suite in (*SUITE_METHODS, "parts")}
-    generated = [("stylized", c) for c in test_characters("stylized", prof.stylized)] + \
-                [("clothed", c) for c in test_characters("clothed", prof.clothed)]
-    real = real_characters()
-    total = len(generated) + len(real) + sum(len(c.meta["clips"][:prof.real_clips]) for c in real)
+    generated = [("stylized", c, ctx) for c in test_characters("stylized", prof.stylized)] + \
+                [("clothed", c, ctx) for c in test_characters("clothed", prof.clothed)]
+    if quad is not None:
+        generated += [("hippo", c, quad) for c in test_characters("hippo", prof.hippo)] + \
+                     [("stylized-hippo", c, quad) for c in test_characters("stylized-hippo", prof.stylized_hippo)]
+    real = _real_cases(prof, ctx, quad)
+    total = len(generated) + sum(1 + len(clips) for _, _, _, clips, _ in real)
     with tqdm(total=total, desc="evaluating", unit="case", disable=not progress) as bar:
-        for i, (suite, character) in enumerate(generated):
-            rotations = test_poses(prof.poses, salt=i)
-            codes = encode(ctx.models.prior, rotations)
+        for i, (suite, character, c) in enumerate(generated):
+            rotations = test_poses(prof.poses, salt=i, category=c.models.category)
+            codes = encode(c.models.prior, rotations)
             bare = without_rig(character)
-            prepared = prepare_for(ctx, bare)
+            prepared = prepare_for(c, bare)
             suites = (suite, "ablation") if suite == "stylized" else (suite,)
             methods = tuple(dict.fromkeys(m for s in suites for m in SUITE_METHODS[s]))
-            scores = score(posed_by_methods(ctx, bare, codes, methods, prepared),
+            scores = score(posed_by_methods(c, bare, codes, methods, prepared),
                            pose_character(character, rotations), character.faces)
             for s in suites:
                 rows[s].append({"character": character.name, "pairs": len(codes),
                                 **{m: scores[m] for m in SUITE_METHODS[s] if m in scores}})
             rows["parts"].append({"suite": suite, "character": character.name,
-                                  **_part_accuracy(predicted_parts(ctx, bare, prepared), character.parts)})
+                                  **_part_accuracy(predicted_parts(c, bare, prepared), character.parts)})
             bar.update()
-        for character in real:
+        for suite, character, c, clips, source in real:
             bare = without_rig(character)
-            prepared = prepare_for(ctx, bare)
-            for clip in list(character.meta.get("clips", []))[:prof.real_clips]:
-                duration = character.meta["rig"].clip_duration(clip)
+            prepared = prepare_for(c, bare)
+            for clip in clips:
+                duration = (source or character.meta["rig"]).clip_duration(clip)
                 times = np.linspace(0, duration, prof.real_frames + 2)[1:-1]  # inside the clip
-                truth, codes = real_frames(character, clip, times, ctx.models.prior)
-                posed = posed_by_methods(ctx, bare, codes, SUITE_METHODS["real"], prepared)
-                rows["real"].append({"character": character.name, "clip": clip, "pairs": len(codes),
-                                     **score(posed, truth, character.faces)})
+                truth, codes = real_frames(character, clip, times, c.models.prior, source)
+                posed = posed_by_methods(c, bare, codes, SUITE_METHODS[suite], prepared)
+                name = character.name + (f" <- {Path(source.path).stem}" if source is not None else "")
+                rows[suite].append({"character": name, "clip": clip, "pairs": len(codes),
+                                    **score(posed, truth, character.faces)})
                 bar.update()
-            rows["parts"].append({"suite": "real", "character": character.name,
-                                  **_part_accuracy(predicted_parts(ctx, bare, prepared), character.parts)})
+            rows["parts"].append({"suite": suite, "character": character.name,
+                                  **_part_accuracy(predicted_parts(c, bare, prepared), character.parts)})
             bar.update()
     return summarise(rows, profile_name, ctx)
 
@@ -300,10 +375,12 @@ def summarise(rows: dict, profile_name: str, ctx: Context) -> dict:
             table[method]["pairs"] = int(pairs.sum())
         metrics["suites"][suite] = table
     parts = {}
-    for suite in ("stylized", "clothed", "real"):
+    for suite in ("stylized", "clothed", "real", *QUADRUPED_SUITES):
         hits = [r for r in rows["parts"] if r["suite"] == suite]
         parts[suite] = {m: float(np.mean([r[m] for r in hits])) for m in ("ours", "ours_no_inverse")
                         if hits and all(m in r for r in hits)}
+        if not parts[suite]:
+            del parts[suite]
     metrics["suites"]["parts"] = parts
     metrics["goals"] = goals(metrics["suites"])
     return metrics
@@ -328,10 +405,13 @@ def goals(suites: dict) -> list:
     goal("clothed PMD <= 0.99", get("clothed", "ours", "pmd"), 0.99, False)
     goal("clothed ELS >= 0.89", get("clothed", "ours", "els"), 0.89, True)
     goal("stylized part accuracy >= 86.9%", suites.get("parts", {}).get("stylized", {}).get("ours"), 86.9, True)
-    for key in ("pmd", "els"):
-        ours, base = get("stylized", "ours", key), get("stylized", "skinning_transfer", key)
-        if ours is not None and base is not None:
-            goal(f"stylized {key.upper()}: ours better than skinning transfer ({base:.3f})", ours, base, key == "els")
+    goal("hippo PMD <= 8.28", get("hippo", "ours", "pmd"), 8.28, False)
+    goal("hippo ELS >= 0.86", get("hippo", "ours", "els"), 0.86, True)
+    for suite in ("stylized", "hippo"):
+        for key in ("pmd", "els"):
+            ours, base = get(suite, "ours", key), get(suite, "skinning_transfer", key)
+            if ours is not None and base is not None:
+                goal(f"{suite} {key.upper()}: ours better than skinning transfer ({base:.3f})", ours, base, key == "els")
     for method in SUITE_METHODS["ablation"][1:]:
         for key in ("pmd", "els"):
             ours, other = get("ablation", "ours", key), get("ablation", method, key)
@@ -362,10 +442,10 @@ def markdown(metrics: dict, record: dict) -> str:
             p = ref.get(method, {})
             lines.append(f"| {method} | {row['pmd']:.2f} | {row['els']:.3f} | {row['pairs']} | "
                          f"{p.get('pmd', '')} | {p.get('els', '')} |")
-        if suite in ("stylized", "clothed"):
+        if suite in ("stylized", "clothed", "hippo"):
             others = ", ".join(f"{k} {v['pmd']} / {v['els']}" for k, v in ref.items() if k != "ours")
-            lines.append(f"\nPaper's baselines on its {'Mixamo' if suite == 'stylized' else 'MGN'} set (PMD / ELS): "
-                         f"{others}.")
+            where = {"stylized": "Mixamo", "clothed": "MGN", "hippo": "SMAL hippo"}[suite]
+            lines.append(f"\nPaper's baselines on its {where} set (PMD / ELS): {others}.")
         lines.append("")
     lines += ["## parts (part accuracy, %)", "", "| suite | ours | ours_no_inverse |", "|---|---|---|"]
     for suite, row in suites.get("parts", {}).items():
@@ -376,7 +456,7 @@ def markdown(metrics: dict, record: dict) -> str:
         short = "" if g["met"] else f"{g['short_by']:.3f}"
         lines.append(f"| {g['goal']} | {g['value']:.3f} | {'yes' if g['met'] else 'no'} | {short} |")
     lines += ["", "## per character", ""]
-    for suite in ("stylized", "clothed", "real"):
+    for suite in ("stylized", "clothed", "real", *QUADRUPED_SUITES):
         for r in metrics["per_character"].get(suite, []):
             cells = ", ".join(f"{m} {v['pmd']:.2f}/{v['els']:.3f}" for m, v in r.items() if isinstance(v, dict))
             lines.append(f"- {suite} {r['character']}{' ' + r['clip'] if 'clip' in r else ''} ({r['pairs']} pairs): {cells}")

@@ -346,12 +346,23 @@ class GltfRig:
             raise KeyError(f"{self.path}: no animation clip {clip!r}; clips: {', '.join(self.clips) or 'none'}")
         return self.clips[clip]
 
-    def node_world_matrices(self, clip: str | None = None, time: float = 0.0) -> np.ndarray:
-        """(nodes, 4, 4) world matrices at the default pose, or at ``time`` of ``clip``."""
+    def node_world_matrices(self, clip: str | None = None, time: float = 0.0, source: "GltfRig | None" = None) -> np.ndarray:
+        """(nodes, 4, 4) world matrices at the default pose, or at ``time`` of ``clip``.
+
+        ``source``: another rig whose ``clip`` is played on this one by copying its joint
+        rotations by node name (translations and scales stay this rig's: its own bone lengths).
+        Two rigs that share a skeleton's names (the Quaternius animals) swap motions this way."""
         trs = [list(x) if isinstance(x, tuple) else x for x in self.node_trs]
         if clip is not None:
-            for channel in self._clip(clip):
-                entry = trs[channel.node]
+            index = {n: i for i, n in enumerate(self.node_names)}
+            for channel in (source or self)._clip(clip):
+                node = channel.node
+                if source is not None:
+                    name = source.node_names[node]
+                    if channel.path != "rotation" or name not in index:
+                        continue
+                    node = index[name]
+                entry = trs[node]
                 if isinstance(entry, np.ndarray):
                     continue  # a node given by a matrix cannot be animated (glTF spec)
                 entry[{"translation": 0, "rotation": 1, "scale": 2}[channel.path]] = channel.sample(time)
@@ -378,9 +389,10 @@ class GltfRig:
             visit(n)
         return order
 
-    def posed_vertices(self, clip: str | None = None, time: float = 0.0) -> np.ndarray:
-        """All vertices (N, 3) in the file's frame, skinned at the default pose or a clip time."""
-        world = self.node_world_matrices(clip, time)
+    def posed_vertices(self, clip: str | None = None, time: float = 0.0, source: "GltfRig | None" = None) -> np.ndarray:
+        """All vertices (N, 3) in the file's frame, skinned at the default pose or a clip time
+        (of ``source``'s clip, see :meth:`node_world_matrices`)."""
+        world = self.node_world_matrices(clip, time, source)
         out = np.zeros_like(self.local_positions)
         homo = np.concatenate([self.local_positions, np.ones((len(out), 1))], axis=1)
         rigid = self.vertex_skin < 0
@@ -397,9 +409,9 @@ class GltfRig:
     def rest_vertices(self) -> np.ndarray:
         return self.posed_vertices()
 
-    def joint_positions(self, clip: str | None = None, time: float = 0.0) -> np.ndarray:
+    def joint_positions(self, clip: str | None = None, time: float = 0.0, source: "GltfRig | None" = None) -> np.ndarray:
         """World positions (J, 3) of the joints, in the file's frame."""
-        return self.node_world_matrices(clip, time)[self.joint_nodes, :3, 3].astype(np.float32)
+        return self.node_world_matrices(clip, time, source)[self.joint_nodes, :3, 3].astype(np.float32)
 
     def rest_joint_positions(self) -> np.ndarray:
         return self.joint_positions()

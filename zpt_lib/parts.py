@@ -25,6 +25,9 @@ QUADRUPED_LEGS = ["front_left", "front_right", "back_left", "back_right"]
 QUADRUPED_PART_NAMES = ["pelvis", "spine", "chest", "neck", "head", "tail",
                         *[f"{leg}_{seg}" for leg in QUADRUPED_LEGS for seg in ("upper_leg", "lower_leg", "foot")]]
 
+#: category -> the parts its shape decoder predicts
+CATEGORY_PART_NAMES = {"human": PART_NAMES, "quadruped": QUADRUPED_PART_NAMES}
+
 #: Anny ``cmu_mb`` bone -> part (the merge table).
 CMU_BONE_TO_PART = {
     "Hips": "pelvis", "LHipJoint": "pelvis", "RHipJoint": "pelvis",
@@ -71,7 +74,7 @@ OTHER_RIG_BONE_TO_PART = {
 }
 
 
-def _quadruped_legs(table_left: dict) -> dict:
+def sided_legs(table_left: dict) -> dict:
     """Expand ``{bone: part}`` written for the left side with ``{S}`` (L/R) and ``{side}`` (left/right)."""
     return {b.format(S=S, side=side): p.format(S=S, side=side)
             for b, p in table_left.items() for S, side in (("L", "left"), ("R", "right"))}
@@ -85,7 +88,7 @@ QUADRUPED_RIG_BONE_TO_PART = {
     "Body": "pelvis", "Back": "pelvis", "Torso": "spine", "Torso2": "chest", "Torso3": "chest",
     "Neck1": "neck", "Neck2": "neck", "Neck3": "neck", "Head": "head",
     **{f"Tail{i}": "tail" for i in range(1, 7)},
-    **_quadruped_legs({"Ear1.{S}": "head",
+    **sided_legs({"Ear1.{S}": "head",
                        "FrontShoulder.{S}": "front_{side}_upper_leg", "FrontUpperLeg.{S}": "front_{side}_lower_leg",
                        "FrontLowerLeg.{S}": "front_{side}_foot", "BackShoulder.{S}": "pelvis",
                        "BackLeg.{S}": "back_{side}_upper_leg", "BackUpperLeg.{S}": "back_{side}_lower_leg",

@@ -36,26 +36,29 @@ class Models:
     field: object
     driving_body: object  # a zpt_lib.ttt.Subject with its rig
     folder: Path
+    category: str = "human"
 
 
 _LOADED: dict = {}
 
 
-def load_models(folder=DEFAULT_CHECKPOINTS, shape=None) -> Models:
-    """Load ``shape_human.pt`` (or the shape checkpoint ``shape``), ``pose_human.pt`` (which holds
-    the prior's decoder) and ``driving_body_human.npz`` from ``folder``, once per process."""
+def load_models(folder=DEFAULT_CHECKPOINTS, shape=None, category: str = "human") -> Models:
+    """Load ``shape_<category>.pt`` (or the shape checkpoint ``shape``), ``pose_<category>.pt``
+    (which holds the prior's decoder) and ``driving_body_<category>.npz`` from ``folder``, once
+    per process. ``category``: "human" or "quadruped"."""
     folder = Path(folder)
-    shape = Path(shape) if shape else folder / "shape_human.pt"
-    if (folder, shape) not in _LOADED:
+    shape = Path(shape) if shape else folder / f"shape_{category}.pt"
+    key = (folder, shape, category)
+    if key not in _LOADED:
         from zpt_lib.pose import load_pose_field
         from zpt_lib.shape import load_shape
         from zpt_lib.ttt import load_driving_body
 
         shape_model, codes, _ = load_shape(shape)
-        field_, _ = load_pose_field(folder / "pose_human.pt")
-        body = load_driving_body(field_, folder / "driving_body_human.npz")
-        _LOADED[folder, shape] = Models(shape_model, codes, field_.prior, field_, body, folder)
-    return _LOADED[folder, shape]
+        field_, _ = load_pose_field(folder / f"pose_{category}.pt")
+        body = load_driving_body(field_, folder / f"driving_body_{category}.npz")
+        _LOADED[key] = Models(shape_model, codes, field_.prior, field_, body, folder, category)
+    return _LOADED[key]
 
 
 @dataclass

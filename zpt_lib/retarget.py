@@ -9,6 +9,12 @@ Another skeleton differs from ours in three ways, each handled here:
   whose core joints cannot be mapped gets an error listing the names it could not map.
 * **frame**: its up and forward axes; we read them from its rest skeleton (hips left-right and
   hips-to-head), so a Z-up or a turned character works too.
+
+Quadrupeds go through the same code with their own tables (:data:`QUADRUPED_SKELETON`: the
+Quaternius animals' ``FrontUpperLeg.L``, the Khronos Fox's ``b_LeftUpperArm_09``): what differs
+between categories (the tables, the core joints, the bone chains, which axis the rest skeleton
+gives: a standing human's spine is up, an animal's is forward) is one :class:`RetargetSkeleton`;
+the skeleton of our joint names picks it (:func:`skeleton_for`).
 * **rest pose**: A-pose or T-pose, bone roll. We never copy local rotations across skeletons:
   each mapped bone's *world rotation change from its own rest pose* is taken, applied to our bone
   after turning our rest bone onto the source's rest bone direction.
@@ -24,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from zpt_lib.parts import QUADRUPED_LEGS, sided_legs
 from zpt_lib.skeleton import rotation_between
 
 _SIDES = (("Left", "L", "l"), ("Right", "R", "r"))
@@ -98,6 +105,65 @@ LIMB_JOINTS = {n for side in ("Left", "Right") for n in (f"{side}UpLeg", f"{side
 _PREFIXES = ("mixamorig:", "mixamorig_", "mixamorig1:", "mixamorig2:")
 
 
+@dataclass(frozen=True)
+class RetargetSkeleton:
+    """What retargeting needs to know of one of our skeletons (a category)."""
+
+    tables: dict  # convention -> {source joint name: our joint name}
+    core: list  # joints every source must provide
+    primary_child: dict  # our joint -> the child that sets its bone direction
+    limb_joints: frozenset  # joints whose rest direction is a pose convention (turned onto the source's)
+    left_pair: tuple  # (our left, our right) joint: their difference is the left axis
+    axis_pair: tuple  # (from, to) joints whose difference gives ``axis`` at rest
+    axis: str  # "up" (a standing human's hips to head) or "forward" (an animal's pelvis to chest)
+
+
+HUMAN_SKELETON = RetargetSkeleton(JOINT_NAME_TABLES, CORE_JOINTS, PRIMARY_CHILD, frozenset(LIMB_JOINTS),
+                                  ("LeftUpLeg", "RightUpLeg"), ("Hips", "Head"), "up")
+
+#: Our quadruped skeleton (data_gen.quadrupeds). The rigs' extra bones (Quaternius' second and
+#: third tail joints, ears, IK targets; the Fox's toes) are left out: their motion reaches ours
+#: through the mapped joints around them.
+QUADRUPED_SKELETON = RetargetSkeleton(
+    tables={
+        # Quaternius animals (Husky, Wolf, ...): "Back" is the hips, "Torso2" carries the front
+        # legs. "FrontShoulder" is a sideways collar bone; below it the front leg has two bones,
+        # the second down to the ground (our lower leg and foot: the foot follows the lower leg)
+        "quaternius_animal": {
+            "Back": "pelvis", "Torso": "spine", "Torso2": "chest", "Neck1": "neck", "Head": "head",
+            "Tail1": "tail1", "Tail3": "tail2", "Tail5": "tail3",
+            **sided_legs({"FrontUpperLeg.{S}": "front_{side}_upper", "FrontLowerLeg.{S}": "front_{side}_lower",
+                          "BackLeg.{S}": "back_{side}_upper", "BackUpperLeg.{S}": "back_{side}_lower",
+                          "BackLowerLeg.{S}": "back_{side}_foot"})},
+        "khronos_fox": {
+            "b_Hip_01": "pelvis", "b_Spine01_02": "spine", "b_Spine02_03": "chest", "b_Neck_04": "neck",
+            "b_Head_05": "head", "b_Tail01_012": "tail1", "b_Tail02_013": "tail2", "b_Tail03_014": "tail3",
+            "b_LeftUpperArm_09": "front_left_upper", "b_LeftForeArm_010": "front_left_lower",
+            "b_LeftHand_011": "front_left_foot", "b_RightUpperArm_06": "front_right_upper",
+            "b_RightForeArm_07": "front_right_lower", "b_RightHand_08": "front_right_foot",
+            "b_LeftLeg01_015": "back_left_upper", "b_LeftLeg02_016": "back_left_lower",
+            "b_LeftFoot01_017": "back_left_foot", "b_RightLeg01_019": "back_right_upper",
+            "b_RightLeg02_020": "back_right_lower", "b_RightFoot01_021": "back_right_foot"},
+    },
+    core=["pelvis", "chest", "head", *[f"{leg}_{seg}" for leg in QUADRUPED_LEGS for seg in ("upper", "lower")]],
+    primary_child={"pelvis": "spine", "spine": "chest", "chest": "neck", "neck": "head", "tail1": "tail2",
+                   "tail2": "tail3", **{f"{leg}_{a}": f"{leg}_{b}" for leg in QUADRUPED_LEGS
+                                        for a, b in (("upper", "lower"), ("lower", "foot"))}},
+    limb_joints=frozenset(f"{leg}_{seg}" for leg in QUADRUPED_LEGS for seg in ("upper", "lower")),
+    left_pair=("back_left_upper", "back_right_upper"), axis_pair=("pelvis", "chest"), axis="forward")
+
+SKELETONS = {"human": HUMAN_SKELETON, "quadruped": QUADRUPED_SKELETON}
+
+
+def skeleton_for(joint_names) -> RetargetSkeleton:
+    """The retargeting skeleton of our joint names (a prior's): the one whose core joints they hold."""
+    names = set(joint_names)
+    for skeleton in SKELETONS.values():
+        if set(skeleton.core) <= names:
+            return skeleton
+    raise ValueError(f"no retargeting skeleton has the joints {', '.join(list(joint_names)[:6])}, ...")
+
+
 class UnmappedJointsError(ValueError):
     """A skeleton whose joints cannot be matched to ours; the message lists them."""
 
@@ -109,16 +175,17 @@ def _strip(name: str) -> str:
     return name.split("|")[-1]
 
 
-def match_joints(names, source: str = "the skeleton") -> tuple[str, dict]:
+def match_joints(names, source: str = "the skeleton", skeleton: RetargetSkeleton = HUMAN_SKELETON) -> tuple[str, dict]:
     """Pick the naming convention of ``names``; returns ``(convention, {our name: source index})``.
 
     Raises :class:`UnmappedJointsError` naming the joints it could not map when the core joints
-    (hips, head, legs, arms) are not all found.
+    of ``skeleton`` (a human's hips, head, legs, arms; an animal's pelvis, chest, head, legs)
+    are not all found.
     """
     stripped = [_strip(n) for n in names]
     mixamo_prefixed = any(n.startswith(_PREFIXES) for n in names)
     best, best_map = None, {}
-    for convention, table in JOINT_NAME_TABLES.items():
+    for convention, table in skeleton.tables.items():
         if mixamo_prefixed and convention != "mixamo":
             continue  # "mixamorig:" names are Mixamo's, whatever else they share with Anny's
         mapping = {}
@@ -127,12 +194,12 @@ def match_joints(names, source: str = "the skeleton") -> tuple[str, dict]:
                 mapping[table[n]] = i
         if len(mapping) > len(best_map):
             best, best_map = convention, mapping
-    missing = [c for c in CORE_JOINTS if c not in best_map]
+    missing = [c for c in skeleton.core if c not in best_map]
     if missing:
         unmapped = [n for i, n in enumerate(names) if i not in best_map.values()]
         raise UnmappedJointsError(
-            f"{source}: cannot map its joints to the body skeleton (conventions tried: "
-            f"{', '.join(JOINT_NAME_TABLES)}). Missing: {', '.join(missing)}. "
+            f"{source}: cannot map its joints to the {'body' if skeleton is HUMAN_SKELETON else 'quadruped'} "
+            f"skeleton (conventions tried: {', '.join(skeleton.tables)}). Missing: {', '.join(missing)}. "
             f"Joint names that matched no convention: {', '.join(unmapped) or 'none'}")
     return best, best_map
 
@@ -202,15 +269,19 @@ def _snap_to_axis(v, exclude=None):
     return axis
 
 
-def _frame_alignment(src_rest, mapping):
+def _frame_alignment(src_rest, mapping, skeleton: RetargetSkeleton = HUMAN_SKELETON):
     """The rotation (3, 3) taking the source's file frame to ours (x = left, y = up, z = forward),
-    read from its rest skeleton: the file axes nearest to hips-to-head (up) and to the hips'
-    left-right direction (left)."""
+    read from its rest skeleton: the file axis nearest to the hips' left-right direction (left)
+    and the one nearest to hips-to-head (up; a human) or pelvis-to-chest (forward; an animal)."""
     def pos(j):
         return src_rest[mapping[j]]
-    up = _snap_to_axis(pos("Head") - 0.5 * (pos("LeftUpLeg") + pos("RightUpLeg")))
-    left = _snap_to_axis(pos("LeftUpLeg") - pos("RightUpLeg"), exclude=up)
-    return np.stack([left, up, np.cross(left, up)])
+    a, b = skeleton.axis_pair
+    left_j, right_j = skeleton.left_pair
+    main = _snap_to_axis(pos(b) - (0.5 * (pos(left_j) + pos(right_j)) if skeleton.axis == "up" else pos(a)))
+    left = _snap_to_axis(pos(left_j) - pos(right_j), exclude=main)
+    if skeleton.axis == "up":
+        return np.stack([left, main, np.cross(left, main)])
+    return np.stack([left, np.cross(main, left), main])
 
 
 def _heading(R):
@@ -221,13 +292,13 @@ def _heading(R):
     return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
 
 
-def _bone_end(ours: list, mapping: dict, joint: str):
+def _bone_end(mapping: dict, joint: str, skeleton: RetargetSkeleton = HUMAN_SKELETON):
     """The nearest mapped joint down ``joint``'s primary chain (None when there is none)."""
-    child = PRIMARY_CHILD.get(joint)
+    child = skeleton.primary_child.get(joint)
     while child is not None:
         if child in mapping:
             return child
-        child = PRIMARY_CHILD.get(child)
+        child = skeleton.primary_child.get(child)
     return None
 
 
@@ -242,10 +313,12 @@ class Retargeted:
 
 
 def retarget_rotations(motion: SourceMotion, joint_names, parents, rest_joints, keep_heading: bool = False) -> Retargeted:
-    """Map a source motion onto our skeleton (names, parents, rest joints (J, 3) in a T-pose)."""
-    convention, mapping = match_joints(motion.names, motion.path)
+    """Map a source motion onto our skeleton (names, parents, rest joints (J, 3) in its rest pose:
+    a human's T-pose, an animal standing)."""
+    skeleton = skeleton_for(joint_names)
+    convention, mapping = match_joints(motion.names, motion.path, skeleton)
     index = {n: i for i, n in enumerate(joint_names)}
-    A = _frame_alignment(motion.rest_positions, mapping)
+    A = _frame_alignment(motion.rest_positions, mapping, skeleton)
     T, J = motion.n_frames, len(joint_names)
     # per our joint: the world change of its source bone, expressed in our frame
     delta = np.einsum("ab,tsbc,sdc,ed->tsae", A, motion.rotations, motion.rest_rotations, A)
@@ -260,13 +333,13 @@ def retarget_rotations(motion: SourceMotion, joint_names, parents, rest_joints, 
         if name not in mapping:
             world[:, j] = world[:, p] if p >= 0 else np.eye(3)
             continue
-        end = _bone_end(joint_names, mapping, name)
+        end = _bone_end(mapping, name, skeleton)
         if end is not None:
             ours_dir = rest_joints[index[end]] - rest_joints[j]
             src_dir = src_rest[mapping[end]] - src_rest[mapping[name]]
             if min(np.linalg.norm(ours_dir), np.linalg.norm(src_dir)) > 1e-6 * np.ptp(src_rest, 0).max():
                 bones.append((name, end))
-                if name in LIMB_JOINTS:
+                if name in skeleton.limb_joints:
                     corrections[j] = rotation_between(ours_dir, src_dir)
         world[:, j] = delta[:, mapping[name]] @ corrections[j]
     heading = np.stack([np.eye(3) if keep_heading else _heading(world[t, 0]) for t in range(T)])
@@ -369,21 +442,22 @@ def code_from_joint_positions(prior, positions, names=None, steps: int = 300) ->
     positions = np.asarray(positions, np.float64)
     positions = positions[None] if positions.ndim == 2 else positions
     ours = prior.config.joint_names
+    skeleton = skeleton_for(ours)
     if names is None:
         mapping, pos = {n: i for i, n in enumerate(ours)}, positions
     else:
-        _, mapping = match_joints(names)
-        A = _frame_alignment(positions[0], mapping)
+        _, mapping = match_joints(names, skeleton=skeleton)
+        A = _frame_alignment(positions[0], mapping, skeleton)
         pos = positions @ A.T
         # remove each frame's heading: the turn about y that brings hips left-right back onto +x
-        left = pos[:, mapping["LeftUpLeg"]] - pos[:, mapping["RightUpLeg"]]
+        left = pos[:, mapping[skeleton.left_pair[0]]] - pos[:, mapping[skeleton.left_pair[1]]]
         angle = -np.arctan2(left[:, 2], left[:, 0])
         c, s = np.cos(angle), np.sin(angle)
         turn = np.zeros((len(pos), 3, 3))
         turn[:, 0, 0], turn[:, 0, 2], turn[:, 1, 1], turn[:, 2, 0], turn[:, 2, 2] = c, -s, 1, s, c
         pos = np.einsum("tab,tnb->tna", turn, pos)
     size = np.ptp(pos[0], 0).max()
-    bones = [(j, e) for j in ours if j in mapping and (e := _bone_end(ours, mapping, j)) is not None
+    bones = [(j, e) for j in ours if j in mapping and (e := _bone_end(mapping, j, skeleton)) is not None
              and np.linalg.norm(pos[0, mapping[e]] - pos[0, mapping[j]]) > 1e-6 * size]
     dirs = np.stack([pos[:, mapping[e]] - pos[:, mapping[b]] for b, e in bones], 1)
     dirs /= np.linalg.norm(dirs, axis=-1, keepdims=True) + 1e-12

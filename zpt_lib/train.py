@@ -273,6 +273,12 @@ PRIOR_CLIPS_PER_MOTION = {"quick": 6, "full": 60}
 POSE_LIBRARIES = {"human": "data_gen.poses", "quadruped": "data_gen.quadruped_poses"}
 
 
+def dataset_category(data_dir) -> str:
+    """The category a dataset folder holds ("human" unless its manifest says otherwise)."""
+    manifest = Path(data_dir) / "manifest.json"
+    return json.loads(manifest.read_text()).get("category", "human") if manifest.is_file() else "human"
+
+
 def pose_module(category: str = "human"):
     """The pose library module of ``category`` (see :data:`POSE_LIBRARIES`)."""
     import importlib
@@ -407,7 +413,8 @@ def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full"
     When ``data_dir`` holds every body the shape checkpoint was trained on (the full dataset), the
     bodies are those (and their proportioned copies, rebuilt from the same seeds) with the codes
     learnt for them. Otherwise (the quick dataset) they are the dataset's own training bodies with
-    codes fitted by the shape module, as for any new character.
+    codes fitted by the shape module, as for any new character. The poses are the library of the
+    dataset's category (its manifest's ``category``: humans or quadrupeds).
     """
     from data_gen.build import load_character_file
     from data_gen.poses import euler_to_rotmat
@@ -416,6 +423,7 @@ def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full"
     from zpt_lib.shape import fit_character, load_shape
 
     data_dir = Path(data_dir)
+    category = dataset_category(data_dir)
     shape_model, codes, info = load_shape(shape_checkpoint)
     names, labelled = info["data"]["characters"], info["data"]["labelled"]
     body_files = [n for n, is_body in zip(names, labelled) if is_body and "#" not in n]
@@ -442,7 +450,7 @@ def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full"
             bodies.append(body)
             body_codes.append(fit_character(shape_model, body, init=codes).code)
             kept.append(entry["file"])
-    euler = pose_library(data_dir, PRIOR_CLIPS_PER_MOTION[profile_name], seed)
+    euler = pose_library(data_dir, PRIOR_CLIPS_PER_MOTION[profile_name], seed, category)
     rotations = euler_to_rotmat(euler).float().numpy()
     library_codes = np.concatenate([encode(prior, rotations[a:a + 8192]) for a in range(0, len(rotations), 8192)])
     return PoseTrainData(kept, bodies, np.stack(body_codes).astype(np.float32), library_codes.astype(np.float32))
@@ -545,7 +553,7 @@ def pose_eval_set(data_dir, shape_model, prior, n_bodies: int | None = None, cli
     data_dir = Path(data_dir)
     manifest = json.loads((data_dir / "manifest.json").read_text())
     entries = manifest["bodies"]["test"][:n_bodies]
-    euler = held_out_clip_poses(clips_per_motion)[::frame_stride]
+    euler = held_out_clip_poses(clips_per_motion, manifest.get("category", "human"))[::frame_stride]
     rotations = euler_to_rotmat(euler)
     codes = encode(prior, rotations.float().numpy())
     rng = np.random.default_rng(seed)
