@@ -62,9 +62,9 @@ eval: $(VENV)/.installed
 	$(PY) -m zpt_lib.cli eval --profile full
 
 # The shipped checkpoints: the two shape decoders (about 25 min each on 2 CPU cores, side by side with
-# 1 thread each), then the human and quadruped pose priors (about 3 min each), the quadruped data and shape
-# decoder (about 8 + 25 min), the pose field (about 1 h, resumable) and the ablation's pose field on the
-# no-inverse shape decoder (2000 steps, about 20 min).
+# 1 thread each), then the human and quadruped pose priors (about 3 min each), the quadruped data, shape
+# decoder and pose field (about 13 + 16 + 20 min), the human pose field (about 1 h, resumable) and the
+# ablation's pose field on the no-inverse shape decoder (2000 steps, about 20 min).
 train: $(VENV)/.installed
 	$(PY) -m data_gen build --profile full --out data/full
 	$(PY) -m zpt_lib.cli train shape --profile full --data data/full --out checkpoints/shape_human.pt --threads 1 & \
@@ -74,6 +74,8 @@ train: $(VENV)/.installed
 	$(PY) -m zpt_lib.cli train prior --category quadruped --profile full --out checkpoints/pose_prior_quadruped.pt
 	$(PY) -m data_gen build --profile full --category quadruped --out data/full_quadruped
 	$(PY) -m zpt_lib.cli train shape --profile full --data data/full_quadruped --out checkpoints/shape_quadruped.pt
+	$(PY) -m zpt_lib.cli train pose --profile full --data data/full_quadruped --out checkpoints/pose_quadruped.pt \
+		--steps 2000
 	$(PY) -m zpt_lib.cli train pose --profile full --data data/full --out checkpoints/pose_human.pt
 	$(PY) -m zpt_lib.cli train pose --profile full --data data/full --shape checkpoints/shape_human_no_inverse.pt \
 		--out checkpoints/no_inverse/pose_human.pt --steps 2000

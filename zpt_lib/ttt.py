@@ -265,12 +265,13 @@ def deform_with(field, character: Subject, pose_codes, params=None, chunk: int =
 
 
 # ---------------------------------------------------------------------------------------------
-# The driving body: the source human of L_dr, shipped beside the pose field
+# The driving body: the source body of L_dr (a human, or an animal for the quadruped models),
+# shipped beside the pose field
 # ---------------------------------------------------------------------------------------------
 
 def save_driving_body(path, body, code) -> None:
-    """Write a rigged training body (a Character) and its shape code: the human that test-time
-    training poses by LBS for its driving loss. Skin weights are kept sparse (the 4 largest)."""
+    """Write a rigged training body (a Character) and its shape code: the body (a human, or an
+    animal) that test-time training poses by LBS for its driving loss. Skin weights are kept sparse (the 4 largest)."""
     from zpt_lib.io import atomic_path
 
     order = np.argsort(-body.skin_weights, axis=1)[:, :4]
