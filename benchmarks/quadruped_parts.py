@@ -26,23 +26,6 @@ sys.path.insert(0, str(ROOT))
 
 import numpy as np  # noqa: E402
 
-REAL_QUADRUPEDS = ("quaternius/Husky.glb", "quaternius/Wolf.glb", "khronos/Fox.glb")
-
-
-def real_quadrupeds() -> list:
-    from zpt_lib.evaluate import REALDATA
-    from zpt_lib.io import load_character
-    from zpt_lib.parts import QUADRUPED_PART_NAMES, QUADRUPED_RIG_BONE_TO_PART, parts_from_weights, rig_bone_to_part
-
-    out = []
-    for name in REAL_QUADRUPEDS:
-        if (REALDATA / name).is_file():
-            c = load_character(REALDATA / name)
-            table = rig_bone_to_part(c.joint_names, c.joint_parents, QUADRUPED_RIG_BONE_TO_PART)
-            c.parts = parts_from_weights(c.skin_weights, c.joint_names, table, QUADRUPED_PART_NAMES)
-            out.append(c)
-    return out
-
 
 def main():
     parser = argparse.ArgumentParser()
@@ -54,6 +37,7 @@ def main():
 
     from data_gen import quadrupeds as Q
     from data_gen import stylized_quadrupeds as SQ
+    from zpt_lib.evaluate import REAL_QUADRUPEDS, real_characters
     from zpt_lib.parts import QUADRUPED_PART_NAMES
     from zpt_lib.shape import load_shape
 
@@ -64,7 +48,7 @@ def main():
                            for s in SQ.quadruped_recipe_seeds("test", args.stylized)],
         "hippo": [Q.make_quadruped(Q.sample_quadruped_params(s, "test"), name=f"hippo_{s}")
                   for s in Q.quadruped_pool_seeds("test", args.bodies)],
-        "real": real_quadrupeds(),
+        "real": real_characters(REAL_QUADRUPEDS, "quadruped"),
     }
     head = QUADRUPED_PART_NAMES.index("head")
     suites = {}

@@ -14,7 +14,6 @@ to a temporary name and renamed into place: a failed run leaves nothing behind.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
