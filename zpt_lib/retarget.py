@@ -149,7 +149,9 @@ QUADRUPED_SKELETON = RetargetSkeleton(
     primary_child={"pelvis": "spine", "spine": "chest", "chest": "neck", "neck": "head", "tail1": "tail2",
                    "tail2": "tail3", **{f"{leg}_{a}": f"{leg}_{b}" for leg in QUADRUPED_LEGS
                                         for a, b in (("upper", "lower"), ("lower", "foot"))}},
-    limb_joints=frozenset(f"{leg}_{seg}" for leg in QUADRUPED_LEGS for seg in ("upper", "lower")),
+    # no pose convention to undo: every animal rests standing, and where its legs slant at rest is
+    # its anatomy, so a source at rest gives our animal its rest (as copying rotations by name does)
+    limb_joints=frozenset(),
     left_pair=("back_left_upper", "back_right_upper"), axis_pair=("pelvis", "chest"), axis="forward")
 
 SKELETONS = {"human": HUMAN_SKELETON, "quadruped": QUADRUPED_SKELETON}
