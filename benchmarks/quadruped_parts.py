@@ -12,7 +12,7 @@ Each animal is fitted as any new character (decoder frozen, code only, the fast 
 every vertex of its own mesh gets a part; ``head_recall_pct`` is the share of GT head vertices
 (antlers, hats and ears included) predicted as head. Writes benchmarks/results/parts_quadruped.json.
 
-    python benchmarks/quadruped_parts.py [--stylized 40] [--bodies 10]
+    python benchmarks/quadruped_parts.py [--stylized 40] [--bodies 10] [--checkpoint C --name NAME]
 """
 
 from __future__ import annotations
@@ -31,6 +31,9 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--stylized", type=int, default=40)
     parser.add_argument("--bodies", type=int, default=10)
+    parser.add_argument("--checkpoint", default=str(ROOT / "checkpoints" / "shape_quadruped.pt"),
+                        help="the quadruped shape decoder to measure (default: the shipped one)")
+    parser.add_argument("--name", default="parts_quadruped", help="the record: benchmarks/results/NAME.json")
     args = parser.parse_args()
     import torch
     from shape_eval import evaluate, summarise
@@ -42,7 +45,7 @@ def main():
     from zpt_lib.shape import load_shape
 
     torch.set_num_threads(2)
-    model, codes, _ = load_shape(ROOT / "checkpoints" / "shape_quadruped.pt")
+    model, codes, _ = load_shape(args.checkpoint)
     suites_chars = {
         "stylized_hippo": [SQ.make_stylized_quadruped(SQ.sample_quadruped_recipe(s, "test"))
                            for s in SQ.quadruped_recipe_seeds("test", args.stylized)],
@@ -68,7 +71,9 @@ def main():
                "iou": {k: v["iou"] for k, v in suites.items()}, "suites": suites}
     from _record import record
 
-    print("written", record("parts_quadruped", metrics))
+    metrics["checkpoint"] = str(Path(args.checkpoint).resolve().relative_to(ROOT)) \
+        if Path(args.checkpoint).resolve().is_relative_to(ROOT) else str(args.checkpoint)
+    print("written", record(args.name, metrics))
 
 
 if __name__ == "__main__":
