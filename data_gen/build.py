@@ -136,18 +136,24 @@ def _versions() -> dict:
     return out
 
 
+def _start(out, profile: str, spec, profiles: dict):
+    """``(spec, out, staging)``: the profile's spec (or the given one) and a fresh staging folder
+    beside ``out``, which :func:`_finish` renames into place."""
+    if spec is None and profile not in profiles:
+        raise ValueError(f"unknown profile {profile!r}: use one of {', '.join(profiles)}")
+    out = Path(out)
+    staging = out.with_name(out.name + ".building")
+    shutil.rmtree(staging, ignore_errors=True)
+    staging.mkdir(parents=True)
+    return spec or profiles[profile], out, staging
+
+
 def build(out, profile: str = "quick", preview: bool = True, progress: bool = True,
           spec: Profile | None = None) -> dict:
     """Build the dataset of ``profile`` (or of a custom ``spec``) into ``out``; return the manifest."""
     from tqdm.auto import tqdm
 
-    if spec is None and profile not in PROFILES:
-        raise ValueError(f"unknown profile {profile!r}: use one of {', '.join(PROFILES)}")
-    spec = spec or PROFILES[profile]
-    out = Path(out)
-    staging = out.with_name(out.name + ".building")
-    shutil.rmtree(staging, ignore_errors=True)
-    staging.mkdir(parents=True)
+    spec, out, staging = _start(out, profile, spec, PROFILES)
     files: dict = {}
     manifest = {"profile": profile, "spec": spec.__dict__, "versions": _versions(),
                 "part_names": PART_NAMES, "joint_names": pose_lib.JOINT_NAMES,
@@ -263,13 +269,7 @@ def build_quadrupeds(out, profile: str = "quick", progress: bool = True, spec: P
     from data_gen import stylized_quadrupeds as squad
     from zpt_lib.parts import QUADRUPED_PART_NAMES
 
-    if spec is None and profile not in QUADRUPED_PROFILES:
-        raise ValueError(f"unknown profile {profile!r}: use one of {', '.join(QUADRUPED_PROFILES)}")
-    spec = spec or QUADRUPED_PROFILES[profile]
-    out = Path(out)
-    staging = out.with_name(out.name + ".building")
-    shutil.rmtree(staging, ignore_errors=True)
-    staging.mkdir(parents=True)
+    spec, out, staging = _start(out, profile, spec, QUADRUPED_PROFILES)
     files: dict = {}
     manifest = {"category": "quadruped", "profile": profile, "spec": spec.__dict__, "versions": _versions(),
                 "part_names": QUADRUPED_PART_NAMES, "joint_names": qposes.JOINT_NAMES,

@@ -298,9 +298,9 @@ def _real_cases(prof: EvalProfile, ctx: Context, quad: Context | None) -> list:
     """(suite, character, context, clips, source rig or None) of every realdata character there is."""
     cases = [("real", c, ctx, list(c.meta.get("clips", []))[:prof.real_clips], None) for c in real_characters()]
     if quad is not None:
+        animals = {name: real_characters([name], "quadruped") for name in REAL_QUADRUPEDS}  # each file read once
         for name, source_name in REAL_QUADRUPEDS.items():
-            found = real_characters([name], "quadruped")
-            source = real_characters([source_name], "quadruped") if source_name else found
+            found, source = animals[name], animals[source_name] if source_name else animals[name]
             if found and source:
                 rig = source[0].meta["rig"] if source_name else None
                 cases.append(("real-quadruped", found[0], quad, list(source[0].meta.get("clips", []))[:prof.real_clips], rig))
