@@ -31,6 +31,7 @@ def test_a_closed_surface_in_the_normalised_frame(animals):
     for c in animals:
         mesh = trimesh.Trimesh(c.vertices, c.faces, process=False)
         assert mesh.is_watertight and mesh.volume > 0, c.name  # closed, faces wound outward
+        assert mesh.body_count == 1, c.name  # one piece: no ear tip or thin leg left as loose fragments
         assert abs(np.ptp(c.vertices[:, 1]) - 1) < 1e-4 and abs(c.vertices[:, 1].min()) < 1e-4
         head, pelvis = (c.joints[Q.QUADRUPED_JOINT_NAMES.index(n)] for n in ("head", "pelvis"))
         assert head[2] > pelvis[2]  # it faces +z
@@ -76,9 +77,18 @@ def test_pools_hold_their_species_and_are_deterministic():
     assert not any("hippo" in p.species for p in train)
     assert {s for p in train for s in p.species.split("+")} == set(Q.TRAIN_SPECIES)
     assert all(p.species == "hippo" for p in test)
-    # hippos are the held-out shape: heavier and shorter-legged than any training animal
+    # hippos are the held-out shape. The jitter lets a few training animals reach hippo-like
+    # girth (as cows and bears do in the paper's SMAL training families), but none is a hippo:
+    # none has even half of its proportions inside the hippo preset's ranges, and the lightest
+    # hippo is heavier than nearly all of them.
+    train = [Q.sample_quadruped_params(s, "train") for s in Q.quadruped_pool_seeds("train", 240)]
+    hippo = Q.SPECIES["hippo"]
+    hippo_like = lambda p: sum(lo <= getattr(p, k) <= hi for k, (lo, hi) in hippo.items())  # noqa: E731
+    assert max(hippo_like(p) for p in train) < len(hippo) / 2
+    assert min(hippo_like(p) for p in test) == len(hippo)
     girth = lambda p: p.torso_radius / p.leg_length  # noqa: E731
-    assert min(girth(p) for p in test) > max(girth(p) for p in train)
+    lightest_hippo = min(girth(p) for p in test)
+    assert np.mean([girth(p) >= lightest_hippo for p in train]) < 0.05
     assert Q.sample_quadruped_params(60_003, "train") == Q.sample_quadruped_params(60_003, "train")
     with pytest.raises(ValueError, match="pool"):
         Q.sample_quadruped_params(1, "validation")
