@@ -212,6 +212,7 @@ def _train_shape(args) -> int:
     from zpt_lib.config import default_data_dir, profile
     from zpt_lib.shape import ShapeConfig
     from zpt_lib.train import (
+        QUADRUPED_SHAPE_STEPS,
         QUICK_TRAIN,
         ShapeTrainConfig,
         dataset_category,
@@ -230,6 +231,8 @@ def _train_shape(args) -> int:
     category = dataset_category(data_dir)
     if category != "human" and args.proportion_copies is None:
         cfg = replace(cfg, proportion_copies=0)  # proportion copies are made of human bodies
+    if category == "quadruped" and name != "quick" and not args.steps:
+        cfg = replace(cfg, steps=QUADRUPED_SHAPE_STEPS)
     try:
         data = load_shape_data(data_dir, proportion_copies=cfg.proportion_copies)
     except (FileNotFoundError, ValueError) as err:
@@ -389,7 +392,7 @@ def main(argv=None) -> int:
     shape.add_argument("--profile", choices=["quick", "full"], default=None)
     shape.add_argument("--out", default=None,
                        help="checkpoint to write (default: checkpoints/shape_<category of the data>.pt)")
-    shape.add_argument("--steps", type=int, default=None, help="training steps (default: the profile's)")
+    shape.add_argument("--steps", type=int, default=None, help="training steps (default: the profile's; full: 12000, 6000 for quadrupeds)")
     shape.add_argument("--no-inverse", action="store_true", help="switch the inverse constraint off (ablation)")
     shape.add_argument("--threads", type=int, default=None, help="torch CPU threads")
     shape.add_argument("--proportion-copies", type=int, default=None,

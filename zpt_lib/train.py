@@ -37,6 +37,13 @@ class ShapeTrainConfig:
 QUICK_TRAIN = ShapeTrainConfig(steps=300, characters_per_step=6, occupancy_points=1024, surface_points=512,
                                log_every=10, checkpoint_every=10_000, proportion_copies=0)
 
+#: The full profile's shape steps for quadrupeds. A decoder trained 12,000 steps on the animals
+#: fits them closer (train IoU 0.82 against 0.61) and reads hippo parts as well (85% against 83%),
+#: but a pose field trained on its features poses the held-out hippos worse than doing nothing
+#: (held-out PMD 13.3 against 8.5; 3.3 at 500 steps with the 6,000-step decoder):
+#: checkpoints/logs/experiment_shape12000_pose.json beside checkpoints/pose_quadruped.json.
+QUADRUPED_SHAPE_STEPS = 6_000
+
 #: Seeds of the proportion-augmented copies (disjoint from every dataset pool).
 PROPORTION_SEED = 60_000
 
