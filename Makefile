@@ -63,7 +63,7 @@ eval: $(VENV)/.installed
 
 # The shipped checkpoints: the two shape decoders (about 25 min each on 2 CPU cores, side by side with
 # 1 thread each), then the human and quadruped pose priors (about 3 min each), the quadruped data, shape
-# decoder and pose field (about 13 + 16 + 20 min), the human pose field (about 1 h, resumable) and the
+# decoder (6,000 steps) and pose field (about 11 + 8 + 12 min), the human pose field (about 1 h, resumable) and the
 # ablation's pose field on the no-inverse shape decoder (2000 steps, about 20 min).
 train: $(VENV)/.installed
 	$(PY) -m data_gen build --profile full --out data/full
