@@ -21,7 +21,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 def main():
     parser = argparse.ArgumentParser()
-    parser.add_argument("--jitter", type=float, required=True, help="the lengths' log-uniform half-width (shipped: 0.45)")
+    parser.add_argument("--jitter", type=float, required=True, help="the lengths' log-uniform half-width (shipped: 0.75)")
     parser.add_argument("--out", required=True, help="dataset folder to write")
     args = parser.parse_args()
     import data_gen.quadrupeds as Q
