@@ -52,6 +52,15 @@ def test_a_quadruped_shape_decoder_trains_on_it(quadruped_data, tmp_path):
         load_shape_data(out, proportion_copies=1)
 
 
+def test_the_full_profile_trains_animals_with_their_own_defaults():
+    from zpt_lib.train import QUADRUPED_SHAPE_STEPS, ShapeTrainConfig, shape_train_config
+
+    animals, humans = shape_train_config("full", "quadruped"), shape_train_config("full", "human")
+    assert (animals.steps, animals.proportion_copies) == (QUADRUPED_SHAPE_STEPS, 0)  # copies are of human bodies
+    assert humans == ShapeTrainConfig() and humans.steps > animals.steps
+    assert shape_train_config("quick", "quadruped").proportion_copies == 0
+
+
 @pytest.fixture(scope="module")
 def tiny_models(quadruped_data, tmp_path_factory):
     """A small quadruped shape decoder and pose field trained on the tiny dataset through the

@@ -72,7 +72,7 @@ def test_parts_cover_every_vertex_and_every_limb(animals):
 
 
 def test_pools_hold_their_species_and_are_deterministic():
-    train = [Q.sample_quadruped_params(s, "train") for s in Q.quadruped_pool_seeds("train", 30)]
+    train = [Q.sample_quadruped_params(s, "train") for s in Q.quadruped_pool_seeds("train", 240)]
     test = [Q.sample_quadruped_params(s, "test") for s in Q.quadruped_pool_seeds("test", 5)]
     assert not any("hippo" in p.species for p in train)
     assert {s for p in train for s in p.species.split("+")} == set(Q.TRAIN_SPECIES)
@@ -81,7 +81,6 @@ def test_pools_hold_their_species_and_are_deterministic():
     # girth (as cows and bears do in the paper's SMAL training families), but none is a hippo:
     # none has even half of its proportions inside the hippo preset's ranges, and the lightest
     # hippo is heavier than nearly all of them.
-    train = [Q.sample_quadruped_params(s, "train") for s in Q.quadruped_pool_seeds("train", 240)]
     hippo = Q.SPECIES["hippo"]
     hippo_like = lambda p: sum(lo <= getattr(p, k) <= hi for k, (lo, hi) in hippo.items())  # noqa: E731
     assert max(hippo_like(p) for p in train) < len(hippo) / 2

@@ -211,28 +211,17 @@ def _train_shape(args) -> int:
 
     from zpt_lib.config import default_data_dir, profile
     from zpt_lib.shape import ShapeConfig
-    from zpt_lib.train import (
-        QUADRUPED_SHAPE_STEPS,
-        QUICK_TRAIN,
-        ShapeTrainConfig,
-        dataset_category,
-        load_shape_data,
-        train_shape,
-    )
+    from zpt_lib.train import dataset_category, load_shape_data, shape_train_config, train_shape
 
     _set_threads(args.threads)
     name = profile(args.profile)
     data_dir = args.data or default_data_dir(name)
-    cfg = QUICK_TRAIN if name == "quick" else ShapeTrainConfig()
+    category = dataset_category(data_dir)
+    cfg = shape_train_config(name, category)
     if args.steps:
         cfg = replace(cfg, steps=args.steps)
     if args.proportion_copies is not None:
         cfg = replace(cfg, proportion_copies=args.proportion_copies)
-    category = dataset_category(data_dir)
-    if category != "human" and args.proportion_copies is None:
-        cfg = replace(cfg, proportion_copies=0)  # proportion copies are made of human bodies
-    if category == "quadruped" and name != "quick" and not args.steps:
-        cfg = replace(cfg, steps=QUADRUPED_SHAPE_STEPS)
     try:
         data = load_shape_data(data_dir, proportion_copies=cfg.proportion_copies)
     except (FileNotFoundError, ValueError) as err:

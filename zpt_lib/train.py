@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +43,16 @@ QUICK_TRAIN = ShapeTrainConfig(steps=300, characters_per_step=6, occupancy_point
 #: (held-out PMD 13.3 against 8.5; 3.3 at 500 steps with the 6,000-step decoder):
 #: checkpoints/logs/experiment_shape12000_pose.json beside checkpoints/pose_quadruped.json.
 QUADRUPED_SHAPE_STEPS = 6_000
+
+
+def shape_train_config(profile_name: str, category: str = "human") -> ShapeTrainConfig:
+    """The shape training settings of a profile for a category: no proportion copies for animals
+    (the copies are made of human bodies), and :data:`QUADRUPED_SHAPE_STEPS` in their full profile."""
+    if profile_name == "quick":
+        return QUICK_TRAIN
+    if category == "quadruped":
+        return replace(ShapeTrainConfig(), steps=QUADRUPED_SHAPE_STEPS, proportion_copies=0)
+    return ShapeTrainConfig()
 
 #: Seeds of the proportion-augmented copies (disjoint from every dataset pool).
 PROPORTION_SEED = 60_000
