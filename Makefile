@@ -1,7 +1,8 @@
 # ZPT Workbook. Two commands set everything up on a fresh machine:
 #   make demo   creates .venv, installs, runs the main job (pose transfer; writes to out/demo/)
 #   make test   the test command (unit tests, then every notebook under nbval); .ci/run calls it
-# Other targets: make lab (JupyterLab with the course), make data, make bench, make eval, make train, make clean.
+# Other targets: make lab (JupyterLab with the course), make data, make bench, make eval, make train, make clean,
+#   make test-portability (the notebooks under other thread counts and CPU kernels).
 
 PYTHON ?= python3
 VENV   := .venv
@@ -15,7 +16,7 @@ export PYVISTA_JUPYTER_BACKEND ?= static
 export VTK_DEFAULT_OPENGL_WINDOW ?= vtkEGLRenderWindow
 export ANNY_CACHE_DIR ?= $(CURDIR)/.cache/anny
 
-.PHONY: demo test unit notebooks lab data bench eval train clean
+.PHONY: demo test unit notebooks test-portability lab data bench eval train clean
 
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -45,6 +46,14 @@ notebooks: data/quick/manifest.json
 	ZPT_PROFILE=quick $(PY) -m pytest --nbval notebooks -p no:cacheprovider
 
 test: unit notebooks
+
+# The notebooks under nbval with 1 and 2 threads and with the portable CPU kernel (ATEN_CPU_CAPABILITY=default
+# instead of this CPU's AVX2/AVX-512 one): no compared output may depend on them. Slower than make test (3 runs).
+NBVAL := ZPT_PROFILE=quick $(PY) -m pytest --nbval notebooks -p no:cacheprovider -q
+test-portability: data/quick/manifest.json
+	OMP_NUM_THREADS=1 $(NBVAL)
+	OMP_NUM_THREADS=2 $(NBVAL)
+	ATEN_CPU_CAPABILITY=default $(NBVAL)
 
 lab: data/$(PROFILE)/manifest.json
 	PYVISTA_OFF_SCREEN=false PYVISTA_JUPYTER_BACKEND=trame $(VENV)/bin/jupyter lab notebooks

@@ -1,7 +1,7 @@
 """Occupancy speed and agreement: our winding-number occupancy against mesh_to_sdf.
 
-For each mesh (an Anny body, a 20k-face ellipsoid, a realdata character with several parts when
-``../shared/realdata`` is there) and 10,000 query points (half uniform in the box, half near the
+For each mesh (an Anny body, a 20k-face ellipsoid, a real character with several parts from
+``examples/realdata``) and 10,000 query points (half uniform in the box, half near the
 surface), time ``zpt_lib.geometry.occupancy`` (libigl fast winding numbers) and ``mesh_to_sdf``
 (the paper's tool: virtual laser scans, sign by normals) in the same process, and compare both
 with exact winding numbers. Target: at least 100x faster, at least 99.5% agreement. Both timings
@@ -22,10 +22,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import numpy as np  # noqa: E402
 
+from zpt_lib.config import REALDATA  # noqa: E402
 from zpt_lib.geometry import occupancy, sample_near_surface, sample_uniform  # noqa: E402
 
 N_POINTS = 10_000
-REALDATA = Path(__file__).resolve().parent.parent.parent / "shared" / "realdata"
 
 
 def meshes():

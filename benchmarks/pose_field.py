@@ -32,7 +32,7 @@ import numpy as np  # noqa: E402
 
 from benchmarks._record import RESULTS, record  # noqa: E402
 
-REALDATA = ROOT.parent / "shared" / "realdata"
+from zpt_lib.config import REALDATA  # noqa: E402
 RETARGET_CASES = [("quaternius/KnightCharacter.glb", "HumanArmature|Walking"),
                   ("quaternius/KnightCharacter.glb", "HumanArmature|Run"),
                   ("khronos/CesiumMan.glb", "clip0"), ("cmu/131_01.bvh", None)]
@@ -63,8 +63,6 @@ def retargeting(prior) -> dict:
     )
 
     out = {}
-    if not REALDATA.is_dir():
-        return out
     for file, clip in RETARGET_CASES:
         path = REALDATA / file
         motion = motion_from_bvh(path) if path.suffix == ".bvh" else motion_from_gltf(read_gltf(path), clip)

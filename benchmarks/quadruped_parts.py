@@ -6,7 +6,7 @@ Suites (the paper's Sec. 4.6 and Fig. 8 roles), with checkpoints/shape_quadruped
   training), GT parts from the GT rig (antlers and hats belong to the head);
 * ``hippo``: the plain hippo test bodies;
 * ``real``: the realdata Husky, Wolf and Fox, GT parts from their skin weights through
-  ``zpt_lib.parts.QUADRUPED_RIG_BONE_TO_PART``, when ../shared/realdata is there.
+  ``zpt_lib.parts.QUADRUPED_RIG_BONE_TO_PART`` (vendored in examples/realdata).
 
 Each animal is fitted as any new character (decoder frozen, code only, the fast schedule), then
 every vertex of its own mesh gets a part; ``head_recall_pct`` is the share of GT head vertices

@@ -7,7 +7,7 @@ Suites (design section 5; paper Table 2 and Table 4's "without inverse constrain
 * ``stylized_without_inverse``: the same characters with the decoder trained without the inverse
   constraint (checkpoints/shape_human_no_inverse.pt);
 * ``clothed``: the clothed test pool;
-* ``real``: the humanoids of ../shared/realdata whose skin weights give GT parts (bone names mapped
+* ``real``: the humanoids of examples/realdata whose skin weights give GT parts (bone names mapped
   by ``zpt_lib.parts.OTHER_RIG_BONE_TO_PART``), when that folder is there;
 * ``stylized_bodies_only`` (and ``..._without_inverse``): decoders whose labelled bodies kept human
   proportions (checkpoints/bodies_only, ``--proportion-copies 0``), the paper's protocol read strictly.

@@ -42,7 +42,9 @@ def check_mirror_pose(mirror_pose, body) -> None:
     error = float(np.linalg.norm(flipped[left] - expected))
     if error > 0.01:
         return _report(False, f"the mirrored left hand is {error:.3f} away from the reflected right hand")
-    return _report(True, f"the mirrored left hand lands on the reflected right hand (error {error:.1e}).")
+    # the error is rounding noise (0 on one CPU, 7e-18 on another): say its bound, not its digits
+    bound = "below 1e-9" if error < 1e-9 else f"{error:.1e}"
+    return _report(True, f"the mirrored left hand lands on the reflected right hand (error {bound}).")
 
 
 def check_rigid_weights(rigid_weights, character) -> None:

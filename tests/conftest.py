@@ -8,13 +8,14 @@ os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
 os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
 
 REPO = Path(__file__).resolve().parent.parent
-REALDATA = REPO.parent / "shared" / "realdata"
 
 
 @pytest.fixture(scope="session")
 def realdata():
-    if not REALDATA.is_dir():
-        pytest.skip("../shared/realdata is not there")
+    """The vendored developer set (examples/realdata): part of the repository, so never skipped."""
+    from zpt_lib.config import REALDATA
+
+    assert REALDATA.is_dir(), f"{REALDATA} is missing: it is part of the repository"
     return REALDATA
 
 

@@ -85,15 +85,13 @@ def test_zpt_eval_quick(tmp_path):
     assert set(stylized) == set(E.MAIN_METHODS)
     assert stylized["ours"]["pmd"] < stylized["do_nothing"]["pmd"]
     assert 0 < suites["parts"]["stylized"]["ours"] <= 100
-    if E.REALDATA.is_dir():
-        assert suites["real"]["ours"]["pairs"] > 0 and "real" in suites["parts"]
+    assert suites["real"]["ours"]["pairs"] > 0 and "real" in suites["parts"]
     # the quadruped suites run with the shipped quadruped models, every method on the same pairs
     for suite in ("hippo", "stylized-hippo"):
         assert set(suites[suite]) == set(E.MAIN_METHODS) and suites[suite]["ours"]["pairs"] > 0
         assert 0 <= suites["parts"][suite]["ours"] <= 100
-    if E.REALDATA.is_dir():
-        rows = record["metrics"]["per_character"]["real-quadruped"]
-        assert {r["character"] for r in rows} == {"Husky <- Wolf", "Wolf <- Husky", "Fox"}
+    rows = record["metrics"]["per_character"]["real-quadruped"]
+    assert {r["character"] for r in rows} == {"Husky <- Wolf", "Wolf <- Husky", "Fox"}
     assert any(g["goal"] == "hippo PMD <= 8.28" for g in record["metrics"]["goals"])
     report = (tmp_path / "eval.md").read_text()
     assert "## goals" in report and "| ours |" in report

@@ -364,7 +364,7 @@ def main(argv=None) -> int:
 
     ev = sub.add_parser("eval", help="run the evaluation suites and write the report (Markdown, JSON, plot)",
                         description="Every method on the same pairs of the suites stylized, clothed, ablation, "
-                                    "parts and real (realdata characters, when ../shared/realdata is there), and "
+                                    "parts and real (the real characters of examples/realdata), and "
                                     "with the quadruped models hippo, stylized-hippo and real-quadruped.")
     ev.add_argument("--profile", choices=["quick", "full"], default=None,
                     help="quick: a small slice in minutes; full: the whole tables (default: $ZPT_PROFILE, quick in CI)")

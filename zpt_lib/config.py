@@ -15,6 +15,10 @@ PROFILES = ("quick", "full")
 #: The repository root (the folder holding ``zpt_lib``).
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
+#: The developer set of real, third-party characters and mocap, vendored with their licences
+#: (``examples/realdata/README.md``), so a plain clone has them.
+REALDATA = REPO_ROOT / "examples" / "realdata"
+
 
 def profile(name: str | None = None) -> str:
     """Return the active profile: ``name`` if given, else ``$ZPT_PROFILE``, else quick in CI."""

@@ -36,9 +36,8 @@ from pathlib import Path
 
 import numpy as np
 
-from zpt_lib.config import REPO_ROOT
+from zpt_lib.config import REALDATA, REPO_ROOT
 
-REALDATA = REPO_ROOT.parent / "shared" / "realdata"
 REAL_HUMANOIDS = ["quaternius/KnightCharacter.glb", "quaternius/Adventurer_male.glb",
                   "quaternius/Witch_female.glb", "khronos/CesiumMan.glb"]
 NO_INVERSE = {"folder": REPO_ROOT / "checkpoints" / "no_inverse",

@@ -29,7 +29,8 @@ def check_iou(iou, model, code, held_out) -> None:
     mine, lib = float(iou(pred, inside)), occupancy_iou(model, code, points, inside)
     if abs(mine - lib) > 1e-6:
         return _report(False, f"on the character your IoU is {mine:.4f}, the library's {lib:.4f}")
-    return _report(True, f"your IoU matches the hand cases and the library ({lib:.2f} on the character).")
+    # no IoU in the message: its last digit varies by CPU, and this line is compared by nbval
+    return _report(True, "your IoU matches the hand cases and the library's on the character.")
 
 
 def check_accessory_accuracy(accessory_accuracy, character, predicted_parts) -> None:
@@ -46,7 +47,7 @@ def check_accessory_accuracy(accessory_accuracy, character, predicted_parts) -> 
         hint = " (that is the accuracy over all vertices)" if abs(got - overall) < 1e-9 else ""
         return _report(False, f"got {got:.4f}{hint}; count only the accessory vertices, after the body's "
                               f"{sizes[0]} vertices")
-    return _report(True, f"{100 * want:.0f}% of this character's accessory vertices land in the right part.")
+    return _report(True, "your accessory accuracy matches the library's on this character.")
 
 
 def check_geodesic(rotation_angle) -> None:

@@ -5,7 +5,7 @@ module) and a pose code ``m`` (from the pose prior), M returns the offset that m
 place in pose ``m``. Trained on body pairs made on the fly with ``||dx_hat - dx||^2``.
 
 The paper leaves M's inside open (an MLP). A plain MLP on [x, s, m] learns slowly on two CPU cores
-(``../shared/REFERENCE.md``: PMD 11.9 after 8 minutes, far from the 2.0 we aim at), and an MLP on
+(measured here: PMD 11.9 after 8 minutes, far from the 2.0 we aim at), and an MLP on
 the raw shape code generalises poorly to stylized characters, whose codes lie far from any
 body's. So our M keeps the paper's inputs and output but is built from pieces that learn fast and
 read the character through the shape module's point features (the embedding ``e = F([x, s])``

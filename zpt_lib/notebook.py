@@ -1,0 +1,67 @@
+"""What every course notebook runs first, and how it checks the numbers that vary by machine.
+
+The same notebook run on two CPUs prints slightly different floats: a shape fit, a pose field or a
+test-time training run goes through thousands of floating-point sums whose order depends on the BLAS
+kernel (AVX2, AVX-512, ...) and the thread count. Measured on the course (``make test-portability``,
+README): a single pair's PMD moves by up to about 7% between an AMD EPYC and an Intel Xeon; suite means
+and counts much less. So a notebook
+
+* fixes what is cheap to fix: the thread count, the seeds and deterministic algorithms (:func:`setup`);
+* prints machine-dependent numbers in cells marked ``# NBVAL_IGNORE_OUTPUT`` (nbval does not compare
+  them digit by digit) and checks them with :func:`check_near`, a tolerance set from measurement, so
+  the cell still fails when a number is wrong.
+"""
+
+from __future__ import annotations
+
+import math
+
+#: Threads the notebooks use: the course's 2-core laptop. Fixed, so a 16-core machine sums in the same
+#: order as the one that recorded the notebooks.
+NOTEBOOK_THREADS = 2
+
+
+def setup(threads: int = NOTEBOOK_THREADS, seed: int = 0) -> None:
+    """Fix the thread count, the seeds (Python, numpy, torch) and ask torch for deterministic algorithms."""
+    import random
+
+    import numpy as np
+    import torch
+
+    torch.set_num_threads(threads)
+    torch.use_deterministic_algorithms(True)
+    random.seed(seed)
+    np.random.seed(seed)
+    torch.manual_seed(seed)
+
+
+#: How far a machine-dependent number may move from the recorded one, per kind: (relative, absolute).
+#: About twice the largest change measured between machines (``python benchmarks/portability.py``:
+#: an AMD EPYC against an Intel Xeon, 1 against 2 threads, the portable against the AVX-512 kernels;
+#: ``benchmarks/results/portability.json``), so that a wrong result still fails.
+TOLERANCES = {
+    "pmd": (0.05, 0.0),        # PMD of the pose field alone or of a baseline: measured up to 2.0%
+    "pmd_ttt": (0.15, 0.0),    # PMD after test-time training, which amplifies rounding: up to 7%
+    "els": (0.0, 0.02),        # ELS: up to 0.010
+    "percent": (0.0, 1.5),     # part accuracy and other shares, in points: up to 0.4 (1 point once rounded)
+    "count": (0.03, 1.0),      # loss evaluations of a fit, vertices of a reconstruction: up to 0.9%
+    "fit": (0.0, 0.02),        # occupancy IoU and loss of a shape fit: up to 0.01
+    "cm": (0.0, 0.3),          # distances in cm on a 1 m character (joints found): up to 0.1
+}
+
+
+def check_near(value, recorded, kind: str | None = None, *, rel: float = 0.0, tol: float = 0.0,
+               what: str = "the value") -> None:
+    """Raise ``AssertionError`` unless ``value`` is within tolerance of ``recorded``.
+
+    ``recorded`` is what the notebook printed when it was recorded; ``kind`` picks a tolerance from
+    :data:`TOLERANCES` (measured machine-to-machine spread with a margin); ``rel`` and ``tol`` set one
+    directly. The allowed distance is the larger of ``tol`` and ``rel * |recorded|``.
+    """
+    if kind is not None:
+        rel, tol = TOLERANCES[kind]
+    value, recorded = float(value), float(recorded)
+    allowed = max(tol, rel * abs(recorded))
+    if not (math.isfinite(value) and abs(value - recorded) <= allowed):
+        raise AssertionError(f"{what} is {value:.4g}, expected {recorded:.4g} +- {allowed:.2g} "
+                             "(the tolerance covers machine-to-machine differences; this is more)")
