@@ -26,7 +26,7 @@ poses through VPoser the same way).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -177,13 +177,8 @@ def _strip(name: str) -> str:
     return name.split("|")[-1]
 
 
-def match_joints(names, source: str = "the skeleton", skeleton: RetargetSkeleton = HUMAN_SKELETON) -> tuple[str, dict]:
-    """Pick the naming convention of ``names``; returns ``(convention, {our name: source index})``.
-
-    Raises :class:`UnmappedJointsError` naming the joints it could not map when the core joints
-    of ``skeleton`` (a human's hips, head, legs, arms; an animal's pelvis, chest, head, legs)
-    are not all found.
-    """
+def _best_table(names, skeleton: RetargetSkeleton) -> tuple[str | None, dict]:
+    """The naming convention that maps most of ``names``: ``(convention, {our name: source index})``."""
     stripped = [_strip(n) for n in names]
     mixamo_prefixed = any(n.startswith(_PREFIXES) for n in names)
     best, best_map = None, {}
@@ -196,6 +191,17 @@ def match_joints(names, source: str = "the skeleton", skeleton: RetargetSkeleton
                 mapping[table[n]] = i
         if len(mapping) > len(best_map):
             best, best_map = convention, mapping
+    return best, best_map
+
+
+def match_joints(names, source: str = "the skeleton", skeleton: RetargetSkeleton = HUMAN_SKELETON) -> tuple[str, dict]:
+    """Pick the naming convention of ``names``; returns ``(convention, {our name: source index})``.
+
+    Raises :class:`UnmappedJointsError` naming the joints it could not map when the core joints
+    of ``skeleton`` (a human's hips, head, legs, arms; an animal's pelvis, chest, head, legs)
+    are not all found. Names alone: :func:`map_source_joints` reads a rig by its structure.
+    """
+    best, best_map = _best_table(names, skeleton)
     missing = [c for c in skeleton.core if c not in best_map]
     if missing:
         unmapped = [n for i, n in enumerate(names) if i not in best_map.values()]
@@ -216,6 +222,7 @@ class SourceMotion:
     rest_positions: np.ndarray  # (S, 3)
     rotations: np.ndarray  # (T, S, 3, 3)
     positions: np.ndarray  # (T, S, 3)
+    parents: np.ndarray | None = None  # (S,) parent index or -1; without it, joints map by name only
 
     @property
     def n_frames(self) -> int:
@@ -231,7 +238,7 @@ def motion_from_bvh(path, frames=None) -> SourceMotion:
     rots, pos = zip(*(bvh.world(f) for f in frames))
     n = len(bvh.names)
     return SourceMotion(str(path), list(bvh.names), np.tile(np.eye(3), (n, 1, 1)), bvh.rest_positions(),
-                        np.stack(rots), np.stack(pos))
+                        np.stack(rots), np.stack(pos), np.asarray(bvh.parents))
 
 
 def _rotation_part(matrices):
@@ -257,7 +264,76 @@ def motion_from_gltf(rig, clip=None, times=None) -> SourceMotion:
     rest = rig.node_world_matrices()[rig.joint_nodes]
     frames = np.stack([rig.node_world_matrices(clip, t)[rig.joint_nodes] for t in times])
     return SourceMotion(rig.path, rig.joint_names, _rotation_part(rest), rest[:, :3, 3],
-                        _rotation_part(frames), frames[..., :3, 3])
+                        _rotation_part(frames), frames[..., :3, 3], np.asarray(rig.joint_parents))
+
+
+@dataclass
+class SourceMapping:
+    """How a source skeleton maps onto ours."""
+
+    mapping: dict  # our joint -> source joint index
+    convention: str  # the name table that matched ("quaternius", ...), "structure" when none did
+    how: str  # "names (quaternius)", "structure", "structure, names (quaternius) as hints", + "joint map"
+    missing: list  # our chains the source lacks (left at their rest)
+    frame: np.ndarray | None  # (3, 3) source file frame -> ours, when read from the structure
+    rig: object = None  # the zpt_lib.rigmap.RigMap, when the structure was read
+
+
+def load_joint_map(path) -> dict:
+    """A user's joint map: a JSON object {our joint name: their joint name}."""
+    import json
+    from pathlib import Path
+
+    try:
+        table = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as err:
+        raise ValueError(f"{path}: not a readable JSON joint map ({err})") from err
+    if not isinstance(table, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in table.items()):
+        raise ValueError(f"{path}: a joint map is a JSON object of our joint name -> their joint name")
+    return table
+
+
+def map_source_joints(motion: SourceMotion, skeleton: RetargetSkeleton = HUMAN_SKELETON,
+                      joint_map: dict | None = None) -> SourceMapping:
+    """Map a source skeleton onto ``skeleton``: a human rig by its structure with the name tables as
+    hints (:mod:`zpt_lib.rigmap`), an animal by its names; ``joint_map`` ({our: their joint name})
+    overrides any entry. Raises :class:`UnmappedJointsError` saying what was not found."""
+    from zpt_lib.rigmap import StructureError, map_human_rig
+
+    convention, hints = _best_table(motion.names, skeleton)
+    named = f"names ({convention})" if convention else None
+    result = None
+    if skeleton is HUMAN_SKELETON and motion.parents is not None:
+        try:
+            rig = map_human_rig(motion.names, motion.parents, motion.rest_positions, hints)
+        except StructureError as err:
+            structure_error = str(err)
+        else:
+            how = "structure" + (f", {named} as hints" if rig.named else "")
+            result = SourceMapping(dict(rig.mapping), convention if rig.named else "structure", how,
+                                   list(rig.missing), rig.frame, rig)
+    if result is None:
+        try:
+            convention, mapping = match_joints(motion.names, motion.path, skeleton)
+        except UnmappedJointsError as err:
+            if skeleton is HUMAN_SKELETON and motion.parents is not None:
+                raise UnmappedJointsError(f"{err} By structure: {structure_error}") from None
+            raise
+        result = SourceMapping(mapping, convention, f"names ({convention})", [], None)
+    if joint_map:
+        _override(result, motion, skeleton, joint_map)
+    return result
+
+
+def _override(result: SourceMapping, motion: SourceMotion, skeleton: RetargetSkeleton, joint_map: dict) -> None:
+    ours = {j for table in skeleton.tables.values() for j in table.values()} | set(skeleton.primary_child)
+    for our_name, their_name in joint_map.items():
+        if our_name not in ours:
+            raise ValueError(f"joint map: {our_name!r} is not one of our joints ({', '.join(sorted(ours))})")
+        if their_name not in motion.names:
+            raise ValueError(f"joint map: {motion.path} has no joint {their_name!r}")
+        result.mapping[our_name] = motion.names.index(their_name)
+    result.how += ", joint map"
 
 
 def _snap_to_axis(v, exclude=None):
@@ -311,16 +387,21 @@ class Retargeted:
     rotations: np.ndarray
     bones: list  # (our joint, our end joint) pairs with a source counterpart
     directions: np.ndarray  # (T, bones, 3) unit directions in our frame, heading removed
-    convention: str
+    convention: str  # the name table that matched, or "structure"
+    how: str = ""  # how the joints were mapped (SourceMapping.how)
+    missing: list = field(default_factory=list)  # our chains the source lacks: left at their rest
 
 
-def retarget_rotations(motion: SourceMotion, joint_names, parents, rest_joints, keep_heading: bool = False) -> Retargeted:
+def retarget_rotations(motion: SourceMotion, joint_names, parents, rest_joints, keep_heading: bool = False,
+                       joint_map: dict | None = None) -> Retargeted:
     """Map a source motion onto our skeleton (names, parents, rest joints (J, 3) in its rest pose:
-    a human's T-pose, an animal standing)."""
+    a human's T-pose, an animal standing). Joints without a source counterpart keep their rest
+    relation to their parent."""
     skeleton = skeleton_for(joint_names)
-    convention, mapping = match_joints(motion.names, motion.path, skeleton)
+    found = map_source_joints(motion, skeleton, joint_map)
+    mapping = found.mapping
     index = {n: i for i, n in enumerate(joint_names)}
-    A = _frame_alignment(motion.rest_positions, mapping, skeleton)
+    A = found.frame if found.frame is not None else _frame_alignment(motion.rest_positions, mapping, skeleton)
     T, J = motion.n_frames, len(joint_names)
     # per our joint: the world change of its source bone, expressed in our frame
     delta = np.einsum("ab,tsbc,sdc,ed->tsae", A, motion.rotations, motion.rest_rotations, A)
@@ -355,7 +436,8 @@ def retarget_rotations(motion: SourceMotion, joint_names, parents, rest_joints, 
     rest_dirs = np.stack([rest_joints[index[e]] - rest_joints[index[b]] for b, e in bones])
     dirs = np.einsum("tnab,nb->tna", world[:, [index[b] for b, _ in bones]], rest_dirs)
     dirs /= np.linalg.norm(dirs, axis=-1, keepdims=True)
-    return Retargeted(local.astype(np.float32), bones, dirs.astype(np.float32), convention)
+    return Retargeted(local.astype(np.float32), bones, dirs.astype(np.float32), found.convention, found.how,
+                      found.missing)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -466,10 +548,12 @@ def code_from_joint_positions(prior, positions, names=None, steps: int = 300) ->
     return fit_pose_code(prior, dirs.astype(np.float32), bones, steps=steps)
 
 
-def code_from_motion(prior, motion: SourceMotion, refine_steps: int = 100) -> tuple[np.ndarray, Retargeted]:
+def code_from_motion(prior, motion: SourceMotion, refine_steps: int = 100,
+                     joint_map: dict | None = None) -> tuple[np.ndarray, Retargeted]:
     """Codes (T, latent) for every frame of a source motion, and the retargeting behind them."""
     cfg = prior.config
-    target = retarget_rotations(motion, cfg.joint_names, cfg.parents, np.asarray(cfg.mean_rest_joints))
+    target = retarget_rotations(motion, cfg.joint_names, cfg.parents, np.asarray(cfg.mean_rest_joints),
+                                joint_map=joint_map)
     codes = fit_pose_code(prior, target.directions, target.bones, rotations=target.rotations, steps=refine_steps) \
         if refine_steps > 0 else code_from_rotations(prior, target.rotations)
     return codes, target
