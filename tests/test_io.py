@@ -10,7 +10,11 @@ from zpt_lib.io import load_character, read_gltf, read_mesh, save_mesh
 BIND_POSE_FILES = ["khronos/CesiumMan.glb", "khronos/Fox.glb", "quaternius/Adventurer_male.glb",
                    "quaternius/Witch_female.glb"]
 ALL_FILES = BIND_POSE_FILES + ["quaternius/KnightCharacter.glb", "quaternius/Husky.glb",
-                               "quaternius/Wolf.glb"]
+                               "quaternius/Wolf.glb", "quaternius/Cyberpunk_Enemy_2Legs.glb",
+                               "quaternius/Cyberpunk_Enemy_Large.glb"] + [  # Draco-compressed:
+    f"quaternius/Space_{n}.glb" for n in ("Astronaut_BarbaraTheBee", "Astronaut_FernandoTheFlamingo",
+                                          "Astronaut_FinnTheFrog", "Astronaut_RaeTheRedPanda", "Enemy_Large",
+                                          "Mech_BarbaraTheBee", "Mech_FinnTheFrog")]
 
 
 def test_obj_round_trip_keeps_vertex_order(tmp_path, sphere):

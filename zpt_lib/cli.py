@@ -90,6 +90,7 @@ def _pose_codes_from(args, prior):
 
     from zpt_lib import retarget
 
+    joint_map = retarget.load_joint_map(args.joint_map) if args.joint_map else None
     source = Path(args.pose_from)
     if not source.is_file():
         raise ValueError(f"{source}: no such file")
@@ -101,14 +102,14 @@ def _pose_codes_from(args, prior):
         frames = range(n) if args.all_frames else [args.frame]
         if not args.all_frames and not 0 <= args.frame < n:
             raise ValueError(f"{source}: frame {args.frame} out of range (the file has {n} frames)")
-        return retarget.code_from_motion(prior, retarget.motion_from_bvh(source, frames))[0]
+        return _codes_saying_what_is_missing(prior, retarget.motion_from_bvh(source, frames), joint_map)
     if suffix in (".glb", ".gltf"):
         from zpt_lib.io import read_gltf
 
         rig = read_gltf(source)
         clip = int(args.clip) if args.clip is not None and args.clip.isdigit() else args.clip
         times = None if args.all_frames else [args.frame / 30.0]
-        return retarget.code_from_motion(prior, retarget.motion_from_gltf(rig, clip, times))[0]
+        return _codes_saying_what_is_missing(prior, retarget.motion_from_gltf(rig, clip, times), joint_map)
     if suffix == ".npy":
         from zpt_lib.pipeline import as_pose_codes
 
@@ -124,6 +125,36 @@ def _pose_codes_from(args, prior):
                      "or a .npy array of pose codes or joint rotations")
 
 
+def _codes_saying_what_is_missing(prior, motion, joint_map):
+    from zpt_lib import retarget
+
+    codes, target = retarget.code_from_motion(prior, motion, joint_map=joint_map)
+    if target.missing:
+        print(f"zpt: note: {motion.path} has no {' or '.join(c.replace('_', ' ') for c in target.missing)}: "
+              "that part of the character stays at its rest", file=sys.stderr)
+    return codes
+
+
+class _Stages:
+    """Seconds per stage of a command, printed with -v."""
+
+    def __init__(self, verbose: bool):
+        import time
+
+        self.verbose, self.clock, self.start = verbose, time.perf_counter, time.perf_counter()
+        self.last = self.start
+
+    def done(self, stage: str) -> None:
+        now = self.clock()
+        if self.verbose:
+            print(f"zpt: {stage}: {now - self.last:.2f} s", file=sys.stderr)
+        self.last = now
+
+    def total(self) -> None:
+        if self.verbose:
+            print(f"zpt: total: {self.clock() - self.start:.2f} s", file=sys.stderr)
+
+
 def _transfer(args) -> int:
     from zpt_lib.bvh import BVHError
     from zpt_lib.character import MeshError
@@ -134,19 +165,27 @@ def _transfer(args) -> int:
     out = Path(args.output)
     if not args.all_frames and out.suffix.lower() not in WRITABLE_SUFFIXES:
         return _error(f"{out}: the output of one pose is a mesh file ({', '.join(WRITABLE_SUFFIXES)})", 2)
+    stages = _Stages(args.verbose)
     try:
         character = _load_input_character(args.file, args.up)
+        stages.done("load the character")
         models = _models(args)
+        stages.done("load the models")
         codes = _pose_codes_from(args, models.prior)
+        stages.done(f"retarget {len(codes)} pose(s)")
     except (MeshError, BVHError, UnmappedJointsError, ValueError, KeyError) as err:
         return _error(err.args[0] if isinstance(err, KeyError) else err)
     except _NoModels as err:
         return _error(err, EXIT_NO_MODELS)
     prepared = prepare(character, models)
+    stages.done("fit the shape code and parts" + (" (cached)" if prepared.meta.get("cached") else ""))
     frames = transfer_clip(prepared, codes, ttt=not args.no_ttt, batch=args.batch, models=models,
                            ttt_config=TTTConfig(steps=args.ttt_steps))
+    stages.done("pose field" + ("" if args.no_ttt else " and test-time training"))
     if not args.all_frames:
         save_mesh(out, frames[0], character.faces)
+        stages.done("write")
+        stages.total()
         print(f"wrote {out} ({character.n_vertices} vertices, the input's order)")
         return 0
     try:
@@ -158,14 +197,22 @@ def _transfer(args) -> int:
                               frames, fps=30.0)
     except MeshError as err:
         return _error(err)
+    stages.done("write")
+    stages.total()
     print(f"wrote {len(frames)} frames to {out}")
     return 0
 
 
 def _info(args) -> int:
+    from zpt_lib.bvh import BVHError
     from zpt_lib.character import MeshError
     from zpt_lib.io import load_character
 
+    if Path(args.file).suffix.lower() == ".bvh":
+        try:
+            return _info_bvh(args)
+        except (BVHError, ValueError) as err:
+            return _error(err)
     try:
         character = load_character(args.file, up=args.up)
     except MeshError as err:
@@ -185,6 +232,37 @@ def _info(args) -> int:
             print(f"  clip {name!r}: {rig.clip_duration(name):.2f} s, {len(rig.frame_times(name))} frames at 30 fps")
         if not rig.clips:
             print("  clips: none")
+        from zpt_lib.retarget import motion_from_gltf
+
+        if rig.clips:
+            return _print_mapping(motion_from_gltf(rig, times=[0.0]), args)
+    return 0
+
+
+def _info_bvh(args) -> int:
+    from zpt_lib.bvh import read_bvh
+    from zpt_lib.retarget import motion_from_bvh
+
+    bvh = read_bvh(args.file)
+    print(f"{args.file}")
+    print(f"  skeleton: {len(bvh.names)} joints: {', '.join(bvh.names[:12])}" + (" ..." if len(bvh.names) > 12 else ""))
+    print(f"  motion: {bvh.n_frames} frames at {bvh.fps:.0f} fps")
+    return _print_mapping(motion_from_bvh(args.file, frames=[0]), args)
+
+
+def _print_mapping(motion, args) -> int:
+    """How the file's skeleton maps onto ours as a pose source; exit 3 when it cannot."""
+    from zpt_lib import retarget
+
+    skeleton = retarget.SKELETONS[args.category]
+    try:
+        joint_map = retarget.load_joint_map(args.joint_map) if args.joint_map else None
+        found = retarget.map_source_joints(motion, skeleton, joint_map)
+    except (retarget.UnmappedJointsError, ValueError) as err:
+        return _error(f"not usable as a pose source: {err}")
+    print(f"  as a {args.category} pose source:")
+    for line in retarget.describe_mapping(found, motion, skeleton):
+        print(f"    {line}")
     return 0
 
 
@@ -329,6 +407,9 @@ def main(argv=None) -> int:
     info = sub.add_parser("info", help="what a mesh file holds: vertices, skeleton, clips")
     info.add_argument("file", help="an OBJ, PLY, STL, OFF, GLB or glTF file")
     info.add_argument("--up", choices=["y", "z"], default="y", help="the file's up axis (default y)")
+    info.add_argument("--category", choices=["human", "quadruped"], default="human",
+                      help="map the skeleton as a human's (default) or a four-legged animal's pose source")
+    info.add_argument("--joint-map", default=None, help="a JSON file {our joint: their joint} overriding the mapping")
     info.set_defaults(func=_info)
 
     prep = sub.add_parser("prepare", help="fit a character's shape code and parts (cached; 'transfer' does it too)")
@@ -355,6 +436,10 @@ def main(argv=None) -> int:
     tr.add_argument("--ttt-steps", type=int, default=TTT_STEPS,
                     help=f"Adam steps of test-time training per pose (default {TTT_STEPS}; the paper: about 20)")
     tr.add_argument("--batch", type=int, default=8, help="frames per test-time training pass")
+    tr.add_argument("--joint-map", default=None,
+                    help="a JSON file {our joint: their joint} overriding how --pose-from's skeleton is mapped "
+                         "(see zpt info SOURCE)")
+    tr.add_argument("-v", "--verbose", action="store_true", help="print the seconds each stage took")
     tr.add_argument("--up", choices=["y", "z"], default="y", help="the character file's up axis (default y)")
     tr.add_argument("--checkpoints", default=str(_default_checkpoints()), help="folder of the shipped models")
     tr.add_argument("--category", choices=["human", "quadruped"], default="human",

@@ -325,6 +325,36 @@ def map_source_joints(motion: SourceMotion, skeleton: RetargetSkeleton = HUMAN_S
     return result
 
 
+def describe_mapping(found: SourceMapping, motion: SourceMotion, skeleton: RetargetSkeleton = HUMAN_SKELETON) -> list:
+    """Lines for a person: how the joints were mapped, ours <- theirs per chain, what is missing, and
+    the rest pose's kind (a human's arm angle)."""
+    lines = [f"mapped by {found.how}"]
+    if found.rig is not None and "joint map" not in found.how:
+        lines += found.rig.describe()
+    else:
+        ours = list(dict.fromkeys(j for table in skeleton.tables.values() for j in table.values()))
+        lines.append(", ".join(f"{j} <- {motion.names[found.mapping[j]]}" for j in ours if j in found.mapping))
+    if skeleton is HUMAN_SKELETON:
+        lines.append(rest_pose_kind(found, motion))
+    return lines
+
+
+def rest_pose_kind(found: SourceMapping, motion: SourceMotion) -> str:
+    """"T-pose", "A-pose" or "arms down", with the upper arms' mean angle below horizontal."""
+    A = found.frame if found.frame is not None else _frame_alignment(motion.rest_positions, found.mapping)
+    angles = []
+    for side in ("Left", "Right"):
+        arm, fore = found.mapping.get(f"{side}Arm"), found.mapping.get(f"{side}ForeArm")
+        if arm is not None and fore is not None:
+            d = A @ (motion.rest_positions[fore] - motion.rest_positions[arm])
+            angles.append(np.degrees(np.arcsin(np.clip(-d[1] / (np.linalg.norm(d) + 1e-12), -1, 1))))
+    if not angles:
+        return "rest pose: no arms to tell a T-pose from an A-pose"
+    angle = float(np.mean(angles))
+    kind = "T-pose" if angle < 20 else "A-pose" if angle < 65 else "arms down"
+    return f"rest pose: {kind} (upper arms {angle:.0f} degrees below horizontal)"
+
+
 def _override(result: SourceMapping, motion: SourceMotion, skeleton: RetargetSkeleton, joint_map: dict) -> None:
     ours = {j for table in skeleton.tables.values() for j in table.values()} | set(skeleton.primary_child)
     for our_name, their_name in joint_map.items():

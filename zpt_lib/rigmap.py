@@ -147,7 +147,6 @@ def _attach_detached_feet(tree, v, chains, up):
     """IK rigs keep the feet outside the leg chains (parented to the root). Give each bone outside
     ``v``'s subtree that sits below a chain's end (within 45 degrees of straight down) to the chain
     whose end is nearest to it, one foot per chain."""
-    h = tree.pos @ up
     inside = set(tree.subtree(v))
     ancestors, p = set(), int(tree.parents[v])
     while p >= 0:
