@@ -30,14 +30,21 @@ def _error(message, code=EXIT_BAD_INPUT) -> int:
     return code
 
 
-def _load_input_character(path, up):
+def _load_input_character(path, up, category="human"):
     from zpt_lib.io import load_character
 
     if not Path(path).is_file():
         from zpt_lib.character import MeshError
 
         raise MeshError(f"{path}: no such file")
-    return load_character(path, up=up)
+    character = load_character(path, up=up, category=category)
+    chosen = character.meta["up"]
+    if chosen["how"] != "given":
+        print(f"zpt: {path}: up axis {chosen['axis']} ({chosen['how']}); --up y|z sets it", file=sys.stderr)
+        if chosen.get("weak"):
+            print(f"zpt: warning: {path}: the shape says little about which axis is up; check the result "
+                  "or pass --up", file=sys.stderr)
+    return character
 
 
 def _models(args):
@@ -62,7 +69,7 @@ def _prepare(args) -> int:
     from zpt_lib.pipeline import prepare
 
     try:
-        character = _load_input_character(args.file, args.up)
+        character = _load_input_character(args.file, args.up, args.category)
         models = _models(args)
     except MeshError as err:
         return _error(err)
@@ -167,7 +174,7 @@ def _transfer(args) -> int:
         return _error(f"{out}: the output of one pose is a mesh file ({', '.join(WRITABLE_SUFFIXES)})", 2)
     stages = _Stages(args.verbose)
     try:
-        character = _load_input_character(args.file, args.up)
+        character = _load_input_character(args.file, args.up, args.category)
         stages.done("load the character")
         models = _models(args)
         stages.done("load the models")
@@ -214,7 +221,7 @@ def _info(args) -> int:
         except (BVHError, ValueError) as err:
             return _error(err)
     try:
-        character = load_character(args.file, up=args.up)
+        character = load_character(args.file, up=args.up, category=args.category)
     except MeshError as err:
         print(f"zpt: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -222,6 +229,8 @@ def _info(args) -> int:
     print(f"{args.file}")
     print(f"  vertices: {character.n_vertices}   faces: {len(character.faces)}")
     print(f"  height in file units: {1.0 / t.scale:.4g}")
+    up = character.meta["up"]
+    print(f"  up axis: {up['axis']} ({up['how']})" + ("; weak evidence: pass --up to be sure" if up.get("weak") else ""))
     rig = character.meta.get("rig")
     if rig is None:
         print("  skeleton: none (unrigged)")
@@ -406,7 +415,7 @@ def main(argv=None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     info = sub.add_parser("info", help="what a mesh file holds: vertices, skeleton, clips")
     info.add_argument("file", help="an OBJ, PLY, STL, OFF, GLB or glTF file")
-    info.add_argument("--up", choices=["y", "z"], default="y", help="the file's up axis (default y)")
+    info.add_argument("--up", choices=["y", "z"], default=None, help="the file's up axis (default: read off the file)")
     info.add_argument("--category", choices=["human", "quadruped"], default="human",
                       help="map the skeleton as a human's (default) or a four-legged animal's pose source")
     info.add_argument("--joint-map", default=None, help="a JSON file {our joint: their joint} overriding the mapping")
@@ -414,7 +423,7 @@ def main(argv=None) -> int:
 
     prep = sub.add_parser("prepare", help="fit a character's shape code and parts (cached; 'transfer' does it too)")
     prep.add_argument("file", help="an OBJ, PLY, STL, OFF, GLB or glTF character")
-    prep.add_argument("--up", choices=["y", "z"], default="y", help="the file's up axis (default y)")
+    prep.add_argument("--up", choices=["y", "z"], default=None, help="the file's up axis (default: read off the file)")
     prep.add_argument("--parts-out", default=None, help="write the part of every vertex to this .npy file")
     prep.add_argument("--checkpoints", default=str(_default_checkpoints()), help="folder of the shipped models")
     prep.add_argument("--category", choices=["human", "quadruped"], default="human",
@@ -440,7 +449,7 @@ def main(argv=None) -> int:
                     help="a JSON file {our joint: their joint} overriding how --pose-from's skeleton is mapped "
                          "(see zpt info SOURCE)")
     tr.add_argument("-v", "--verbose", action="store_true", help="print the seconds each stage took")
-    tr.add_argument("--up", choices=["y", "z"], default="y", help="the character file's up axis (default y)")
+    tr.add_argument("--up", choices=["y", "z"], default=None, help="the character file's up axis (default: read off the file)")
     tr.add_argument("--checkpoints", default=str(_default_checkpoints()), help="folder of the shipped models")
     tr.add_argument("--category", choices=["human", "quadruped"], default="human",
                     help="human (default): poses from human motion; quadruped: a four-legged character posed "

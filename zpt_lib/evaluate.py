@@ -208,7 +208,7 @@ def real_characters(names=REAL_HUMANOIDS, category: str = "human") -> list:
     out = []
     for name in names:
         if (REALDATA / name).is_file():
-            c = load_character(REALDATA / name)
+            c = load_character(REALDATA / name, category=category)
             bone_to_part = P.rig_bone_to_part(c.joint_names, c.joint_parents, table)
             c.parts = P.parts_from_weights(c.skin_weights, c.joint_names, bone_to_part, part_names)
             out.append(c)

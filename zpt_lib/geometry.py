@@ -63,6 +63,39 @@ def normalising_transform(vertices: np.ndarray, up: str = "y") -> Similarity:
     return Similarity(scale=1.0 / height, offset=anchor @ rotation, rotation=rotation)
 
 
+@dataclass
+class UpGuess:
+    """The up axis read off a character's rest shape: the axis, the evidence, and whether it is weak."""
+
+    axis: str  # "y" or "z"
+    ratio: float  # the larger over the smaller candidate extent (1: no evidence either way)
+    reason: str
+
+    @property
+    def weak(self) -> bool:
+        return self.ratio < 1.25
+
+
+def detect_up(vertices: np.ndarray, category: str = "human") -> UpGuess:
+    """Whether a file is Y-up or Z-up, from its rest shape (both conventions keep x as left-right).
+
+    A standing biped is taller than it is deep (even a chibi with a big head and a backpack), so
+    its up is the longer of the file's y and z extents; a four-legged animal is longer than it is
+    tall, so its up is the shorter one. The ratio of the two extents is the evidence: near 1 the
+    guess is weak and the caller should say so (and the user pass ``--up``).
+    """
+    extent = np.ptp(np.asarray(vertices, dtype=np.float64), axis=0)
+    y, z = float(extent[1]), float(extent[2])
+    if category == "quadruped":
+        axis = "y" if y <= z else "z"
+        what = "an animal is longer than it is tall"
+    else:
+        axis = "y" if y >= z else "z"
+        what = "a standing character is taller than it is deep"
+    ratio = max(y, z) / max(min(y, z), 1e-12)
+    return UpGuess(axis, ratio, f"{what}: y extent {y:.3g}, z extent {z:.3g}")
+
+
 def normalise(vertices: np.ndarray, up: str = "y") -> tuple[np.ndarray, Similarity]:
     """Return ``vertices`` in the normalised frame and the :class:`Similarity` that did it."""
     transform = normalising_transform(vertices, up)

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from zpt_lib.character import Character, MeshError, validate_mesh
-from zpt_lib.geometry import normalise
+from zpt_lib.geometry import detect_up, normalise
 from zpt_lib.gltf import GltfRig, read_gltf  # noqa: F401 (glTF reading lives in zpt_lib.gltf)
 
 MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
@@ -85,18 +85,22 @@ def read_mesh(path) -> tuple[np.ndarray, np.ndarray]:
     return validate_mesh(vertices, faces, str(path))
 
 
-def load_character(path, up: str = "y", name: str | None = None) -> Character:
+def load_character(path, up: str | None = None, name: str | None = None, category: str = "human") -> Character:
     """Load a mesh file into the :class:`Character` contract (normalised frame, file order).
 
-    A rigged glTF also fills ``skin_weights``, ``joints``, ``joint_names`` and ``joint_parents``
-    (GT for evaluation), and ``meta["rig"]`` holds its :class:`GltfRig` for posing clips.
+    ``up``: the file's up axis, "y" or "z"; None reads it off the file: a glTF is Y-up by its spec
+    (unless its skeleton stands along z), any other file from its rest shape
+    (:func:`zpt_lib.geometry.detect_up`, ``category`` "human" or "quadruped"). ``meta["up"]`` says
+    what was chosen and why. A rigged glTF also fills ``skin_weights``, ``joints``, ``joint_names``
+    and ``joint_parents`` (GT for evaluation), and ``meta["rig"]`` holds its :class:`GltfRig`.
     """
     path = Path(path)
     name = name or path.stem
     if path.suffix.lower() in (".glb", ".gltf"):
         rig = read_gltf(path)
         vertices, faces = validate_mesh(rig.rest_vertices(), rig.faces, str(path))
-        normalised, transform = _normalise(vertices, up, path)
+        up_info = {"axis": up, "how": "given"} if up else _gltf_up(rig, category)
+        normalised, transform = _normalise(vertices, up_info["axis"], path)
         has_skin = rig.n_joints > 0
         return Character(
             normalised, faces, name=name, transform=transform,
@@ -105,10 +109,29 @@ def load_character(path, up: str = "y", name: str | None = None) -> Character:
             joint_names=rig.joint_names if has_skin else None,
             joint_parents=rig.joint_parents if has_skin else None,
             meta={"file": str(path), "rig": rig if has_skin else None,
-                  "clips": list(rig.clips) if has_skin else []})
+                  "clips": list(rig.clips) if has_skin else [], "up": up_info})
     vertices, faces = read_mesh(path)
-    normalised, transform = _normalise(vertices, up, path)
-    return Character(normalised, faces, name=name, transform=transform, meta={"file": str(path)})
+    if up:
+        up_info = {"axis": up, "how": "given"}
+    else:
+        guess = detect_up(vertices, category)
+        up_info = {"axis": guess.axis, "how": f"read off the shape ({guess.reason})", "weak": guess.weak}
+    normalised, transform = _normalise(vertices, up_info["axis"], path)
+    return Character(normalised, faces, name=name, transform=transform, meta={"file": str(path), "up": up_info})
+
+
+def _gltf_up(rig, category: str) -> dict:
+    """glTF is Y-up by its spec; a human skeleton that stands along z overrules it."""
+    if category == "human" and rig.n_joints:
+        from zpt_lib.rigmap import StructureError, map_human_rig
+
+        try:
+            reading = map_human_rig(rig.joint_names, rig.joint_parents, rig.rest_joint_positions())
+        except StructureError:
+            reading = None
+        if reading is not None and np.allclose(reading.up, [0, 0, 1]):
+            return {"axis": "z", "how": "its skeleton stands along +z (against the glTF spec's +y)"}
+    return {"axis": "y", "how": "glTF is Y-up by its spec"}
 
 
 def _normalise(vertices, up, path):
