@@ -115,3 +115,33 @@ def test_zpt_refuses_a_bad_gltf_with_exit_3_and_writes_nothing(realdata, tmp_pat
     code = main(["transfer", str(path), "--pose-from", str(realdata / "cmu" / "131_01.bvh"), "-o", str(out)])
     assert code == 3 and not out.exists()
     assert "outside the model's folder" in capsys.readouterr().err
+
+
+def test_every_input_error_is_a_zpt_error_with_an_exit_code():
+    from zpt_lib.bvh import BVHError
+    from zpt_lib.checkpoints import CheckpointError
+    from zpt_lib.errors import ZptError
+    from zpt_lib.retarget import UnmappedJointsError
+    from zpt_lib.rigmap import StructureError
+
+    for cls in (MeshError, BVHError, UnmappedJointsError, StructureError, CheckpointError):
+        assert issubclass(cls, ZptError) and issubclass(cls, ValueError)
+    assert MeshError.exit_code == 3 and CheckpointError.exit_code == 4
+
+
+def test_a_quantized_mesh_reads_as_floats(tmp_path):
+    """KHR_mesh_quantization: normalised 16-bit positions, scaled back by the node."""
+    positions = np.array([[0, 0, 0], [32767, 0, 0], [0, 32767, 0]], np.int16)
+    blob = positions.tobytes() + b"\0\0"
+    doc = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
+           "extensionsUsed": ["KHR_mesh_quantization"], "extensionsRequired": ["KHR_mesh_quantization"],
+           "nodes": [{"mesh": 0, "scale": [2.0, 2.0, 2.0]}],
+           "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+           "accessors": [{"bufferView": 0, "componentType": 5122, "normalized": True, "count": 3, "type": "VEC3",
+                          "min": [0, 0, 0], "max": [32767, 32767, 0]}],
+           "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 18, "byteStride": 6}],
+           "buffers": [{"byteLength": len(blob),
+                        "uri": "data:application/octet-stream;base64," + base64.b64encode(blob).decode()}]}
+    path = tmp_path / "quantized.gltf"
+    path.write_text(json.dumps(doc))
+    assert np.allclose(read_gltf(path).rest_vertices(), [[0, 0, 0], [2, 0, 0], [0, 2, 0]], atol=1e-4)

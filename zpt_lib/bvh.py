@@ -13,8 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
+from zpt_lib.errors import ZptError
 
-class BVHError(ValueError):
+
+class BVHError(ZptError):
     """A BVH file that cannot be read, with the file and the line named."""
 
 

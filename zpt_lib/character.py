@@ -12,10 +12,11 @@ from typing import Optional
 
 import numpy as np
 
+from zpt_lib.errors import ZptError
 from zpt_lib.geometry import Similarity
 
 
-class MeshError(ValueError):
+class MeshError(ZptError):
     """A mesh (or a file holding one) that cannot be used, with the file and the problem named."""
 
 

@@ -11,9 +11,13 @@ import json
 import subprocess
 from pathlib import Path
 
+from zpt_lib.errors import ZptError
 
-class CheckpointError(ValueError):
+
+class CheckpointError(ZptError):
     """A checkpoint that cannot be loaded into the model asked for."""
+
+    exit_code = 4
 
 
 def git_commit(cwd=None) -> str:

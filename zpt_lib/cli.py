@@ -17,10 +17,9 @@ import argparse
 import sys
 from pathlib import Path
 
+from zpt_lib.errors import EXIT_BAD_INPUT, EXIT_NO_MODELS, ZptError
 from zpt_lib.ttt import TTTConfig  # numpy only at import time
 
-EXIT_BAD_INPUT = 3
-EXIT_NO_MODELS = 4
 TTT_STEPS = TTTConfig.steps
 WRITABLE_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb")  # what save_mesh writes
 
@@ -503,7 +502,10 @@ def main(argv=None) -> int:
     pose.add_argument("--threads", type=int, default=None, help="torch CPU threads per process")
     pose.set_defaults(func=_train_pose)
     args = parser.parse_args(argv)
-    return args.func(args)
+    try:
+        return args.func(args)
+    except ZptError as err:  # bad input found past a command's own checks: its message, no traceback
+        return _error(err, err.exit_code)
 
 
 if __name__ == "__main__":

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from zpt_lib.errors import ZptError
 from zpt_lib.parts import QUADRUPED_LEGS, sided_legs
 from zpt_lib.skeleton import rotation_between
 
@@ -166,7 +167,7 @@ def skeleton_for(joint_names) -> RetargetSkeleton:
     raise ValueError(f"no retargeting skeleton has the joints {', '.join(list(joint_names)[:6])}, ...")
 
 
-class UnmappedJointsError(ValueError):
+class UnmappedJointsError(ZptError):
     """A skeleton whose joints cannot be matched to ours; the message lists them."""
 
 

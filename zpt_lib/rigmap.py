@@ -30,6 +30,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from zpt_lib.errors import ZptError
+
 #: Bones no pose is read from: inverse-kinematics targets, pole vectors, controls (names are the
 #: only evidence of what a bone is for; structure cannot tell a pole target from a prop).
 IGNORED_WORDS = {"ik", "pole", "target", "ctrl", "control", "twist", "roll", "pt", "end"}
@@ -51,7 +53,7 @@ HUMAN_CHAINS = {
 }
 
 
-class StructureError(ValueError):
+class StructureError(ZptError):
     """A skeleton in which no pelvis with two legs could be found."""
 
 
