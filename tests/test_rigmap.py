@@ -161,3 +161,12 @@ def test_a_joint_map_overrides_an_entry(realdata, tmp_path):
     path.write_text("[1, 2]")
     with pytest.raises(ValueError, match="map.json"):
         R.load_joint_map(path)
+
+
+@pytest.mark.parametrize("name, animal", [("khronos/Fox.glb", True), ("quaternius/Wolf.glb", True),
+                                          ("quaternius/Husky.glb", True), ("quaternius/KnightCharacter.glb", False),
+                                          ("khronos/CesiumMan.glb", False)])
+def test_an_animal_read_as_a_human_source_is_flagged(realdata, name, animal):
+    names, parents, pos = _skeleton(realdata, name)
+    lines = map_human_rig(names, parents, pos).describe()
+    assert any("--category quadruped" in line for line in lines) == animal

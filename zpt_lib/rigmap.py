@@ -70,6 +70,16 @@ class RigMap:
     forward: np.ndarray  # its forward axis
     source_names: list = field(default_factory=list)
     named: int = 0  # how many joints the name tables placed (on the chain the structure found)
+    _positions: np.ndarray = field(default=None, repr=False)  # the rest positions it was read from
+
+    @property
+    def spine_tilt_degrees(self) -> float:
+        """How far the pelvis-to-head line leans from upright: near 0 for a biped, near 90 for an animal."""
+        spine = self.chains["spine"]
+        d = self._positions[spine[-1]] - self._positions[spine[0]]
+        if np.linalg.norm(d) == 0:
+            return 0.0
+        return float(np.degrees(np.arccos(np.clip(d @ self.up / np.linalg.norm(d), -1.0, 1.0))))
 
     @property
     def frame(self) -> np.ndarray:
@@ -87,6 +97,9 @@ class RigMap:
             lines.append(f"{chain:10s} " + ", ".join(pairs))
         if self.ignored:
             lines.append("ignored    " + ", ".join(self.source_names[i] for i in self.ignored))
+        if self.spine_tilt_degrees > 60:
+            lines.append(f"warning: its spine lies {self.spine_tilt_degrees:.0f} degrees from upright, as a four-legged "
+                         "animal's does: with --category quadruped it is read as one")
         return lines
 
 
@@ -354,7 +367,7 @@ def _read(tree, names, up):
         mapping.update({**_assign_arm(tree, la, "Left"), **_assign_arm(tree, ra, "Right")})
     score = len(mapping) + 2 * bool(arms)
     return score, RigMap(mapping, chains, [c for c in HUMAN_CHAINS if c not in chains], sorted(tree.skip),
-                         up, left, forward, list(names))
+                         up, left, forward, list(names), _positions=tree.pos)
 
 
 def _apply_names(rig: RigMap, tree, name_mapping: dict) -> RigMap:
