@@ -170,3 +170,28 @@ def test_an_animal_read_as_a_human_source_is_flagged(realdata, name, animal):
     names, parents, pos = _skeleton(realdata, name)
     lines = map_human_rig(names, parents, pos).describe()
     assert any("--category quadruped" in line for line in lines) == animal
+
+
+@pytest.mark.parametrize("name", ["quaternius/Husky.glb", "khronos/Fox.glb"])
+def test_an_animal_rig_with_unknown_names_maps_by_structure(realdata, name):
+    """Names matching no animal table: the legs, spine, head and tail are found from the joint graph."""
+    from zpt_lib.io import read_gltf
+    from zpt_lib.pipeline import load_models
+
+    prior = load_models(category="quadruped").prior
+    rig = read_gltf(realdata / name)
+    clip = next(iter(rig.clips))
+    named = R.motion_from_gltf(rig, clip, times=[0.1, 0.4, 0.7])
+    # IK targets and pole vectors keep their names: the name is the only evidence of what they are for
+    new_names = [n if is_ignored_bone(n) else f"bone{i}" for i, n in enumerate(named.names)]
+    renamed = R.SourceMotion(named.path, new_names, named.rest_rotations,
+                             named.rest_positions, named.rotations, named.positions, named.parents)
+    codes, target = R.code_from_motion(prior, renamed)
+    assert target.convention == "structure"
+    found = R.map_source_joints(renamed, R.QUADRUPED_SKELETON)
+    assert set(R.QUADRUPED_SKELETON.core) <= set(found.mapping)
+    _, by_name = R.match_joints(named.names, skeleton=R.QUADRUPED_SKELETON)
+    for joint in ("pelvis", "chest", "front_left_upper", "front_right_upper", "back_left_upper", "back_right_upper"):
+        assert found.mapping[joint] == by_name[joint], joint  # left and right from the rest pose, not names
+    err = R.direction_error_degrees(prior, codes, target.bones, target.directions).mean()
+    assert err < 15.0, err

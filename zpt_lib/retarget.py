@@ -317,20 +317,34 @@ def map_source_joints(motion: SourceMotion, skeleton: RetargetSkeleton = HUMAN_S
         try:
             convention, mapping = match_joints(motion.names, motion.path, skeleton)
         except UnmappedJointsError as err:
-            if skeleton is HUMAN_SKELETON and motion.parents is not None:
+            if motion.parents is None:
+                raise
+            if skeleton is HUMAN_SKELETON:
                 raise UnmappedJointsError(f"{err} By structure: {structure_error}") from None
-            raise
-        result = SourceMapping(mapping, convention, f"names ({convention})", [], None)
+            result = _quadruped_by_structure(motion, err)  # animals: names first, the structure when they fail
+        else:
+            result = SourceMapping(mapping, convention, f"names ({convention})", [], None)
     if joint_map:
         _override(result, motion, skeleton, joint_map)
     return result
+
+
+def _quadruped_by_structure(motion: SourceMotion, names_error) -> SourceMapping:
+    from zpt_lib.rigmap import StructureError, map_quadruped_rig
+
+    try:
+        rig = map_quadruped_rig(motion.names, motion.parents, motion.rest_positions)
+    except StructureError as err:
+        raise UnmappedJointsError(f"{names_error} By structure: {err}") from None
+    return SourceMapping(dict(rig.mapping), "structure", "structure (the names matched no animal table)",
+                         list(rig.missing), rig.frame, rig)
 
 
 def describe_mapping(found: SourceMapping, motion: SourceMotion, skeleton: RetargetSkeleton = HUMAN_SKELETON) -> list:
     """Lines for a person: how the joints were mapped, ours <- theirs per chain, what is missing, and
     the rest pose's kind (a human's arm angle)."""
     lines = [f"mapped by {found.how}"]
-    if found.rig is not None and "joint map" not in found.how:
+    if found.rig is not None and skeleton is HUMAN_SKELETON and "joint map" not in found.how:
         lines += found.rig.describe()
     else:
         ours = list(dict.fromkeys(j for table in skeleton.tables.values() for j in table.values()))

@@ -412,3 +412,108 @@ def map_human_rig(names, parents, rest_positions, name_mapping: dict | None = No
                              f"({len(names)} joints: {', '.join(map(str, names[:8]))}{', ...' if len(names) > 8 else ''})")
     rig = best[1]
     return _apply_names(rig, tree, name_mapping) if name_mapping else rig
+
+
+# ---------------------------------------------------------------------------------------------
+# Four-legged rigs: read by structure when their names match no table
+# ---------------------------------------------------------------------------------------------
+
+QUADRUPED_LEG_NAMES = ("front_left", "front_right", "back_left", "back_right")
+
+
+def _leg_pair_below(tree, start, exclude, up):
+    """The first joint (from ``start`` down) where a second mirrored pair of legs hangs, outside ``exclude``."""
+    size = _size(tree)
+    h = tree.pos @ up
+    order = [k for k in tree.kids(start) if k not in exclude]
+    for j in order:
+        order.extend(k for k in tree.kids(j) if k not in exclude)
+    for u in order:
+        kids = [k for k in tree.kids(u) if k not in exclude]
+        chains = _attach_detached_feet(tree, u, [_chain_down(tree, c) for c in kids], up)
+        down = [c for c in chains if h[c[0]] - h[c[-1]] > 0.15 * size]
+        pairs = [(a, b) for i, a in enumerate(down) for b in down[i + 1:] if _mirrored(tree, a, b, up, 0.1 * size)]
+        if pairs:
+            a, b = min(pairs, key=lambda p: max(h[p[0][-1]], h[p[1][-1]]))
+            return u, a, b
+    return None
+
+
+def _single_path(tree, start):
+    """From ``start`` down while each joint has one child: a tail, or a neck up to where the head branches."""
+    path = [start]
+    while len(tree.kids(path[-1])) == 1:
+        path.append(tree.kids(path[-1])[0])
+    return path
+
+
+def _away(tree, node, exclude):
+    """The single-child path from ``node``'s child outside ``exclude`` whose subtree is largest (None if none)."""
+    kids = [k for k in tree.kids(node) if k not in exclude]
+    return _single_path(tree, max(kids, key=lambda k: len(tree.subtree(k)))) if kids else []
+
+
+def _read_quadruped(tree, up):
+    first = _find_legs(tree, up)
+    if first is None:
+        return None
+    v, a, b = first
+    second = _leg_pair_below(tree, v, set(a) | set(b), up)
+    if second is None:
+        return None
+    u, c, d = second
+    along = tree.pos[u] - tree.pos[v]
+    if abs(along @ up) > 0.7 * np.linalg.norm(along):  # an upright spine: a biped with its arms hanging down
+        return None
+    spine = tree.path(v, u)
+    taken = set(a) | set(b) | set(c) | set(d) | set(spine)
+    beyond_u, beyond_v = _away(tree, u, taken), _away(tree, v, taken)
+    h = tree.pos @ up
+
+    def top(chain):  # the highest joint at or below the path's start: the head's end is held higher
+        return max((h[k] for k in tree.subtree(chain[0])), default=-np.inf) if chain else -np.inf
+
+    if top(beyond_v) > top(beyond_u):  # the head is on the side the tree is rooted at: swap the roles
+        v, u, a, b, c, d, beyond_u, beyond_v = u, v, c, d, a, b, beyond_v, beyond_u
+        spine = spine[::-1]
+    head, tail = beyond_u, beyond_v
+    forward = _axis(tree.pos[u] - tree.pos[v] - ((tree.pos[u] - tree.pos[v]) @ up) * up)
+    left = _axis(np.cross(up, forward))
+    mapping = {"pelvis": v, "chest": u}
+    if len(spine) > 2:
+        mapping["spine"] = spine[len(spine) // 2]
+    if head:  # the neck runs up to where the head branches (ears, jaw) or ends
+        mapping["head"] = head[-1]
+        if len(head) > 1:
+            mapping["neck"] = head[(len(head) - 1) // 2]
+    if tail:
+        mapping.update(tail1=tail[0], tail2=tail[len(tail) // 2], tail3=tail[-1])
+    chains = {"spine": spine, "head": head, "tail": tail}
+    for (x, y), end in (((c, d), "front"), ((a, b), "back")):
+        if (tree.pos[x[-1]] - tree.pos[y[-1]]) @ left < 0:
+            x, y = y, x
+        for chain, side in ((x, "left"), (y, "right")):
+            found = _assign_leg(tree, chain, up, "X")
+            names = {"XUpLeg": "upper", "XLeg": "lower", "XFoot": "foot"}
+            mapping.update({f"{end}_{side}_{names[k]}": j for k, j in found.items() if k in names})
+            chains[f"{end}_{side}_leg"] = chain
+    missing = [n for n in ("head", "tail") if not chains[n]]
+    return len(mapping), RigMap(mapping, chains, missing, sorted(tree.skip), up, left, forward, [], _positions=tree.pos)
+
+
+def map_quadruped_rig(names, parents, rest_positions, up=None) -> RigMap:
+    """Read a four-legged rig by its structure: the back legs are the first mirrored pair hanging down,
+    the front legs the next one along the spine, the head at the higher of the two spine ends, the tail
+    at the other. Used when the names match no quadruped table. Raises :class:`StructureError`."""
+    tree = _Tree(parents, rest_positions, {k for k, n in enumerate(names) if is_ignored_bone(n)})
+    axes = [np.eye(3)[1], -np.eye(3)[1], np.eye(3)[2], -np.eye(3)[2], np.eye(3)[0], -np.eye(3)[0]]
+    best = None
+    for axis in ([np.asarray(up, float)] if up is not None else axes):
+        read = _read_quadruped(tree, axis)
+        if read is not None and (best is None or read[0] > best[0]):
+            best = read
+    if best is None:
+        raise StructureError(f"no two pairs of legs on a level spine were found in the skeleton ({len(names)} joints: "
+                             f"{', '.join(map(str, names[:8]))}{', ...' if len(names) > 8 else ''})")
+    best[1].source_names = list(names)
+    return best[1]
