@@ -53,7 +53,7 @@ def test_no_code_reads_the_shared_folder():
         for p in (REPO / folder).rglob("*.py"):
             if p == Path(__file__).resolve():
                 continue
-            assert '"shared"' not in p.read_text(), f"{p} reads ../shared"
+            assert '"shared"' not in p.read_text(), f"{p} reads the team's shared folder"
 
 
 def test_check_near_accepts_within_tolerance_and_fails_outside():

@@ -32,6 +32,7 @@ import numpy as np
 
 from zpt_lib.errors import ZptError
 from zpt_lib.parts import QUADRUPED_LEGS, sided_legs
+from zpt_lib.rigmap import snap_to_axis
 from zpt_lib.skeleton import rotation_between
 
 _SIDES = (("Left", "L", "l"), ("Right", "R", "r"))
@@ -253,13 +254,13 @@ def motion_from_gltf(rig, clip=None, times=None) -> SourceMotion:
     """A glTF rig (``zpt_lib.io.GltfRig``): rest = its default pose; frames at ``times`` (seconds,
     default every frame at 30 fps) of ``clip`` (a name or an index; default the first clip)."""
     if not rig.clips:
-        raise ValueError(f"{rig.path}: the file has no animation clips to take a pose from")
+        raise ZptError(f"{rig.path}: the file has no animation clips to take a pose from")
     if clip is None:
         clip = next(iter(rig.clips))
     elif isinstance(clip, int):
         names = list(rig.clips)
         if not 0 <= clip < len(names):
-            raise ValueError(f"{rig.path}: clip {clip} out of range (the file has {len(names)}: {', '.join(names)})")
+            raise ZptError(f"{rig.path}: clip {clip} out of range (the file has {len(names)}: {', '.join(names)})")
         clip = names[clip]
     times = rig.frame_times(clip) if times is None else np.atleast_1d(times)
     rest = rig.node_world_matrices()[rig.joint_nodes]
@@ -288,9 +289,9 @@ def load_joint_map(path) -> dict:
     try:
         table = json.loads(Path(path).read_text())
     except (OSError, ValueError) as err:
-        raise ValueError(f"{path}: not a readable JSON joint map ({err})") from err
+        raise ZptError(f"{path}: not a readable JSON joint map ({err})") from err
     if not isinstance(table, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in table.items()):
-        raise ValueError(f"{path}: a joint map is a JSON object of our joint name -> their joint name")
+        raise ZptError(f"{path}: a joint map is a JSON object of our joint name -> their joint name")
     return table
 
 
@@ -374,22 +375,11 @@ def _override(result: SourceMapping, motion: SourceMotion, skeleton: RetargetSke
     ours = {j for table in skeleton.tables.values() for j in table.values()} | set(skeleton.primary_child)
     for our_name, their_name in joint_map.items():
         if our_name not in ours:
-            raise ValueError(f"joint map: {our_name!r} is not one of our joints ({', '.join(sorted(ours))})")
+            raise ZptError(f"joint map: {our_name!r} is not one of our joints ({', '.join(sorted(ours))})")
         if their_name not in motion.names:
-            raise ValueError(f"joint map: {motion.path} has no joint {their_name!r}")
+            raise ZptError(f"joint map: {motion.path} has no joint {their_name!r}")
         result.mapping[our_name] = motion.names.index(their_name)
     result.how += ", joint map"
-
-
-def _snap_to_axis(v, exclude=None):
-    """The signed coordinate axis nearest to ``v`` (files are authored axis-aligned)."""
-    scores = np.abs(v).astype(float)
-    if exclude is not None:
-        scores[int(np.argmax(np.abs(exclude)))] = -1
-    k = int(np.argmax(scores))
-    axis = np.zeros(3)
-    axis[k] = np.sign(v[k])
-    return axis
 
 
 def _frame_alignment(src_rest, mapping, skeleton: RetargetSkeleton = HUMAN_SKELETON):
@@ -400,8 +390,8 @@ def _frame_alignment(src_rest, mapping, skeleton: RetargetSkeleton = HUMAN_SKELE
         return src_rest[mapping[j]]
     a, b = skeleton.axis_pair
     left_j, right_j = skeleton.left_pair
-    main = _snap_to_axis(pos(b) - (0.5 * (pos(left_j) + pos(right_j)) if skeleton.axis == "up" else pos(a)))
-    left = _snap_to_axis(pos(left_j) - pos(right_j), exclude=main)
+    main = snap_to_axis(pos(b) - (0.5 * (pos(left_j) + pos(right_j)) if skeleton.axis == "up" else pos(a)))
+    left = snap_to_axis(pos(left_j) - pos(right_j), exclude=main)
     if skeleton.axis == "up":
         return np.stack([left, main, np.cross(left, main)])
     return np.stack([left, np.cross(main, left), main])

@@ -103,9 +103,12 @@ class RigMap:
         return lines
 
 
-def _axis(v) -> np.ndarray:
-    """The signed coordinate axis nearest to ``v`` (files are authored axis-aligned)."""
-    k = int(np.argmax(np.abs(v)))
+def snap_to_axis(v, exclude=None) -> np.ndarray:
+    """The signed coordinate axis nearest to ``v`` (files are authored axis-aligned), never along ``exclude``."""
+    scores = np.abs(np.asarray(v, float))
+    if exclude is not None:
+        scores[int(np.argmax(np.abs(exclude)))] = -1
+    k = int(np.argmax(scores))
     out = np.zeros(3)
     out[k] = 1.0 if v[k] >= 0 else -1.0
     return out
@@ -266,26 +269,34 @@ def _nearest(fractions, target, allowed):
     return min(options, key=lambda i: abs(fractions[i] - target)) if options else None
 
 
-def _assign_leg(tree, chain, up, side):
-    """Our leg joints along a source leg chain, by height: hip socket, knee halfway, ankle near the bottom."""
+def _leg_segments(tree, chain, up) -> dict:
+    """The roles of a leg chain's joints, by height: {"hip": a hip bone, "upper": the socket, "lower": the
+    knee halfway down, "foot": the ankle near the bottom, "toe"}; extra segments fold in between."""
     h = tree.pos[chain] @ up
     t = (h[0] - h) / max(h[0] - h.min(), 1e-9)  # 0 at the top of the chain, 1 at its lowest joint
-    hip = 0
-    while hip + 1 < len(chain) and t[hip + 1] <= 0.2:  # the top run of the chain: a hip bone, the socket
-        hip += 1
-    out = {f"{side}UpLeg": chain[hip]}
-    if hip > 0:
-        out[f"{side[0]}HipJoint"] = chain[0]
-    knee = _nearest(t, 0.5, range(hip + 1, len(chain)))
+    socket = 0
+    while socket + 1 < len(chain) and t[socket + 1] <= 0.2:  # the top run of the chain: a hip bone, the socket
+        socket += 1
+    out = {"upper": chain[socket]}
+    if socket > 0:
+        out["hip"] = chain[0]
+    knee = _nearest(t, 0.5, range(socket + 1, len(chain)))
     if knee is None:
         return out
-    out[f"{side}Leg"] = chain[knee]
+    out["lower"] = chain[knee]
     ankle = next((i for i in range(knee + 1, len(chain)) if t[i] >= 0.8), None)
     if ankle is not None:
-        out[f"{side}Foot"] = chain[ankle]
+        out["foot"] = chain[ankle]
         if ankle + 1 < len(chain):
-            out[f"{side}ToeBase"] = chain[ankle + 1]
+            out["toe"] = chain[ankle + 1]
     return out
+
+
+def _assign_leg(tree, chain, up, side):
+    """Our human leg joints along a source leg chain."""
+    ours = {"hip": f"{side[0]}HipJoint", "upper": f"{side}UpLeg", "lower": f"{side}Leg", "foot": f"{side}Foot",
+            "toe": f"{side}ToeBase"}
+    return {ours[role]: j for role, j in _leg_segments(tree, chain, up).items()}
 
 
 def _assign_arm(tree, chain, side):
@@ -336,7 +347,7 @@ def _forward(tree, legs, up):
                 votes += flat
     height = np.ptp(tree.pos @ up) + 1e-9
     if np.linalg.norm(votes) > 0.02 * height:
-        return _axis(votes)
+        return snap_to_axis(votes)
     for guess in (np.array([0.0, 0.0, 1.0]), np.array([0.0, -1.0, 0.0]), np.array([1.0, 0.0, 0.0])):
         if abs(guess @ up) < 0.5:
             return guess
@@ -353,7 +364,7 @@ def _read(tree, names, up):
     spine = _spine(tree, pelvis, (a, b), up)
     arms = _find_arms(tree, spine, (a, b), up, height)
     forward = _forward(tree, (a, b), up)
-    left = _axis(np.cross(up, forward))
+    left = snap_to_axis(np.cross(up, forward))
     if (tree.pos[a[-1]] - tree.pos[b[-1]]) @ left < 0:
         a, b = b, a
     chains = {"spine": spine, "left_leg": a, "right_leg": b}
@@ -368,6 +379,20 @@ def _read(tree, names, up):
     score = len(mapping) + 2 * bool(arms)
     return score, RigMap(mapping, chains, [c for c in HUMAN_CHAINS if c not in chains], sorted(tree.skip),
                          up, left, forward, list(names), _positions=tree.pos)
+
+
+#: Up axes tried when none is given, +y first: it wins ties (the glTF and BVH convention).
+CANDIDATE_UPS = [np.eye(3)[1], -np.eye(3)[1], np.eye(3)[2], -np.eye(3)[2], np.eye(3)[0], -np.eye(3)[0]]
+
+
+def _best_reading(read, up=None):
+    """The best-scoring ``read(axis) -> (score, RigMap) | None`` over the candidate up axes (or ``up``)."""
+    best = None
+    for axis in [np.asarray(up, float)] if up is not None else CANDIDATE_UPS:
+        reading = read(axis)
+        if reading is not None and (best is None or reading[0] > best[0]):
+            best = reading
+    return best
 
 
 def _apply_names(rig: RigMap, tree, name_mapping: dict) -> RigMap:
@@ -398,15 +423,8 @@ def map_human_rig(names, parents, rest_positions, name_mapping: dict | None = No
     up axis (default: the one of the six axes the skeleton reads best with, +y on a tie). Raises
     :class:`StructureError` when no pelvis with two legs is found with any up axis.
     """
-    skip = {k for k, n in enumerate(names) if is_ignored_bone(n)}
-    tree = _Tree(parents, rest_positions, skip)
-    axes = [np.eye(3)[1], -np.eye(3)[1], np.eye(3)[2], -np.eye(3)[2], np.eye(3)[0], -np.eye(3)[0]]
-    tried = [np.asarray(up, float)] if up is not None else axes
-    best = None
-    for axis in tried:
-        read = _read(tree, names, axis)
-        if read is not None and (best is None or read[0] > best[0]):
-            best = read
+    tree = _Tree(parents, rest_positions, {k for k, n in enumerate(names) if is_ignored_bone(n)})
+    best = _best_reading(lambda axis: _read(tree, names, axis), up)
     if best is None:
         raise StructureError("no pelvis with two legs hanging from it was found in the skeleton "
                              f"({len(names)} joints: {', '.join(map(str, names[:8]))}{', ...' if len(names) > 8 else ''})")
@@ -477,8 +495,8 @@ def _read_quadruped(tree, up):
         v, u, a, b, c, d, beyond_u, beyond_v = u, v, c, d, a, b, beyond_v, beyond_u
         spine = spine[::-1]
     head, tail = beyond_u, beyond_v
-    forward = _axis(tree.pos[u] - tree.pos[v] - ((tree.pos[u] - tree.pos[v]) @ up) * up)
-    left = _axis(np.cross(up, forward))
+    forward = snap_to_axis(tree.pos[u] - tree.pos[v] - ((tree.pos[u] - tree.pos[v]) @ up) * up)
+    left = snap_to_axis(np.cross(up, forward))
     mapping = {"pelvis": v, "chest": u}
     if len(spine) > 2:
         mapping["spine"] = spine[len(spine) // 2]
@@ -493,9 +511,8 @@ def _read_quadruped(tree, up):
         if (tree.pos[x[-1]] - tree.pos[y[-1]]) @ left < 0:
             x, y = y, x
         for chain, side in ((x, "left"), (y, "right")):
-            found = _assign_leg(tree, chain, up, "X")
-            names = {"XUpLeg": "upper", "XLeg": "lower", "XFoot": "foot"}
-            mapping.update({f"{end}_{side}_{names[k]}": j for k, j in found.items() if k in names})
+            mapping.update({f"{end}_{side}_{role}": j for role, j in _leg_segments(tree, chain, up).items()
+                            if role in ("upper", "lower", "foot")})
             chains[f"{end}_{side}_leg"] = chain
     missing = [n for n in ("head", "tail") if not chains[n]]
     return len(mapping), RigMap(mapping, chains, missing, sorted(tree.skip), up, left, forward, [], _positions=tree.pos)
@@ -506,12 +523,7 @@ def map_quadruped_rig(names, parents, rest_positions, up=None) -> RigMap:
     the front legs the next one along the spine, the head at the higher of the two spine ends, the tail
     at the other. Used when the names match no quadruped table. Raises :class:`StructureError`."""
     tree = _Tree(parents, rest_positions, {k for k, n in enumerate(names) if is_ignored_bone(n)})
-    axes = [np.eye(3)[1], -np.eye(3)[1], np.eye(3)[2], -np.eye(3)[2], np.eye(3)[0], -np.eye(3)[0]]
-    best = None
-    for axis in ([np.asarray(up, float)] if up is not None else axes):
-        read = _read_quadruped(tree, axis)
-        if read is not None and (best is None or read[0] > best[0]):
-            best = read
+    best = _best_reading(lambda axis: _read_quadruped(tree, axis), up)
     if best is None:
         raise StructureError(f"no two pairs of legs on a level spine were found in the skeleton ({len(names)} joints: "
                              f"{', '.join(map(str, names[:8]))}{', ...' if len(names) > 8 else ''})")
