@@ -310,7 +310,9 @@ def dance(phase, r):
 #: name -> generator ``f(phase (T,), rng) -> (euler (T, J, 3) degrees, root offset (T, 3))``.
 MOTIONS = {f.__name__: f for f in (walk, run, jump, wave, reach, squat, kick, sit, bow, dance)}
 
-#: Clip seeds: training clips use seeds below this, held-out test clips seeds at or above it.
+#: Clip seeds: training clips use seeds from 0, validation clips (for choosing settings) from
+#: VALIDATION_SEED_START, held-out test clips from TEST_SEED_START: three disjoint ranges.
+VALIDATION_SEED_START = 500_000
 TEST_SEED_START = 1_000_000
 
 
@@ -331,11 +333,13 @@ def make_clip(motion: str, seed: int, n_frames: int | None = None, fps: float = 
 
 
 def clip_seeds(split: str, per_motion: int) -> list[int]:
-    """The seeds of the ``split`` clips ("train" or "test"): disjoint ranges, so never shared."""
-    if split not in ("train", "test"):
-        raise ValueError(f"split must be 'train' or 'test', got {split!r}")
-    start = 0 if split == "train" else TEST_SEED_START
-    return list(range(start, start + per_motion))
+    """The seeds of the ``split`` clips ("train", "validation" or "test"): disjoint ranges, never shared."""
+    starts = {"train": 0, "validation": VALIDATION_SEED_START, "test": TEST_SEED_START}
+    if split not in starts:
+        raise ValueError(f"split must be 'train', 'validation' or 'test', got {split!r}")
+    if per_motion > VALIDATION_SEED_START:
+        raise ValueError(f"at most {VALIDATION_SEED_START} clips per motion and split, got {per_motion}")
+    return list(range(starts[split], starts[split] + per_motion))
 
 
 def random_pose(rng: np.random.Generator, n: int = 1, spread: float = 0.5) -> np.ndarray:

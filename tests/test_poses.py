@@ -22,6 +22,8 @@ def test_clips_are_within_limits_deterministic_and_move(motion):
 
 def test_train_and_test_clips_use_disjoint_seeds():
     assert not set(P.clip_seeds("train", 50)) & set(P.clip_seeds("test", 50))
+    splits = [set(P.clip_seeds(split, 500)) for split in ("train", "validation", "test")]
+    assert all(not a & b for i, a in enumerate(splits) for b in splits[i + 1:])
 
 
 def test_random_poses_within_limits():

@@ -195,3 +195,52 @@ def test_an_animal_rig_with_unknown_names_maps_by_structure(realdata, name):
         assert found.mapping[joint] == by_name[joint], joint  # left and right from the rest pose, not names
     err = R.direction_error_degrees(prior, codes, target.bones, target.directions).mean()
     assert err < 15.0, err
+
+
+@pytest.mark.parametrize("name, seed", [("khronos/Fox.glb", 0), ("quaternius/Wolf.glb", 1)])
+def test_a_renamed_reordered_animal_with_extra_bones_maps_the_same(realdata, name, seed):
+    """Structure first for animals too: random names, shuffled joints, an IK target and an extra
+    segment in a back leg's shin change nothing the structure found."""
+    from zpt_lib.rigmap import map_quadruped_rig
+
+    names, parents, pos = _skeleton(realdata, name)
+    truth = map_quadruped_rig(names, parents, pos)
+    leg = truth.chains["back_left_leg"]
+    names, parents, pos = list(names), list(map(int, parents)), [np.asarray(p, float) for p in pos]
+    lower, foot = truth.mapping["back_left_lower"], truth.mapping["back_left_foot"]
+    names.append("extraShin"), parents.append(lower), pos.append(0.5 * (pos[lower] + pos[foot]))
+    parents[foot] = len(names) - 1  # lower leg -> extra shin -> foot: a digitigrade-like extra segment
+    names.append("IK_paw"), parents.append(int(np.flatnonzero(np.asarray(parents) < 0)[0])), pos.append(pos[leg[-1]] + 0.1)
+    rng = np.random.default_rng(seed)
+    perm = rng.permutation(len(names))
+    where = np.empty(len(names), int)
+    where[perm] = np.arange(len(names))
+    new_names = [names[k] if names[k] == "IK_paw" else f"b{rng.integers(1e6)}_{i}" for i, k in enumerate(perm)]
+    new_parents = np.asarray([int(where[parents[k]]) if parents[k] >= 0 else -1 for k in perm])
+    rig = map_quadruped_rig(new_names, new_parents, np.stack([pos[k] for k in perm]))
+    for joint in ("pelvis", "chest", "head", *[f"{leg}_upper" for leg in ("front_left", "front_right", "back_left", "back_right")],
+                  "front_left_lower", "front_right_lower", "back_left_lower", "back_right_lower"):
+        assert rig.mapping[joint] == where[truth.mapping[joint]], joint
+    assert "IK_paw" in {new_names[i] for i in rig.ignored}
+
+
+def test_a_weightless_prop_bone_is_not_taken_for_the_head(realdata):
+    """A gun bone held above the head moves no vertex: in a skinned file it is a prop, not the head."""
+    names, parents, pos = _skeleton(realdata, "quaternius/KnightCharacter.glb")
+    rig = map_human_rig(names, parents, pos)
+    head = rig.mapping["Head"]
+    names, parents, pos = list(names) + ["Weapon"], np.append(parents, parents[head]), np.vstack([pos, pos[head] + [0, 1.0, 0]])
+    assert map_human_rig(names, parents, pos).mapping["Head"] == len(names) - 1  # without weights: the highest joint
+    deforming = np.ones(len(names), bool)
+    deforming[-1] = False
+    with_weights = map_human_rig(names, parents, pos, deforming=deforming)
+    assert with_weights.mapping["Head"] == head and "Weapon" in [names[i] for i in with_weights.ignored]
+
+
+def test_weightless_end_joints_are_kept():
+    """A chain's own weightless tip (a head's top) still gives its parent's bone a direction."""
+    from zpt_lib.rigmap import non_deforming_branches
+
+    parents = np.array([-1, 0, 1, 0, 3, 3])  # 0 root, 1 spine, 2 spine tip; 3 chest, 4 arm, 5 prop
+    deforming = np.array([True, True, False, True, True, False])
+    assert non_deforming_branches(parents, deforming) == {5}

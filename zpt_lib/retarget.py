@@ -103,6 +103,21 @@ PRIMARY_CHILD = {
 #: feet) rest directions differ by anatomy: the joint keeps its rest relation to its parent and
 #: only the source's rotation away from its own rest is applied.
 LIMB_JOINTS = {n for side in ("Left", "Right") for n in (f"{side}UpLeg", f"{side}Leg", f"{side}Arm", f"{side}ForeArm")}
+LEG_JOINTS = {n for n in LIMB_JOINTS if "Leg" in n}
+
+#: A resting leg further than this from straight down is anatomy, not a pose (a mech's or a
+#: spider's splayed legs; a person's widest stance is about 20 degrees): its rest maps onto our rest.
+LEG_REST_POSE_DEGREES = 30.0
+
+
+def _rest_is_a_pose(joint: str, source_rest_direction) -> bool:
+    """Whether a limb's rest direction in the source is a pose to copy (T or A arms, a stance) rather
+    than the shape of the creature; ``source_rest_direction`` in our frame (y up)."""
+    if joint not in LEG_JOINTS:
+        return True
+    d = np.asarray(source_rest_direction, float)
+    down = np.degrees(np.arccos(np.clip(-d[1] / (np.linalg.norm(d) + 1e-12), -1.0, 1.0)))
+    return down <= LEG_REST_POSE_DEGREES
 
 _PREFIXES = ("mixamorig:", "mixamorig_", "mixamorig1:", "mixamorig2:")
 
@@ -225,6 +240,7 @@ class SourceMotion:
     rotations: np.ndarray  # (T, S, 3, 3)
     positions: np.ndarray  # (T, S, 3)
     parents: np.ndarray | None = None  # (S,) parent index or -1; without it, joints map by name only
+    deforming: np.ndarray | None = None  # (S,) bool: the joint moves vertices (a skinned file); None: unknown
 
     @property
     def n_frames(self) -> int:
@@ -266,7 +282,17 @@ def motion_from_gltf(rig, clip=None, times=None) -> SourceMotion:
     rest = rig.node_world_matrices()[rig.joint_nodes]
     frames = np.stack([rig.node_world_matrices(clip, t)[rig.joint_nodes] for t in times])
     return SourceMotion(rig.path, rig.joint_names, _rotation_part(rest), rest[:, :3, 3],
-                        _rotation_part(frames), frames[..., :3, 3], np.asarray(rig.joint_parents))
+                        _rotation_part(frames), frames[..., :3, 3], np.asarray(rig.joint_parents),
+                        _deforming_joints(rig))
+
+
+def _deforming_joints(rig):
+    """(S,) bool: which joints carry skin weights (None for a file with no skinned vertices: then
+    there is no telling a prop's bone from a limb's)."""
+    skinned = np.asarray(rig.vertex_skin) >= 0
+    if not skinned.any():
+        return None
+    return (np.asarray(rig.weights)[skinned] > 1e-3).any(axis=0)
 
 
 @dataclass
@@ -297,17 +323,20 @@ def load_joint_map(path) -> dict:
 
 def map_source_joints(motion: SourceMotion, skeleton: RetargetSkeleton = HUMAN_SKELETON,
                       joint_map: dict | None = None) -> SourceMapping:
-    """Map a source skeleton onto ``skeleton``: a human rig by its structure with the name tables as
-    hints (:mod:`zpt_lib.rigmap`), an animal by its names; ``joint_map`` ({our: their joint name})
-    overrides any entry. Raises :class:`UnmappedJointsError` saying what was not found."""
-    from zpt_lib.rigmap import StructureError, map_human_rig
+    """Map a source skeleton onto ``skeleton``: by its structure (:mod:`zpt_lib.rigmap`: a human's
+    pelvis, legs, spine and arms; an animal's four legs, spine, head and tail), with the name tables
+    as hints; by the names alone when the structure cannot be read (or no parents are known).
+    ``joint_map`` ({our: their joint name}) overrides any entry. Raises :class:`UnmappedJointsError`
+    saying what was not found."""
+    from zpt_lib.rigmap import StructureError, map_human_rig, map_quadruped_rig
 
     convention, hints = _best_table(motion.names, skeleton)
     named = f"names ({convention})" if convention else None
-    result = None
-    if skeleton is HUMAN_SKELETON and motion.parents is not None:
+    result, structure_error = None, "the file gives no joint parents"
+    if motion.parents is not None:
+        read = map_human_rig if skeleton is HUMAN_SKELETON else map_quadruped_rig
         try:
-            rig = map_human_rig(motion.names, motion.parents, motion.rest_positions, hints)
+            rig = read(motion.names, motion.parents, motion.rest_positions, hints, deforming=motion.deforming)
         except StructureError as err:
             structure_error = str(err)
         else:
@@ -318,34 +347,18 @@ def map_source_joints(motion: SourceMotion, skeleton: RetargetSkeleton = HUMAN_S
         try:
             convention, mapping = match_joints(motion.names, motion.path, skeleton)
         except UnmappedJointsError as err:
-            if motion.parents is None:
-                raise
-            if skeleton is HUMAN_SKELETON:
-                raise UnmappedJointsError(f"{err} By structure: {structure_error}") from None
-            result = _quadruped_by_structure(motion, err)  # animals: names first, the structure when they fail
-        else:
-            result = SourceMapping(mapping, convention, f"names ({convention})", [], None)
+            raise UnmappedJointsError(f"{err} By structure: {structure_error}") from None
+        result = SourceMapping(mapping, convention, f"names ({convention}; the structure could not be read)", [], None)
     if joint_map:
         _override(result, motion, skeleton, joint_map)
     return result
-
-
-def _quadruped_by_structure(motion: SourceMotion, names_error) -> SourceMapping:
-    from zpt_lib.rigmap import StructureError, map_quadruped_rig
-
-    try:
-        rig = map_quadruped_rig(motion.names, motion.parents, motion.rest_positions)
-    except StructureError as err:
-        raise UnmappedJointsError(f"{names_error} By structure: {err}") from None
-    return SourceMapping(dict(rig.mapping), "structure", "structure (the names matched no animal table)",
-                         list(rig.missing), rig.frame, rig)
 
 
 def describe_mapping(found: SourceMapping, motion: SourceMotion, skeleton: RetargetSkeleton = HUMAN_SKELETON) -> list:
     """Lines for a person: how the joints were mapped, ours <- theirs per chain, what is missing, and
     the rest pose's kind (a human's arm angle)."""
     lines = [f"mapped by {found.how}"]
-    if found.rig is not None and skeleton is HUMAN_SKELETON and "joint map" not in found.how:
+    if found.rig is not None and "joint map" not in found.how:
         lines += found.rig.describe()
     else:
         ours = list(dict.fromkeys(j for table in skeleton.tables.values() for j in table.values()))
@@ -457,7 +470,7 @@ def retarget_rotations(motion: SourceMotion, joint_names, parents, rest_joints, 
             src_dir = src_rest[mapping[end]] - src_rest[mapping[name]]
             if min(np.linalg.norm(ours_dir), np.linalg.norm(src_dir)) > 1e-6 * np.ptp(src_rest, 0).max():
                 bones.append((name, end))
-                if name in skeleton.limb_joints:
+                if name in skeleton.limb_joints and _rest_is_a_pose(name, src_dir):
                     corrections[j] = rotation_between(ours_dir, src_dir)
         world[:, j] = delta[:, mapping[name]] @ corrections[j]
     heading = np.stack([np.eye(3) if keep_heading else _heading(world[t, 0]) for t in range(T)])
@@ -496,10 +509,14 @@ def bone_directions(prior, rotations, bones, rest_joints=None):
 
 
 def fit_pose_code(prior, directions=None, bones=None, rotations=None, init=None, steps: int = 200, lr: float = 0.05,
-             w_rotations: float = 0.1, w_prior: float = 1e-3, rest_joints=None) -> np.ndarray:
+                  w_rotations: float = 0.1, w_prior: float = 1e-6, rest_joints=None) -> np.ndarray:
     """Codes (B, latent) whose decoded pose points ``bones`` along ``directions`` (B, bones, 3)
     and, when given, stays near ``rotations`` (B, J, 3, 3); a short Adam loop over the codes with
-    the decoder frozen, from ``init`` (default: the encoder's code of ``rotations``, else zero)."""
+    the decoder frozen, from ``init`` (default: the encoder's code of ``rotations``, else zero).
+
+    The weights were chosen on generated validation clips (``benchmarks/pose_code_fit.py``): a
+    prior weight of 1e-3 held every bone about twice as far from its target as 1e-6 did, and
+    weaker ones tied; the small weight is kept so the code stays bounded on unusual poses."""
     import torch
 
     from zpt_lib.prior import encode

@@ -53,6 +53,16 @@ HUMAN_CHAINS = {
 }
 
 
+#: Our quadruped chains (data_gen.quadrupeds' skeleton).
+QUADRUPED_CHAINS = {
+    "spine": ["pelvis", "spine", "chest"],
+    "head": ["neck", "head"],
+    "tail": ["tail1", "tail2", "tail3"],
+    **{f"{leg}_leg": [f"{leg}_upper", f"{leg}_lower", f"{leg}_foot"]
+       for leg in ("front_left", "front_right", "back_left", "back_right")},
+}
+
+
 class StructureError(ZptError):
     """A skeleton in which no pelvis with two legs could be found."""
 
@@ -70,6 +80,7 @@ class RigMap:
     forward: np.ndarray  # its forward axis
     source_names: list = field(default_factory=list)
     named: int = 0  # how many joints the name tables placed (on the chain the structure found)
+    chain_table: dict = field(default_factory=lambda: HUMAN_CHAINS)  # our chains and their joints
     _positions: np.ndarray = field(default=None, repr=False)  # the rest positions it was read from
 
     @property
@@ -88,16 +99,16 @@ class RigMap:
 
     def describe(self) -> list[str]:
         """One line per chain: our joint <- theirs; then what is missing or ignored."""
-        lines = []
-        for chain, ours in HUMAN_CHAINS.items():
+        lines, width = [], max(len(c) for c in [*self.chain_table, "ignored"]) + 1
+        for chain, ours in self.chain_table.items():
             if chain in self.missing:
-                lines.append(f"{chain:10s} missing: that part of our skeleton stays at its rest")
+                lines.append(f"{chain:{width}s}missing: that part of our skeleton stays at its rest")
                 continue
             pairs = [f"{o} <- {self.source_names[self.mapping[o]]}" for o in ours if o in self.mapping]
-            lines.append(f"{chain:10s} " + ", ".join(pairs))
+            lines.append(f"{chain:{width}s}" + ", ".join(pairs))
         if self.ignored:
-            lines.append("ignored    " + ", ".join(self.source_names[i] for i in self.ignored))
-        if self.spine_tilt_degrees > 60:
+            lines.append(f"{'ignored':{width}s}" + ", ".join(self.source_names[i] for i in self.ignored))
+        if self.chain_table is HUMAN_CHAINS and self.spine_tilt_degrees > 60:
             lines.append(f"warning: its spine lies {self.spine_tilt_degrees:.0f} degrees from upright, as a four-legged "
                          "animal's does: with --category quadruped it is read as one")
         return lines
@@ -112,6 +123,38 @@ def snap_to_axis(v, exclude=None) -> np.ndarray:
     out = np.zeros(3)
     out[k] = 1.0 if v[k] >= 0 else -1.0
     return out
+
+
+def non_deforming_branches(parents, deforming) -> set:
+    """Joints heading a side branch that moves no vertex (``deforming`` (S,) bool: the joint has skin
+    weights): a held prop's bone (a gun), a camera or a helper. A branch counts only where its
+    parent has another child that does deform, so a chain's own weightless end joint (a head's
+    top, a toe's tip) is kept: it still gives its parent's bone a direction."""
+    parents = np.asarray(parents)
+    moves = np.asarray(deforming, bool).copy()
+    for j in sorted(range(len(parents)), key=lambda k: -_depth(parents, k)):  # children before parents
+        if parents[j] >= 0 and moves[j]:
+            moves[parents[j]] = True
+    out = set()
+    for j, p in enumerate(parents):
+        if p >= 0 and not moves[j] and any(moves[c] for c in np.flatnonzero(parents == p)):
+            out.add(j)
+    return out
+
+
+def _depth(parents, j):
+    d = 0
+    while parents[j] >= 0:
+        j, d = parents[j], d + 1
+    return d
+
+
+def _skipped(names, parents, deforming) -> set:
+    """Bones no pose is read from: named as IK, pole or control bones, and weightless side branches."""
+    skip = {k for k, n in enumerate(names) if is_ignored_bone(n)}
+    if deforming is not None:
+        skip |= non_deforming_branches(parents, deforming)
+    return skip
 
 
 class _Tree:
@@ -399,11 +442,11 @@ def _apply_names(rig: RigMap, tree, name_mapping: dict) -> RigMap:
     """Let the name tables place a joint where the named source joint lies on the chain the structure
     found (a limb: anywhere in the limb's subtree, so fingers and thumbs too); the structure's own
     claim on that source joint gives way."""
-    owner = {o: chain for chain, ours in HUMAN_CHAINS.items() for o in ours}
+    owner = {o: chain for chain, ours in rig.chain_table.items() for o in ours}
     placed = {}
     for ours, src in name_mapping.items():
         chain = owner.get(ours)
-        if chain not in rig.chains:
+        if not rig.chains.get(chain):  # a chain the structure did not find
             continue
         members = rig.chains[chain] if chain == "spine" else tree.subtree(rig.chains[chain][0]) + rig.chains[chain]
         if src in members:
@@ -416,14 +459,17 @@ def _apply_names(rig: RigMap, tree, name_mapping: dict) -> RigMap:
     return rig
 
 
-def map_human_rig(names, parents, rest_positions, name_mapping: dict | None = None, up=None) -> RigMap:
+def map_human_rig(names, parents, rest_positions, name_mapping: dict | None = None, up=None,
+                  deforming=None) -> RigMap:
     """Read a humanoid rig (joint names, parent indices, rest world positions (S, 3) in its file frame).
 
     ``name_mapping`` ({our joint: source index}, from the name tables) gives hints; ``up`` fixes the
-    up axis (default: the one of the six axes the skeleton reads best with, +y on a tie). Raises
-    :class:`StructureError` when no pelvis with two legs is found with any up axis.
+    up axis (default: the one of the six axes the skeleton reads best with, +y on a tie);
+    ``deforming`` (S,) bool, when known (a skinned file), says which joints move vertices: weightless
+    side branches (props, helpers) are ignored. Raises :class:`StructureError` when no pelvis with two
+    legs is found with any up axis.
     """
-    tree = _Tree(parents, rest_positions, {k for k, n in enumerate(names) if is_ignored_bone(n)})
+    tree = _Tree(parents, rest_positions, _skipped(names, parents, deforming))
     best = _best_reading(lambda axis: _read(tree, names, axis), up)
     if best is None:
         raise StructureError("no pelvis with two legs hanging from it was found in the skeleton "
@@ -433,7 +479,7 @@ def map_human_rig(names, parents, rest_positions, name_mapping: dict | None = No
 
 
 # ---------------------------------------------------------------------------------------------
-# Four-legged rigs: read by structure when their names match no table
+# Four-legged rigs: four legs, a level spine, the head at its higher end, the tail at the other
 # ---------------------------------------------------------------------------------------------
 
 QUADRUPED_LEG_NAMES = ("front_left", "front_right", "back_left", "back_right")
@@ -515,17 +561,21 @@ def _read_quadruped(tree, up):
                             if role in ("upper", "lower", "foot")})
             chains[f"{end}_{side}_leg"] = chain
     missing = [n for n in ("head", "tail") if not chains[n]]
-    return len(mapping), RigMap(mapping, chains, missing, sorted(tree.skip), up, left, forward, [], _positions=tree.pos)
+    return len(mapping), RigMap(mapping, chains, missing, sorted(tree.skip), up, left, forward, [],
+                                chain_table=QUADRUPED_CHAINS, _positions=tree.pos)
 
 
-def map_quadruped_rig(names, parents, rest_positions, up=None) -> RigMap:
+def map_quadruped_rig(names, parents, rest_positions, name_mapping: dict | None = None, up=None,
+                      deforming=None) -> RigMap:
     """Read a four-legged rig by its structure: the back legs are the first mirrored pair hanging down,
     the front legs the next one along the spine, the head at the higher of the two spine ends, the tail
-    at the other. Used when the names match no quadruped table. Raises :class:`StructureError`."""
-    tree = _Tree(parents, rest_positions, {k for k, n in enumerate(names) if is_ignored_bone(n)})
+    at the other. ``name_mapping``, ``up`` and ``deforming`` as in :func:`map_human_rig`. Raises
+    :class:`StructureError`."""
+    tree = _Tree(parents, rest_positions, _skipped(names, parents, deforming))
     best = _best_reading(lambda axis: _read_quadruped(tree, axis), up)
     if best is None:
         raise StructureError(f"no two pairs of legs on a level spine were found in the skeleton ({len(names)} joints: "
                              f"{', '.join(map(str, names[:8]))}{', ...' if len(names) > 8 else ''})")
-    best[1].source_names = list(names)
-    return best[1]
+    rig = best[1]
+    rig.source_names = list(names)
+    return _apply_names(rig, tree, name_mapping) if name_mapping else rig
