@@ -2,7 +2,7 @@
 #   make demo   creates .venv, installs, runs the main job (pose transfer; writes to out/demo/)
 #   make test   the test command (unit tests, then every notebook under nbval); .ci/run calls it
 # Other targets: make lab (JupyterLab with the course), make data, make bench, make eval, make train, make clean,
-#   make test-portability (the notebooks under other thread counts and CPU kernels).
+#   make test-portability (the notebooks under other thread counts and CPU kernels), make tools (the glTF validator).
 
 PYTHON ?= python3
 VENV   := .venv
@@ -16,7 +16,7 @@ export PYVISTA_JUPYTER_BACKEND ?= static
 export VTK_DEFAULT_OPENGL_WINDOW ?= vtkEGLRenderWindow
 export ANNY_CACHE_DIR ?= $(CURDIR)/.cache/anny
 
-.PHONY: demo test unit notebooks test-portability lab data bench eval train clean
+.PHONY: demo test unit notebooks test-portability lab data bench eval train clean tools
 
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -39,7 +39,16 @@ data: data/$(PROFILE)/manifest.json
 demo: $(VENV)/.installed
 	$(PY) scripts/demo.py --out out/demo
 
-unit: $(VENV)/.installed
+# The Khronos glTF validator (npm registry, pinned by tools/gltf_validator/package-lock.json): the tests run it
+# on every rigged glTF the project writes.
+VALIDATOR := tools/gltf_validator/node_modules/.installed
+$(VALIDATOR): tools/gltf_validator/package.json tools/gltf_validator/package-lock.json
+	cd tools/gltf_validator && npm ci --no-audit --no-fund
+	touch $@
+
+tools: $(VALIDATOR)
+
+unit: $(VENV)/.installed $(VALIDATOR)
 	$(PY) -m pytest tests
 
 notebooks: data/quick/manifest.json

@@ -32,8 +32,10 @@ TRAIN_KINDS = ["hat", "helmet", "horns", "ears", "hair", "cape", "skirt", "wings
                "backpack", "sword", "staff"]
 TEST_ONLY_KINDS = ["crown", "shield", "antlers"]
 
-#: Seed ranges of the pools (disjoint from each other and from the body pools).
-POOL_SEEDS = {"train": 30_000, "test": 40_000}
+#: Seed ranges of the pools (disjoint from each other and from the body pools). The validation
+#: pool (for choosing settings) is drawn like the training pool: same accessory kinds, unseen seeds.
+POOL_SEEDS = {"train": 30_000, "validation": 35_000, "test": 40_000}
+POOL_SIZE = 5_000
 
 #: Anny's vertex count: a stylized character never has it (it is always remeshed).
 ANNY_VERTICES = 13_718
@@ -59,9 +61,9 @@ class Recipe:
 
 
 def sample_recipe(seed: int, pool: str) -> Recipe:
-    """Draw a recipe for ``pool`` ("train" or "test") from ``seed`` (deterministic)."""
+    """Draw a recipe for ``pool`` ("train", "validation" or "test") from ``seed`` (deterministic)."""
     if pool not in POOL_SEEDS:
-        raise ValueError(f"pool must be 'train' or 'test', got {pool!r}")
+        raise ValueError(f"pool must be one of {', '.join(POOL_SEEDS)}, got {pool!r}")
     rng = np.random.default_rng([seed, 17])
     body = body_lib.sample_body_params(seed)
     proportions = random_proportions(rng)
@@ -476,8 +478,10 @@ def make_stylized(recipe: Recipe, name: str | None = None) -> Character:
 
 
 def pool_seeds(pool: str, count: int) -> list[int]:
-    """Seeds of the first ``count`` characters of ``pool``: disjoint ranges for train and test."""
+    """Seeds of the first ``count`` characters of ``pool``: disjoint ranges for train, validation and test."""
     if pool not in POOL_SEEDS:
-        raise ValueError(f"pool must be 'train' or 'test', got {pool!r}")
+        raise ValueError(f"pool must be one of {', '.join(POOL_SEEDS)}, got {pool!r}")
+    if count > POOL_SIZE:
+        raise ValueError(f"a pool holds at most {POOL_SIZE} characters, asked for {count}")
     return list(range(POOL_SEEDS[pool], POOL_SEEDS[pool] + count))
 

@@ -244,3 +244,16 @@ def test_weightless_end_joints_are_kept():
     parents = np.array([-1, 0, 1, 0, 3, 3])  # 0 root, 1 spine, 2 spine tip; 3 chest, 4 arm, 5 prop
     deforming = np.array([True, True, False, True, True, False])
     assert non_deforming_branches(parents, deforming) == {5}
+
+
+def test_our_own_skeleton_maps_onto_itself():
+    """A generated character's own rig (T-pose, narrow stance, toes pointing forward) maps joint for joint
+    by structure alone: feet whose toes point forward still lie on opposite sides of the hips."""
+    from data_gen import stylized
+
+    character = stylized.make_stylized(stylized.sample_recipe(stylized.pool_seeds("train", 1)[0], "train"))
+    names = character.joint_names
+    rig = map_human_rig([f"bone{i}" for i in range(len(names))], np.asarray(character.joint_parents), character.joints)
+    assert rig.missing == []
+    for joint in MAIN:
+        assert names[rig.mapping[joint]] == joint, joint

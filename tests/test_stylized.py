@@ -78,6 +78,10 @@ def test_pools_share_no_seed_and_unseen_kinds_stay_out_of_training():
     train = S.pool_seeds("train", 300)
     test = S.pool_seeds("test", 40)
     assert not set(train) & set(test)
+    pools = [set(S.pool_seeds(pool, S.POOL_SIZE)) for pool in S.POOL_SEEDS]
+    assert all(not a & b for i, a in enumerate(pools) for b in pools[i + 1:])
+    validation = S.pool_seeds("validation", 20)
+    assert not {a["kind"] for s in validation for a in S.sample_recipe(s, "validation").accessories} & set(S.TEST_ONLY_KINDS)
     train_kinds = {a["kind"] for s in train for a in S.sample_recipe(s, "train").accessories}
     test_kinds = {a["kind"] for s in test for a in S.sample_recipe(s, "test").accessories}
     assert not train_kinds & set(S.TEST_ONLY_KINDS)
@@ -90,7 +94,7 @@ def test_pools_share_no_seed_and_unseen_kinds_stay_out_of_training():
 def test_recipes_are_deterministic_and_pools_checked():
     assert S.sample_recipe(5, "train").to_dict() == S.sample_recipe(5, "train").to_dict()
     with pytest.raises(ValueError, match="pool"):
-        S.sample_recipe(5, "validation")
+        S.sample_recipe(5, "holdout")
 
 
 #: Share of garment vertices allowed inside the body at rest (armpits and crotch are the risk).

@@ -209,6 +209,63 @@ def _transfer(args) -> int:
     return 0
 
 
+def _clip_codes(args, prior) -> dict:
+    """{clip name: pose codes (T, latent)} of every ``--pose-from`` file (every frame of each clip)."""
+    from zpt_lib import retarget
+
+    joint_map = retarget.load_joint_map(args.joint_map) if args.joint_map else None
+    clips = {}
+    for source in map(Path, args.pose_from or []):
+        if not source.is_file():
+            raise ValueError(f"{source}: no such file")
+        if source.suffix.lower() == ".bvh":
+            clips[source.stem] = _codes_saying_what_is_missing(prior, retarget.motion_from_bvh(source), joint_map)
+        elif source.suffix.lower() in (".glb", ".gltf"):
+            from zpt_lib.io import read_gltf
+
+            rig = read_gltf(source)
+            names = [args.clip] if args.clip else list(rig.clips)
+            for clip in names:
+                motion = retarget.motion_from_gltf(rig, clip)
+                clips[clip.split("|")[-1]] = _codes_saying_what_is_missing(prior, motion, joint_map)
+        else:
+            raise ValueError(f"{source}: a clip for a rig is a .bvh or a rigged .glb/.gltf with animations")
+    return clips
+
+
+def _rig(args) -> int:
+    from zpt_lib.bvh import BVHError
+    from zpt_lib.character import MeshError
+    from zpt_lib.pipeline import prepare, rig
+    from zpt_lib.retarget import UnmappedJointsError
+    from zpt_lib.rig_export import save_rigged_glb
+
+    out = Path(args.output)
+    if out.suffix.lower() != ".glb":
+        return _error(f"{out}: a rig is written as a binary glTF; name the output .glb", 2)
+    stages = _Stages(args.verbose)
+    try:
+        character = _load_input_character(args.file, args.up, args.category)
+        models = _models(args)
+        clips = _clip_codes(args, models.prior)
+        stages.done(f"load the character, the models and {len(clips)} clip(s)")
+    except (MeshError, BVHError, UnmappedJointsError, ValueError) as err:
+        return _error(err)
+    except _NoModels as err:
+        return _error(err, EXIT_NO_MODELS)
+    prepared = prepare(character, models)
+    stages.done("fit the shape code and parts" + (" (cached)" if prepared.meta.get("cached") else ""))
+    result = rig(prepared, clips, models, names=args.names, ttt=not args.no_ttt)
+    stages.done("joints, weights" + ("" if args.no_ttt else " (tuned by test-time training)") + " and clips")
+    save_rigged_glb(out, result)
+    stages.done("write")
+    stages.total()
+    frames = sum(len(r) for r in result.clips.values())
+    print(f"wrote {out}: {character.n_vertices} vertices skinned to {len(result.joints)} joints ({args.names} names)"
+          + (f", {len(result.clips)} clip(s), {frames} frames" if result.clips else ", no clips"))
+    return 0
+
+
 def _info(args) -> int:
     from zpt_lib.bvh import BVHError
     from zpt_lib.character import MeshError
@@ -454,6 +511,26 @@ def main(argv=None) -> int:
                     help="human (default): poses from human motion; quadruped: a four-legged character posed "
                          "from an animal's clips (the Quaternius animals, the Khronos Fox)")
     tr.set_defaults(func=_transfer)
+
+    rg = sub.add_parser("rig", help="the character as a skinned glTF (joints, weights), with clips as skeletal animation",
+                        description="Rig an unrigged character: joints where the pose field finds them, its skinning "
+                                    "weights (tuned by test-time training), 4 per vertex, and each --pose-from clip as "
+                                    "per-joint rotations. Opens in Blender, Godot, Unity and three.js.")
+    rg.add_argument("file", help="the character: OBJ, PLY, STL, OFF, GLB or glTF")
+    rg.add_argument("-o", "--output", required=True, help="the rigged .glb to write")
+    rg.add_argument("--pose-from", nargs="*", default=[], metavar="CLIP",
+                    help="clips to include: .bvh files or rigged .glb/.gltf files (every clip, or --clip)")
+    rg.add_argument("--clip", default=None, help="of a glTF --pose-from, only this clip (by name)")
+    rg.add_argument("--names", choices=["cmu", "mixamo"], default="cmu",
+                    help="bone names: ours (CMU-style, default) or Mixamo's (mixamorig:Hips, ...)")
+    rg.add_argument("--no-ttt", action="store_true", help="the pose field's weights as trained (no tuning)")
+    rg.add_argument("--joint-map", default=None, help="a JSON file {our joint: their joint} for the clips' skeletons")
+    rg.add_argument("-v", "--verbose", action="store_true", help="print the seconds each stage took")
+    rg.add_argument("--up", choices=["y", "z"], default=None, help="the character file's up axis (default: read off the file)")
+    rg.add_argument("--checkpoints", default=str(_default_checkpoints()), help="folder of the shipped models")
+    rg.add_argument("--category", choices=["human", "quadruped"], default="human",
+                    help="human (default) or quadruped (a four-legged character, animal clips)")
+    rg.set_defaults(func=_rig)
 
     ev = sub.add_parser("eval", help="run the evaluation suites and write the report (Markdown, JSON, plot)",
                         description="Every method on the same pairs of the suites stylized, clothed, ablation, "

@@ -26,7 +26,10 @@ Methods: ``do_nothing`` (the rest mesh: a high ELS with a large PMD, printed bes
 ``ours`` (shape code fitted, M, test-time training), ``ours_no_ttt``, ``ours_no_inverse`` (shape
 module trained without the inverse constraint, and a pose field trained on its features),
 ``ours_no_volume`` / ``ours_no_edge`` / ``ours_no_driving`` (that TTT term off), and
-``skinning_transfer`` (:mod:`zpt_lib.baselines`). Every method gets the same pose code.
+``skinning_transfer`` (:mod:`zpt_lib.baselines`), and ``rig_export``: the rig ``zpt rig`` hands over
+(:mod:`zpt_lib.rig_export`: M's joints, its weights tuned by TTT over the pair's poses, 4 per vertex,
+rigid pieces) posed by the pose's decoded rotations with plain linear blend skinning, as a game
+engine plays it. Every method gets the same pose code.
 """
 
 from __future__ import annotations
@@ -49,7 +52,7 @@ REAL_QUADRUPEDS = {"quaternius/Husky.glb": "quaternius/Wolf.glb", "quaternius/Wo
 
 TTT_CHANGES = {"ours": {}, "ours_no_volume": {"w_volume": 0.0}, "ours_no_edge": {"w_edge": 0.0},
                "ours_no_driving": {"w_driving": 0.0}, "ours_no_inverse": {}}
-MAIN_METHODS = ("do_nothing", "ours", "ours_no_ttt", "skinning_transfer")
+MAIN_METHODS = ("do_nothing", "ours", "ours_no_ttt", "skinning_transfer", "rig_export")
 SUITE_METHODS = {
     "stylized": MAIN_METHODS,
     "clothed": MAIN_METHODS,
@@ -135,10 +138,16 @@ def posed_by_methods(ctx: Context, character, codes, methods, prepared: dict | N
     for name in methods:
         if name == "do_nothing":
             posed[name] = np.broadcast_to(character.vertices, (len(codes), *character.vertices.shape))
-        elif name == "skinning_transfer":
+        elif name in ("skinning_transfer", "rig_export"):
             with torch.no_grad():
                 rotations = ctx.models.prior.decode(torch.as_tensor(codes)).numpy()
-            posed[name] = ctx.baseline.pose(character.vertices, rotations)
+            if name == "skinning_transfer":
+                posed[name] = ctx.baseline.pose(character.vertices, rotations)
+            else:
+                from zpt_lib.rig_export import character_rig, tuning_poses
+
+                ours = prepared["ours"]
+                posed[name] = character_rig(ctx.models, ours.subject, ours.parts, tuning_poses(codes)).pose(rotations)
         else:
             key = "ours_no_inverse" if name == "ours_no_inverse" else "ours"
             if key not in prepared:
@@ -411,6 +420,14 @@ def goals(suites: dict) -> list:
             ours, base = get(suite, "ours", key), get(suite, "skinning_transfer", key)
             if ours is not None and base is not None:
                 goal(f"{suite} {key.upper()}: ours better than skinning transfer ({base:.3f})", ours, base, key == "els")
+    for suite in ("real", "real-quadruped"):
+        ours, exported = get(suite, "ours", "pmd"), get(suite, "rig_export", "pmd")
+        if ours is not None and exported is not None:
+            goal(f"{suite} PMD: rig_export within 1.1 x ours ({1.1 * ours:.3f})", exported, 1.1 * ours, False)
+    for suite in SUITE_METHODS:
+        base, exported = get(suite, "skinning_transfer", "pmd"), get(suite, "rig_export", "pmd")
+        if base is not None and exported is not None:
+            goal(f"{suite} PMD: rig_export better than skinning transfer ({base:.3f})", exported, base, False)
     for method in SUITE_METHODS["ablation"][1:]:
         for key in ("pmd", "els"):
             ours, other = get("ablation", "ours", key), get("ablation", method, key)

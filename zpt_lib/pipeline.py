@@ -119,16 +119,61 @@ def transfer(prepared: Prepared, pose, ttt: bool = True, models: Models | None =
 
 
 def transfer_clip(prepared: Prepared, codes, ttt: bool = True, batch: int = 8, models: Models | None = None,
-                  ttt_config=None, progress: bool = True, frame: str = "file") -> np.ndarray:
+                  ttt_config=None, progress: bool = True, frame: str = "file", ttt_once: bool = False) -> np.ndarray:
     """A whole clip (T, latent) onto one prepared character, ``batch`` frames per pass, with a
-    progress bar. Returns (T, N, 3)."""
+    progress bar. Returns (T, N, 3). ``ttt_once``: test-time training runs once for the clip (one
+    shared copy of the heads, tuned on up to 10 of its frames spread over it) instead of once per
+    frame; every frame is then posed with it: several times faster on a long clip."""
     from tqdm.auto import tqdm
 
+    from zpt_lib.rig_export import tuning_poses
+    from zpt_lib.ttt import TTTConfig, deform_with, fine_tune
+
+    models = models or load_models()
     codes = np.asarray(codes, np.float32)
     chunks = [codes[a:a + batch] for a in range(0, len(codes), batch)]
     out = []
     with tqdm(total=len(codes), desc=f"posing {prepared.character.name}", unit="frame", disable=not progress) as bar:
+        params = None
+        if ttt and ttt_once:
+            bar.set_postfix_str("tuning once for the clip")
+            params, _ = fine_tune(models.field, prepared.subject, models.driving_body, tuning_poses(codes),
+                                  ttt_config or TTTConfig(), shared=True)
         for chunk in chunks:
-            out.append(transfer(prepared, chunk, ttt, models, ttt_config, frame))
+            if ttt_once or not ttt:
+                posed = deform_with(models.field, prepared.subject, chunk, params)
+                out.append(np.stack([prepared.character.vertices_in_file_frame(v) for v in posed])
+                           if frame == "file" else posed)
+            else:
+                out.append(transfer(prepared, chunk, ttt, models, ttt_config, frame))
             bar.update(len(chunk))
     return np.concatenate(out)
+
+
+def rig(prepared: Prepared, clips: dict | None = None, models: Models | None = None, names: str = "cmu",
+        ttt: bool = True, ttt_config=None, progress: bool = True):
+    """The character as a skinned rig (:class:`zpt_lib.rig_export.Rig`, in file units, y up): the
+    joints M finds on it, its skinning weights tuned by test-time training over the clips' frames
+    (up to :data:`zpt_lib.rig_export.TUNING_POSES`, spread over them) or, with no clips, over a few
+    poses that move every joint; 4 joints per vertex; separate pieces the parts put in one part
+    bound rigidly. ``clips`` ({name: pose codes (T, latent)}) become skeletal animation; ``names``:
+    "cmu" or "mixamo" bone names. Write it with :func:`zpt_lib.rig_export.save_rigged_glb`."""
+    import torch
+    from tqdm.auto import tqdm
+
+    from zpt_lib import rig_export as X
+
+    models = models or load_models()
+    character, prior = prepared.character, models.prior
+    clips = {name: np.asarray(codes, np.float32).reshape(-1, prior.config.latent_dim) for name, codes in (clips or {}).items()}
+    with tqdm(total=2, desc=f"rigging {character.name}", unit="step", disable=not progress) as bar:
+        tuning = None
+        if ttt:
+            tuning = X.tuning_poses(np.concatenate(list(clips.values())) if clips else
+                                    X.exercise_poses(prior, models.category))
+        result = X.character_rig(models, prepared.subject, prepared.parts, tuning, ttt_config, names)
+        bar.update()
+        with torch.no_grad():
+            result.clips = {name: prior.decode(torch.as_tensor(codes)).numpy() for name, codes in clips.items()}
+        bar.update()
+    return X.in_export_frame(result, character)

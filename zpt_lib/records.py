@@ -29,12 +29,13 @@ def machine() -> str:
 
 
 def commit() -> str:
-    """The repository's commit, with ``-dirty`` when tracked files differ from it."""
+    """The repository's commit, with ``-dirty`` when tracked files differ from it (results written
+    by other benchmarks, under ``benchmarks/results``, do not count: they are outputs, not code)."""
     try:
         rev = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
                              cwd=REPO_ROOT).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
-                               text=True, cwd=REPO_ROOT).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", ".",
+                                ":(exclude)benchmarks/results"], capture_output=True, text=True, cwd=REPO_ROOT).stdout.strip()
         return rev + ("-dirty" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
         return "unknown"

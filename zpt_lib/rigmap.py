@@ -243,7 +243,10 @@ def _mirrored(tree, a, b, up, min_length):
     mid = 0.5 * (tree.pos[a[0]] + tree.pos[b[0]])
     ea, eb = tree.pos[a[-1]] - mid, tree.pos[b[-1]] - mid
     flat_a, flat_b = ea - (ea @ up) * up, eb - (eb @ up) * up
-    return float(flat_a @ flat_b) < 0 and np.linalg.norm(flat_a - flat_b) > 0.1 * max(la, lb)
+    apart = flat_a - flat_b
+    # the point between the starts lies between the ends along the line joining them, seen from above
+    # (feet whose toes point forward are still on opposite sides of the hips)
+    return float(flat_a @ apart) > 0 and float(flat_b @ -apart) > 0 and np.linalg.norm(apart) > 0.1 * max(la, lb)
 
 
 def _size(tree):

@@ -220,21 +220,24 @@ def objective(terms: dict, cfg: TTTConfig):
     return cfg.w_volume * terms["volume"] + cfg.w_edge * terms["edge"] + cfg.w_driving * terms["driving"]
 
 
-def fine_tune(field, character: Subject, body: Subject, pose_codes, cfg: TTTConfig = TTTConfig()):
-    """Fine-tune one copy of M's tuned heads per pose code (B, latent) on ``character``.
+def fine_tune(field, character: Subject, body: Subject, pose_codes, cfg: TTTConfig = TTTConfig(),
+              shared: bool = False):
+    """Fine-tune one copy of M's tuned heads per pose code (B, latent) on ``character``, or with
+    ``shared`` one copy for all of them (the pairs' objectives summed: a clip tuned once).
 
-    Returns ``(params, history)``: the stacked heads (pass to :func:`deform_with`) and, per step,
-    the per-pair terms and objective (numpy arrays of length B).
+    Returns ``(params, history)``: the stacked heads (B copies, or 1 when shared; pass to
+    :func:`deform_with`) and, per step, the per-pair terms and objective (numpy arrays of length B).
     """
     import torch
 
     pose_codes = np.asarray(pose_codes, np.float32).reshape(-1, field.prior.config.latent_dim)
+    B = len(pose_codes)
     pair = _Pair(field, character, body, pose_codes, _draw(character, body, cfg), cfg)
-    params = head_copies(field, len(pose_codes), cfg.heads, cfg.layers)
+    params = head_copies(field, 1 if shared else B, cfg.heads, cfg.layers)
     opt = torch.optim.Adam(params.values(), lr=cfg.lr)
     history = []
     for step in range(cfg.steps + 1):
-        terms = ttt_losses(field, pair, params)
+        terms = ttt_losses(field, pair, for_each_pose(params, B))
         total = objective(terms, cfg)
         history.append({k: v.detach().numpy().copy() for k, v in {**terms, "objective": total}.items()})
         if step == cfg.steps:
@@ -245,13 +248,21 @@ def fine_tune(field, character: Subject, body: Subject, pose_codes, cfg: TTTConf
     return {k: v.detach() for k, v in params.items()}, history
 
 
+def for_each_pose(params, n: int):
+    """Tuned heads for ``n`` poses: per-pose copies as they are, one shared copy seen ``n`` times."""
+    if params is None or next(iter(params.values())).shape[0] == n:
+        return params
+    return {k: v.expand(n, *v.shape[1:]) for k, v in params.items()}
+
+
 def deform_with(field, character: Subject, pose_codes, params=None, chunk: int = 20000) -> np.ndarray:
-    """All the character's vertices posed (B, N, 3) by M, with per-pair tuned heads ``params``
-    (from :func:`fine_tune`) or, when None, M as trained."""
+    """All the character's vertices posed (B, N, 3) by M, with tuned heads ``params`` (from
+    :func:`fine_tune`: one copy per pose, or one shared copy) or, when None, M as trained."""
     import torch
 
     pose_codes = np.asarray(pose_codes, np.float32).reshape(-1, field.prior.config.latent_dim)
     B = len(pose_codes)
+    params = for_each_pose(params, B)
     m = torch.as_tensor(pose_codes)
     s = torch.as_tensor(character.code)[None].expand(B, -1)
     joints = character.joints.expand(B, -1, -1)

@@ -1,0 +1,164 @@
+"""Speed: where the seconds go when a pose or a clip goes onto a character, today's path beside the fast one.
+
+Everything runs on this machine's CPU threads, in this one run, on generated characters of the
+*validation* pool (never the test pools) and validation clips:
+
+* **cold**: ``zpt transfer`` as a new process, a new character of about 5k vertices (its shape
+  fit not cached: a fresh ``ZPT_CACHE_DIR``), one frame of the CMU BVH: wall seconds, and the
+  seconds of each stage that ``-v`` prints. Target: 4 s.
+* **one pose**: ``zpt_lib.pipeline.transfer`` with test-time training on a prepared character,
+  the median of 5. Target: 0.5 s.
+* **clip**: a 100-frame validation clip onto the prepared character with test-time training, per
+  frame (today's path) and tuned once for the clip (``transfer_clip(..., ttt_once=True)``), each
+  scored against the character's GT rig (PMD, ELS). Target: 20 s, PMD and ELS within 2% of today's.
+* **large**: one pose onto the character subdivided to about 150k vertices, a new process: wall
+  seconds and peak memory (the child's maximum resident set). Targets: 30 s, 1 GB.
+* **rig**: ``zpt rig`` of the 5k character with no clip (weights tuned on the motion library's poses).
+
+    python benchmarks/speed.py            # -> benchmarks/results/speed.json
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from benchmarks._record import record  # noqa: E402
+
+BVH = ROOT / "examples" / "realdata" / "cmu" / "131_01.bvh"
+TARGETS = {"cold_seconds": 4.0, "one_pose_seconds": 0.5, "clip_seconds": 20.0, "large_seconds": 30.0,
+           "large_peak_gb": 1.0, "clip_quality_within": 0.02}
+
+
+def validation_character(near: int):
+    """The first stylized validation character with within 20% of ``near`` vertices."""
+    from data_gen import stylized
+
+    for seed in stylized.pool_seeds("validation", 200):
+        character = stylized.make_stylized(stylized.sample_recipe(seed, "validation"))
+        if abs(character.n_vertices - near) <= 0.2 * near:
+            return character
+    raise RuntimeError(f"no validation character has about {near} vertices")
+
+
+#: Runs the CLI in a new process and prints that process's own peak memory at its end.
+_WITH_PEAK = ("import resource, sys\nfrom zpt_lib.cli import main\ncode = main(sys.argv[1:])\n"
+              "print(f'peak_rss_kb {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}', file=sys.stderr)\n"
+              "sys.exit(code)")
+
+
+def run_zpt(args, cache) -> dict:
+    """Run ``zpt ARGS -v`` as a new process: wall seconds, the stages it printed, its peak memory (GB)."""
+    env = {**os.environ, "ZPT_CACHE_DIR": str(cache)}
+    start = time.perf_counter()
+    done = subprocess.run([sys.executable, "-c", _WITH_PEAK, *args, "-v"], capture_output=True, text=True, env=env,
+                          cwd=ROOT)
+    wall = time.perf_counter() - start
+    if done.returncode != 0:
+        raise RuntimeError(f"zpt {' '.join(args)} failed:\n{done.stderr}")
+    stages = {m.group(1): float(m.group(2)) for m in re.finditer(r"zpt: (.+?): ([0-9.]+) s", done.stderr)}
+    peak_kb = int(re.search(r"peak_rss_kb (\d+)", done.stderr).group(1))  # kB on Linux
+    return {"wall_seconds": wall, "stages": stages, "peak_gb": peak_kb / 1024 ** 2}
+
+
+def clip_paths(prepared, models, character, clip_rotations) -> dict:
+    from zpt_lib.metrics import els, pmd
+    from zpt_lib.pipeline import transfer_clip
+    from zpt_lib.prior import encode
+    from zpt_lib.skeleton import pose_character
+
+    codes = encode(models.prior, clip_rotations)
+    truth = pose_character(character, clip_rotations)
+    out = {}
+    for name, once in (("per_frame", False), ("once_per_clip", True)):
+        start = time.perf_counter()
+        posed = transfer_clip(prepared, codes, models=models, progress=False, frame="normalised", ttt_once=once)
+        out[name] = {"seconds": time.perf_counter() - start, "pmd": pmd(posed, truth), "els": els(posed, truth, character.faces)}
+    ref, fast = out["per_frame"], out["once_per_clip"]
+    out["once_per_clip"]["pmd_ratio"] = fast["pmd"] / ref["pmd"]
+    out["once_per_clip"]["els_ratio"] = fast["els"] / ref["els"]
+    return out
+
+
+def subdivided(character, target: int):
+    """The character's mesh subdivided (each pass splits every edge) to at least ``target`` vertices."""
+    import trimesh
+
+    v, f = character.vertices, character.faces
+    while len(v) < target:
+        v, f = trimesh.remesh.subdivide(v, f)
+    return v, f
+
+
+def main(argv=None) -> int:
+    import torch
+
+    from data_gen.poses import clip_seeds, euler_to_rotmat, make_clip
+    from zpt_lib.evaluate import without_rig
+    from zpt_lib.io import save_mesh
+    from zpt_lib.pipeline import load_models, prepare, transfer
+    from zpt_lib.prior import encode
+
+    character = validation_character(5000)
+    metrics = {"character": {"name": character.name, "vertices": character.n_vertices},
+               "torch_threads": torch.get_num_threads(), "targets": TARGETS}
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        mesh = save_mesh(tmp / f"{character.name}.obj", character.vertices, character.faces)
+        print(f"cold zpt transfer of a new {character.n_vertices}-vertex character ...")
+        metrics["cold"] = run_zpt(["transfer", str(mesh), "--pose-from", str(BVH), "--frame", "120",
+                                   "-o", str(tmp / "posed.obj")], tmp / "cache")
+        print(f"  {metrics['cold']['wall_seconds']:.1f} s")
+        print("zpt rig, no clip ...")
+        metrics["rig"] = run_zpt(["rig", str(mesh), "-o", str(tmp / "rigged.glb")], tmp / "cache")
+        print(f"  {metrics['rig']['wall_seconds']:.1f} s")
+        large_v, large_f = subdivided(character, 150_000)
+        large = save_mesh(tmp / "large.obj", large_v, large_f)
+        print(f"one pose onto a {len(large_v)}-vertex character, new process ...")
+        metrics["large"] = {"vertices": int(len(large_v)), **run_zpt(
+            ["transfer", str(large), "--pose-from", str(BVH), "--frame", "120", "-o", str(tmp / "large_posed.obj")],
+            tmp / "cache")}
+        print(f"  {metrics['large']['wall_seconds']:.1f} s, peak {metrics['large']['peak_gb']:.2f} GB")
+
+    models = load_models()
+    prepared = prepare(without_rig(character), models)
+    clip = make_clip("walk", clip_seeds("validation", 1)[0], n_frames=100)
+    rotations = euler_to_rotmat(clip.euler).float().numpy()
+    code = encode(models.prior, rotations[50:51])[0]
+    seconds = []
+    for _ in range(5):
+        start = time.perf_counter()
+        transfer(prepared, code, models=models)
+        seconds.append(time.perf_counter() - start)
+    metrics["one_pose"] = {"median_seconds": statistics.median(seconds), "seconds": seconds}
+    print(f"one pose with TTT, prepared: {metrics['one_pose']['median_seconds']:.2f} s")
+    metrics["clip"] = clip_paths(prepared, models, character, rotations)
+    for name, row in metrics["clip"].items():
+        print(f"100-frame clip, TTT {name}: {row['seconds']:.1f} s, PMD {row['pmd']:.3f}, ELS {row['els']:.3f}")
+    fast = metrics["clip"]["once_per_clip"]
+    metrics["met"] = {
+        "cold": metrics["cold"]["wall_seconds"] <= TARGETS["cold_seconds"],
+        "one_pose": metrics["one_pose"]["median_seconds"] <= TARGETS["one_pose_seconds"],
+        "clip": fast["seconds"] <= TARGETS["clip_seconds"] and fast["pmd_ratio"] <= 1 + TARGETS["clip_quality_within"]
+        and fast["els_ratio"] >= 1 - TARGETS["clip_quality_within"],
+        "large": metrics["large"]["wall_seconds"] <= TARGETS["large_seconds"]
+        and (metrics["large"]["peak_gb"] or 0) <= TARGETS["large_peak_gb"],
+    }
+    print("targets met:", ", ".join(f"{k} {'yes' if v else 'no'}" for k, v in metrics["met"].items()))
+    print("wrote", record("speed", metrics))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

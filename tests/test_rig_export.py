@@ -1,0 +1,192 @@
+"""zpt rig: the character as a skinned glTF (zpt_lib.rig_export, zpt_lib.pipeline.rig)."""
+
+import json
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from zpt_lib import rig_export as X
+from zpt_lib.config import REPO_ROOT
+
+VALIDATOR = REPO_ROOT / "tools" / "gltf_validator"
+
+
+@pytest.fixture(scope="module")
+def knight_rig(realdata):
+    """The Knight with its rig removed, rigged by us with its own walk (a few frames), TTT on."""
+    from zpt_lib import retarget as R
+    from zpt_lib.io import load_character, read_gltf
+    from zpt_lib.pipeline import load_models, prepare, rig
+
+    path = realdata / "quaternius" / "KnightCharacter.glb"
+    character = load_character(path)
+    models = load_models()
+    source = read_gltf(path)
+    codes, _ = R.code_from_motion(models.prior, R.motion_from_gltf(source, "HumanArmature|Walking",
+                                                                   times=np.linspace(0, 0.9, 6)))
+    return character, rig(prepare(character, models), {"walk": codes}, models, progress=False)
+
+
+def test_weights_are_four_per_vertex_and_sum_to_one(knight_rig):
+    _, result = knight_rig
+    assert ((result.weights > 0).sum(1) <= X.MAX_INFLUENCES).all()
+    assert np.allclose(result.weights.sum(1), 1.0, atol=1e-5)
+    assert result.joints.shape == (31, 3) and result.clips["walk"].shape == (6, 31, 3, 3)
+
+
+def test_the_rig_is_in_the_files_units_and_place(knight_rig):
+    character, result = knight_rig
+    assert np.allclose(result.vertices, character.vertices_in_file_frame(), atol=1e-4)  # a Y-up file: its own frame
+    lo, hi = result.vertices.min(0), result.vertices.max(0)
+    assert ((result.joints > lo - 1e-3) & (result.joints < hi + 1e-3)).all()  # joints inside the body's box
+
+
+def test_round_trip_through_our_loader_and_trimesh(knight_rig, tmp_path):
+    import trimesh
+
+    from zpt_lib.io import read_gltf
+
+    _, result = knight_rig
+    path = X.save_rigged_glb(tmp_path / "knight_rigged.glb", result)
+    back = read_gltf(path)
+    assert back.joint_names == result.names and list(back.clips) == ["walk"]
+    assert np.allclose(back.rest_vertices(), result.vertices, atol=1e-5)
+    size = np.ptp(result.vertices, axis=0).max()
+    for frame in (0, 3, 5):  # the file's animation, played by our glTF reader, is the rig posed by LBS
+        ours = result.pose(result.clips["walk"][frame])[0]
+        assert np.abs(back.posed_vertices("walk", frame / result.fps) - ours).max() < 1e-4 * size
+    mesh = trimesh.load(path, force="mesh", process=False)
+    assert len(mesh.vertices) == len(result.vertices) and len(mesh.faces) == len(result.faces)
+
+
+def _validator_command():
+    node = shutil.which("node")
+    if node is None or not (VALIDATOR / "node_modules" / "gltf-validator").is_dir():
+        if os.environ.get("CI"):
+            pytest.fail("the Khronos glTF validator is not installed: `make tools` installs it (npm ci in "
+                        "tools/gltf_validator)")
+        pytest.skip("the Khronos glTF validator is not installed (make tools)")
+    return [node, str(VALIDATOR / "validate.mjs")]
+
+
+def test_the_khronos_validator_finds_no_errors(knight_rig, tmp_path):
+    _, result = knight_rig
+    path = X.save_rigged_glb(tmp_path / "knight_rigged.glb", result)
+    done = subprocess.run([*_validator_command(), str(path)], capture_output=True, text=True)
+    report = json.loads(done.stdout.splitlines()[-1])
+    assert done.returncode == 0 and report["numErrors"] == 0, report["messages"]
+    assert report["numWarnings"] == 0, report["messages"]
+
+
+def test_the_validator_does_catch_a_broken_file(tmp_path):
+    """The check can fail: weights that do not sum to one are an error to the validator."""
+    rig = X.Rig(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], np.float32), np.array([[0, 1, 2]]),
+                np.zeros((2, 3), np.float32), np.array([-1, 0]), ["a", "b"],
+                np.array([[0.5, 0.0], [1.0, 0.0], [0.2, 0.2]], np.float32))
+    path = X.save_rigged_glb(tmp_path / "bad.glb", rig)
+    # save_rigged_glb renormalises; break the stored weights by hand
+    data = bytearray(path.read_bytes())
+    import pygltflib as g
+
+    gltf = g.GLTF2().load_binary(str(path))
+    acc = gltf.accessors[gltf.meshes[0].primitives[0].attributes.WEIGHTS_0]
+    view = gltf.bufferViews[acc.bufferView]
+    blob = gltf.binary_blob()
+    start = len(data) - len(blob) + view.byteOffset
+    data[start:start + 4] = np.float32(3.0).tobytes()
+    path.write_bytes(bytes(data))
+    done = subprocess.run([*_validator_command(), str(path)], capture_output=True, text=True)
+    assert done.returncode == 1 and json.loads(done.stdout.splitlines()[-1])["numErrors"] > 0
+
+
+def test_an_exported_rig_is_a_pose_source_again(tmp_path):
+    """A rig written with Mixamo names (a generated character's own joints and weights, a generated
+    clip) is read back by our retargeting as a complete skeleton, its clip within a few degrees."""
+    from data_gen import stylized
+    from data_gen.poses import clip_seeds, euler_to_rotmat, make_clip
+    from zpt_lib import retarget as R
+    from zpt_lib.io import read_gltf
+    from zpt_lib.pipeline import load_models
+
+    character = stylized.make_stylized(stylized.sample_recipe(stylized.pool_seeds("train", 1)[0], "train"))
+    clip = make_clip("walk", clip_seeds("validation", 1)[0], n_frames=8)
+    rig = X.Rig(character.vertices, character.faces, character.joints, np.asarray(character.joint_parents),
+                X.bone_names(character.joint_names, "mixamo"), X.keep_largest(character.skin_weights),
+                {"walk": euler_to_rotmat(clip.euler).numpy()})
+    assert "mixamorig:Hips" in rig.names and "mixamorig:LeftForeArm" in rig.names
+    path = X.save_rigged_glb(tmp_path / "mixamo.glb", rig)
+    prior = load_models().prior
+    codes, target = R.code_from_motion(prior, R.motion_from_gltf(read_gltf(path), "walk"))
+    assert target.missing == [] and target.convention == "mixamo"
+    assert R.direction_error_degrees(prior, codes, target.bones, target.directions).mean() < 5.0
+
+
+def test_keep_largest_keeps_the_four_largest():
+    w = np.array([[0.05, 0.3, 0.1, 0.2, 0.25, 0.1]])
+    out = X.keep_largest(w)
+    assert (out[0] > 0).sum() == 4 and out[0, 0] == 0 and np.isclose(out.sum(), 1.0)
+    assert np.allclose(out[0, [1, 3, 4]] / out[0, 1], w[0, [1, 3, 4]] / w[0, 1])
+
+
+def test_a_separate_piece_in_one_part_is_bound_rigidly():
+    import trimesh
+
+    body = trimesh.creation.box((1, 2, 1))
+    hat = trimesh.creation.box((0.5, 0.2, 0.5))
+    hat.apply_translation((0, 1.3, 0))
+    vertices = np.vstack([body.vertices, hat.vertices])
+    faces = np.vstack([body.faces, hat.faces + len(body.vertices)])
+    pieces = X.mesh_pieces(vertices, faces)
+    assert len(set(pieces[:len(body.vertices)])) == 1 and len(set(pieces)) == 2
+    rng = np.random.default_rng(0)
+    weights = rng.dirichlet(np.ones(3), len(vertices))
+    weights[len(body.vertices):, 2] += 2.0  # the hat mostly follows joint 2
+    parts = np.zeros(len(vertices), int)
+    out, bound = X.bind_rigid_pieces(weights / weights.sum(1, keepdims=True), pieces, parts)
+    assert bound == 1
+    assert (out[len(body.vertices):, 2] == 1.0).all() and np.allclose(out[:len(body.vertices)],
+                                                                      (weights / weights.sum(1, keepdims=True))[:len(body.vertices)])
+
+
+def test_a_flat_shaded_mesh_is_one_piece():
+    import trimesh
+
+    box = trimesh.creation.box()
+    split = box.vertices[box.faces].reshape(-1, 3)  # every face its own three vertices
+    faces = np.arange(len(split)).reshape(-1, 3)
+    assert len(set(X.mesh_pieces(split, faces))) == 1
+
+
+def test_a_z_up_character_is_rigged_y_up(realdata, tmp_path):
+    """glTF is Y-up: a Z-up OBJ's rig stands along y, in the file's units."""
+    from zpt_lib.io import load_character, save_mesh
+    from zpt_lib.pipeline import load_models, prepare, rig
+
+    knight = load_character(realdata / "quaternius" / "KnightCharacter.glb")
+    y_to_z = np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])
+    path = save_mesh(tmp_path / "knight_z_up.obj", knight.vertices_in_file_frame() @ y_to_z.T, knight.faces)
+    z_up = load_character(path)
+    assert z_up.meta["up"]["axis"] == "z"
+    result = rig(prepare(z_up, load_models()), ttt=False, progress=False)
+    extent = np.ptp(result.vertices, axis=0)
+    assert np.argmax(extent) == 1 and np.isclose(extent[1], np.ptp(knight.vertices_in_file_frame()[:, 1]), rtol=1e-4)
+
+
+def test_zpt_rig_writes_a_file_and_refuses_bad_input(realdata, tmp_path, capsys):
+    from zpt_lib.cli import main
+
+    out = tmp_path / "rigged.glb"
+    assert main(["rig", str(realdata / "quaternius" / "KnightCharacter.glb"), "-o", str(out), "--no-ttt"]) == 0
+    assert out.is_file() and "31 joints" in capsys.readouterr().out
+    assert main(["rig", str(tmp_path / "missing.obj"), "-o", str(tmp_path / "x.glb")]) == 3
+    assert "missing.obj" in capsys.readouterr().err and not (tmp_path / "x.glb").exists()
+    assert main(["rig", str(realdata / "quaternius" / "KnightCharacter.glb"), "-o", str(tmp_path / "x.obj")]) == 2
+    bad_clip = tmp_path / "clip.txt"
+    bad_clip.write_text("not a clip")
+    assert main(["rig", str(realdata / "quaternius" / "KnightCharacter.glb"), "-o", str(tmp_path / "y.glb"),
+                 "--pose-from", str(bad_clip)]) == 3
+    assert "clip.txt" in capsys.readouterr().err and not (tmp_path / "y.glb").exists()

@@ -1,0 +1,273 @@
+"""Hand the artist a rig: the character as a skinned glTF, with clips as skeletal animation.
+
+The pose field already is a rig. It moves every vertex by blending the rigid motions of our
+skeleton's joints, found on the character's own surface, with per-vertex skinning weights
+(:meth:`zpt_lib.pose.build_pose_field`'s ``skin``), plus a small residual. A rig keeps the first
+part and drops the residual (plain linear blend skinning, what Blender, Godot, Unity and three.js
+play):
+
+* **joints** at the positions M finds on the character, at rest, parented as our skeleton;
+* **weights**: M's skinning weights, tuned by test-time training over a few poses (the mean of the
+  per-pose tuned weights), the 4 largest per vertex renormalised (the glTF ``JOINTS_0`` /
+  ``WEIGHTS_0`` limit every engine reads);
+* **rigid pieces**: a separate piece of the mesh (a hat, a sword, an armour plate) that the parts
+  put in one part moves rigidly with the joint that carries most of it, so it does not bend;
+* **clips**: each frame's pose code decoded by the prior into our joints' local rotations, written
+  as per-joint rotation channels (not morph targets), so the clip can be edited and retargeted.
+
+The rig is written in the file's units with y up (glTF's convention; a Z-up input is turned).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+#: Joints per vertex in the exported file (glTF's JOINTS_0 / WEIGHTS_0).
+MAX_INFLUENCES = 4
+#: Poses the weights are tuned on: at most this many, spread over the clips' frames.
+TUNING_POSES = 10
+
+
+@dataclass
+class Rig:
+    """A skinned character in the export frame (file units, y up): what ``save_rigged_glb`` writes."""
+
+    vertices: np.ndarray  # (N, 3) rest
+    faces: np.ndarray  # (F, 3)
+    joints: np.ndarray  # (J, 3) rest joint positions
+    parents: np.ndarray  # (J,) parent index, -1 for the root
+    names: list  # (J,) bone names in the chosen convention
+    weights: np.ndarray  # (N, J) at most MAX_INFLUENCES non-zero per row, rows sum to 1
+    clips: dict = field(default_factory=dict)  # clip name -> local rotations (T, J, 3, 3)
+    fps: float = 30.0
+
+    def pose(self, rotations) -> np.ndarray:
+        """The rest mesh posed (T, N, 3) by local joint rotations (T, J, 3, 3), plain LBS."""
+        import torch
+
+        from zpt_lib.skeleton import lbs
+
+        rotations = torch.as_tensor(np.asarray(rotations, np.float32)).reshape(-1, len(self.joints), 3, 3)
+        verts, _ = lbs(torch.as_tensor(self.vertices), torch.as_tensor(self.weights, dtype=torch.float32),
+                       rotations, self.joints.astype(np.float32), self.parents)
+        return verts.numpy()
+
+
+def exercise_poses(prior, category: str = "human") -> np.ndarray:
+    """Pose codes (10, latent) that between them move every joint: one frame of each generated
+    motion (walk, run, jump, wave, reach, squat, kick, sit, bow, dance; the animals' gaits),
+    from the validation clips, so no test clip is read."""
+    import importlib
+
+    from data_gen.poses import euler_to_rotmat
+    from zpt_lib.prior import encode
+
+    P = importlib.import_module("data_gen.poses" if category == "human" else "data_gen.quadruped_poses")
+    seed = P.clip_seeds("validation", 1)[0]
+    frames = [P.make_clip(motion, seed) for motion in P.MOTIONS]
+    rotations = np.stack([euler_to_rotmat(c.euler[c.n_frames // 4]).numpy() for c in frames]).astype(np.float32)
+    return encode(prior, rotations)
+
+
+def tuning_poses(codes, count: int = TUNING_POSES) -> np.ndarray:
+    """At most ``count`` of the pose codes (T, latent), evenly spread over them."""
+    codes = np.asarray(codes, np.float32)
+    return codes[np.linspace(0, len(codes) - 1, min(count, len(codes))).astype(int)]
+
+
+def character_rig(models, subject, parts, tuning_codes=None, ttt_config=None, names: str = "cmu") -> Rig:
+    """The rig of a character as M sees it (a :class:`zpt_lib.ttt.Subject`, its predicted ``parts``),
+    in the normalised frame, without clips: M's joints; its weights, tuned by test-time training on
+    ``tuning_codes`` when given, rigid pieces bound to one joint, the 4 largest kept."""
+    weights = skinning_weights(models.field, subject, models.driving_body, tuning_codes, ttt_config)
+    weights, _ = bind_rigid_pieces(weights, mesh_pieces(subject.vertices, subject.faces), parts)
+    prior = models.prior
+    return Rig(subject.vertices, subject.faces, subject.joints[0].numpy(), np.asarray(prior.config.parents),
+               bone_names(prior.config.joint_names, names), keep_largest(weights))
+
+
+def skinning_weights(field, subject, driving_body=None, pose_codes=None, ttt_config=None) -> np.ndarray:
+    """M's skinning weights (N, J) on a character (a :class:`zpt_lib.ttt.Subject`); with
+    ``pose_codes`` and a driving body, tuned by test-time training on those poses and averaged."""
+    import torch
+
+    from zpt_lib.ttt import TTTConfig, fine_tune
+
+    params, B = None, 1
+    if pose_codes is not None:
+        params, _ = fine_tune(field, subject, driving_body, pose_codes, ttt_config or TTTConfig())
+        B = len(pose_codes)
+    weights = np.zeros((len(subject.vertices), field.prior.n_joints), np.float64)
+    chunk = 20000
+    with torch.no_grad():
+        for a in range(0, len(subject.vertices), chunk):
+            feats = subject.features[a:a + chunk][None].expand(B, -1, -1)
+            w = torch.softmax(field.head("W", feats, params), dim=-1)
+            weights[a:a + chunk] = w.mean(0).double().numpy()
+    return weights
+
+
+def mesh_pieces(vertices, faces) -> np.ndarray:
+    """(N,) the connected piece of each vertex, after welding vertices at the same position (a
+    flat-shaded or UV-split mesh is one piece, not one per face)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    vertices = np.asarray(vertices, np.float64)
+    size = float(np.ptp(vertices, axis=0).max()) or 1.0
+    _, welded = np.unique(np.round(vertices / (1e-6 * size)).astype(np.int64), axis=0, return_inverse=True)
+    welded = welded.ravel()
+    f = welded[np.asarray(faces)]
+    n = int(welded.max()) + 1
+    edges = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    graph = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
+    _, labels = connected_components(graph, directed=False)
+    return labels[welded]
+
+
+def bind_rigid_pieces(weights, pieces, parts, min_share: float = 0.9) -> tuple[np.ndarray, int]:
+    """Bind every piece but the largest (the body) rigidly to its main joint when the parts put at
+    least ``min_share`` of its vertices in one part. Returns (weights, number of pieces bound)."""
+    weights = np.array(weights, np.float64, copy=True)
+    sizes = np.bincount(pieces)
+    bound = 0
+    for piece in np.flatnonzero(sizes):
+        if piece == np.argmax(sizes):
+            continue
+        members = np.flatnonzero(pieces == piece)
+        share = np.bincount(np.asarray(parts)[members]).max() / len(members)
+        if share >= min_share:
+            joint = int(np.argmax(weights[members].sum(0)))
+            weights[members] = 0.0
+            weights[members, joint] = 1.0
+            bound += 1
+    return weights, bound
+
+
+def keep_largest(weights, k: int = MAX_INFLUENCES) -> np.ndarray:
+    """The ``k`` largest weights of every row, renormalised to sum to 1 (the rest set to 0)."""
+    weights = np.asarray(weights, np.float64)
+    k = min(k, weights.shape[1])
+    top = np.argpartition(-weights, k - 1, axis=1)[:, :k]
+    out = np.zeros_like(weights)
+    rows = np.arange(len(weights))[:, None]
+    out[rows, top] = weights[rows, top]
+    return (out / out.sum(1, keepdims=True)).astype(np.float32)
+
+
+def bone_names(joint_names, convention: str = "cmu") -> list:
+    """Our joint names ("cmu": Anny's CMU-style names) or Mixamo's (``mixamorig:Hips``, ...); joints
+    Mixamo has no bone for keep ours."""
+    if convention == "cmu":
+        return list(joint_names)
+    if convention != "mixamo":
+        raise ValueError(f"bone names: choose 'cmu' or 'mixamo', got {convention!r}")
+    from zpt_lib.retarget import JOINT_NAME_TABLES
+
+    ours_to_mixamo = {ours: f"mixamorig:{theirs}" for theirs, ours in JOINT_NAME_TABLES["mixamo"].items()}
+    return [ours_to_mixamo.get(n, n) for n in joint_names]
+
+
+def in_export_frame(rig: Rig, character) -> Rig:
+    """A normalised-frame rig moved to the export frame: the file's units and position, turned y up.
+    Only a scale and a shift away from the normalised frame, so joint rotations carry over."""
+    t = character.transform
+
+    def move(points):
+        return (np.asarray(points, np.float64) / t.scale + np.asarray(t.rotation) @ np.asarray(t.offset)).astype(np.float32)
+
+    return Rig(move(rig.vertices), rig.faces, move(rig.joints), rig.parents, rig.names, rig.weights, rig.clips, rig.fps)
+
+
+def _unit_quaternions(rotations) -> np.ndarray:
+    """(T, J, 4) x, y, z, w quaternions of (T, J, 3, 3), signs chosen so that consecutive frames
+    interpolate the short way."""
+    import roma
+    import torch
+
+    q = roma.rotmat_to_unitquat(torch.as_tensor(np.asarray(rotations, np.float64))).numpy()
+    for t in range(1, len(q)):
+        flip = (q[t] * q[t - 1]).sum(-1) < 0
+        q[t, flip] *= -1
+    return q.astype(np.float32)
+
+
+def save_rigged_glb(path, rig: Rig) -> "Path":
+    """Write ``rig`` as one binary glTF: a skinned mesh, its joint nodes and inverse bind matrices,
+    and every clip as a rotation channel per joint (LINEAR keys at ``rig.fps``). Atomic."""
+    from pathlib import Path
+
+    import pygltflib as g
+    import trimesh
+
+    from zpt_lib.character import validate_mesh
+    from zpt_lib.io import atomic_path
+
+    path = Path(path)
+    vertices, faces = validate_mesh(rig.vertices, rig.faces, str(path))
+    J = len(rig.joints)
+    blobs, views, accessors = [], [], []
+
+    def add(array, kind, component, target=None, minmax=False):
+        array = np.ascontiguousarray(array)
+        data = array.tobytes()
+        offset = sum(len(b) for b in blobs)
+        blobs.append(data + b"\0" * (-len(data) % 4))
+        views.append(g.BufferView(buffer=0, byteOffset=offset, byteLength=len(data), target=target))
+        acc = g.Accessor(bufferView=len(views) - 1, componentType=component, count=len(array), type=kind)
+        if minmax:
+            flat = array.reshape(len(array), -1)
+            acc.min, acc.max = flat.min(0).tolist(), flat.max(0).tolist()
+        accessors.append(acc)
+        return len(accessors) - 1
+
+    order = np.argsort(-rig.weights, axis=1)[:, :MAX_INFLUENCES]
+    influence = np.take_along_axis(rig.weights, order, axis=1).astype(np.float32)
+    influence /= influence.sum(1, keepdims=True)
+    order[influence == 0] = 0  # unused slots: joint 0 with weight 0
+    normals = trimesh.Trimesh(vertices, faces, process=False).vertex_normals.astype(np.float32)
+    attributes = g.Attributes(
+        POSITION=add(vertices, g.VEC3, g.FLOAT, g.ARRAY_BUFFER, minmax=True),
+        NORMAL=add(normals, g.VEC3, g.FLOAT, g.ARRAY_BUFFER),
+        JOINTS_0=add(order.astype(np.uint16), g.VEC4, g.UNSIGNED_SHORT, g.ARRAY_BUFFER),
+        WEIGHTS_0=add(influence, g.VEC4, g.FLOAT, g.ARRAY_BUFFER))
+    indices = add(faces.astype(np.uint32).ravel(), g.SCALAR, g.UNSIGNED_INT, g.ELEMENT_ARRAY_BUFFER)
+    # inverse bind matrices: each joint's rest transform is a translation to it (column-major)
+    ibm = np.tile(np.eye(4, dtype=np.float32), (J, 1, 1))
+    ibm[:, :3, 3] = -rig.joints
+    inverse_binds = add(np.ascontiguousarray(np.transpose(ibm, (0, 2, 1))), g.MAT4, g.FLOAT)
+
+    first_joint = 1  # node 0 is the mesh
+    nodes = [g.Node(name=path.stem, mesh=0, skin=0)]
+    for j in range(J):
+        p = rig.parents[j]
+        local = rig.joints[j] - (rig.joints[p] if p >= 0 else 0.0)
+        children = [first_joint + int(c) for c in np.flatnonzero(np.asarray(rig.parents) == j)]
+        nodes.append(g.Node(name=rig.names[j], translation=[float(v) for v in local], children=children or None))
+    roots = [first_joint + j for j in range(J) if int(rig.parents[j]) < 0]
+    animations = []
+    for name, rotations in rig.clips.items():
+        rotations = np.asarray(rotations).reshape(-1, J, 3, 3)
+        times = add((np.arange(len(rotations)) / rig.fps).astype(np.float32), g.SCALAR, g.FLOAT, minmax=True)
+        quats = _unit_quaternions(rotations)
+        samplers, channels = [], []
+        for j in range(J):
+            samplers.append(g.AnimationSampler(input=times, output=add(quats[:, j], g.VEC4, g.FLOAT),
+                                               interpolation="LINEAR"))
+            channels.append(g.AnimationChannel(sampler=j, target=g.AnimationChannelTarget(node=first_joint + j,
+                                                                                          path="rotation")))
+        animations.append(g.Animation(name=name, samplers=samplers, channels=channels))
+    gltf = g.GLTF2(
+        asset=g.Asset(version="2.0", generator="zpt_lib.rig_export (ZPT Workbook)"),
+        scene=0, scenes=[g.Scene(nodes=[0, *roots])], nodes=nodes,
+        meshes=[g.Mesh(name=path.stem, primitives=[g.Primitive(attributes=attributes, indices=indices)])],
+        skins=[g.Skin(name="armature", joints=list(range(first_joint, first_joint + J)),
+                      inverseBindMatrices=inverse_binds, skeleton=roots[0])],
+        animations=animations or None, accessors=accessors, bufferViews=views,
+        buffers=[g.Buffer(byteLength=sum(len(b) for b in blobs))])
+    gltf.set_binary_blob(b"".join(blobs))
+    with atomic_path(path) as tmp:
+        gltf.save_binary(str(tmp))
+    return path
