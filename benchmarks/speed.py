@@ -11,8 +11,11 @@ Everything runs on this machine's CPU threads, in this one run, on generated cha
 * **clip**: a 100-frame validation clip onto the prepared character with test-time training, per
   frame (today's path) and tuned once for the clip (``transfer_clip(..., ttt_once=True)``), each
   scored against the character's GT rig (PMD, ELS). Target: 20 s, PMD and ELS within 2% of today's.
-* **large**: one pose onto the character subdivided to about 150k vertices, a new process: wall
-  seconds and peak memory (the child's maximum resident set). Targets: 30 s, 1 GB.
+* **clip quality** of the fast path beyond that one clip: three more validation characters, each
+  with a 50-frame validation clip of another motion, both paths, PMD and ELS.
+* **large**: one pose onto a validation character of about 9.4k vertices subdivided twice (about
+  150k vertices), a new process: wall seconds and peak memory (its maximum resident set).
+  Targets: 30 s, 1 GB.
 * **rig**: ``zpt rig`` of the 5k character with no clip (weights tuned on the motion library's poses).
 
     python benchmarks/speed.py            # -> benchmarks/results/speed.json
@@ -91,14 +94,38 @@ def clip_paths(prepared, models, character, clip_rotations) -> dict:
     return out
 
 
-def subdivided(character, target: int):
-    """The character's mesh subdivided (each pass splits every edge) to at least ``target`` vertices."""
+def subdivided(character, times: int = 2):
+    """The character's mesh subdivided ``times`` (each pass splits every edge: about 4x the vertices)."""
     import trimesh
 
     v, f = character.vertices, character.faces
-    while len(v) < target:
+    for _ in range(times):
         v, f = trimesh.remesh.subdivide(v, f)
     return v, f
+
+
+def more_clips(models, count: int = 3, frames: int = 50) -> list:
+    """Both clip paths on ``count`` more validation characters (under 10k vertices), one motion each."""
+    from data_gen import stylized
+    from data_gen.poses import clip_seeds, euler_to_rotmat, make_clip
+    from zpt_lib.evaluate import without_rig
+    from zpt_lib.pipeline import prepare
+
+    rows, motions = [], ["dance", "kick", "squat"]
+    for seed in stylized.pool_seeds("validation", 40)[1:]:
+        character = stylized.make_stylized(stylized.sample_recipe(seed, "validation"))
+        if character.n_vertices > 10_000:
+            continue
+        motion = motions[len(rows)]
+        rotations = euler_to_rotmat(make_clip(motion, clip_seeds("validation", 1)[0], n_frames=frames).euler).float().numpy()
+        result = clip_paths(prepare(without_rig(character), models), models, character, rotations)
+        rows.append({"character": character.name, "vertices": character.n_vertices, "motion": motion, **result})
+        print(f"  {character.name} {motion}: per frame {result['per_frame']['seconds']:.1f} s PMD {result['per_frame']['pmd']:.3f} "
+              f"ELS {result['per_frame']['els']:.3f}; once {result['once_per_clip']['seconds']:.1f} s "
+              f"PMD {result['once_per_clip']['pmd']:.3f} ELS {result['once_per_clip']['els']:.3f}")
+        if len(rows) == count:
+            break
+    return rows
 
 
 def main(argv=None) -> int:
@@ -123,7 +150,7 @@ def main(argv=None) -> int:
         print("zpt rig, no clip ...")
         metrics["rig"] = run_zpt(["rig", str(mesh), "-o", str(tmp / "rigged.glb")], tmp / "cache")
         print(f"  {metrics['rig']['wall_seconds']:.1f} s")
-        large_v, large_f = subdivided(character, 150_000)
+        large_v, large_f = subdivided(validation_character(9400))
         large = save_mesh(tmp / "large.obj", large_v, large_f)
         print(f"one pose onto a {len(large_v)}-vertex character, new process ...")
         metrics["large"] = {"vertices": int(len(large_v)), **run_zpt(
@@ -146,12 +173,19 @@ def main(argv=None) -> int:
     metrics["clip"] = clip_paths(prepared, models, character, rotations)
     for name, row in metrics["clip"].items():
         print(f"100-frame clip, TTT {name}: {row['seconds']:.1f} s, PMD {row['pmd']:.3f}, ELS {row['els']:.3f}")
+    print("the fast path on more validation characters and motions ...")
+    metrics["clip_more"] = more_clips(models)
+    ratios = [r["once_per_clip"] for r in [metrics["clip"], *metrics["clip_more"]]]
+    metrics["clip_quality"] = {"pmd_ratio_mean": float(np.mean([r["pmd_ratio"] for r in ratios])),
+                               "pmd_ratio_max": float(np.max([r["pmd_ratio"] for r in ratios])),
+                               "els_ratio_min": float(np.min([r["els_ratio"] for r in ratios]))}
     fast = metrics["clip"]["once_per_clip"]
     metrics["met"] = {
         "cold": metrics["cold"]["wall_seconds"] <= TARGETS["cold_seconds"],
         "one_pose": metrics["one_pose"]["median_seconds"] <= TARGETS["one_pose_seconds"],
-        "clip": fast["seconds"] <= TARGETS["clip_seconds"] and fast["pmd_ratio"] <= 1 + TARGETS["clip_quality_within"]
-        and fast["els_ratio"] >= 1 - TARGETS["clip_quality_within"],
+        "clip": fast["seconds"] <= TARGETS["clip_seconds"]
+        and metrics["clip_quality"]["pmd_ratio_max"] <= 1 + TARGETS["clip_quality_within"]
+        and metrics["clip_quality"]["els_ratio_min"] >= 1 - TARGETS["clip_quality_within"],
         "large": metrics["large"]["wall_seconds"] <= TARGETS["large_seconds"]
         and (metrics["large"]["peak_gb"] or 0) <= TARGETS["large_peak_gb"],
     }
