@@ -12,9 +12,16 @@ the bones it is not shown wander. Both sides are measured on generated validatio
   their rotations are asked to stay at rest, as retargeting does for joints a rig lacks.
 
 The error is the mean angle (degrees) between every bone of the decoded pose and its true
-direction, shown or not. Settings within ``TIE_DEGREES`` of the lowest mean (both scenarios, both
-categories) are a tie; of those, the one with the strongest prior, then rotation weight, is chosen
-(the most cautious on poses unlike the generated ones) and becomes the default of ``fit_pose_code``.
+direction, shown or not. A weaker prior follows the bones more closely; whether that helps the
+posed character is measured downstream, also on the validation pool (**downstream**): four
+generated validation characters (prepared as any new character), one validation frame of each of
+eight motions, the code fitted from the frame's joint positions (the real suite's protocol) and
+from its rotations and bone directions (``--pose-from``), then M without TTT, PMD against the
+character's own rig, per pair. The prior weights whose downstream PMD is not measurably worse
+than the best one's (the 95% bootstrap interval of the paired difference reaches zero) are
+candidates; of those, the one whose bones follow the source most closely (lowest direction
+score above) becomes the default of ``fit_pose_code``. The rotation weight is not varied
+downstream (it ties in the direction grid).
 
     python benchmarks/pose_code_fit.py       # -> benchmarks/results/pose_code_fit.json
 """
@@ -37,6 +44,7 @@ W_PRIOR = (1e-3, 3e-4, 1e-4, 3e-5, 1e-5, 1e-6, 0.0)
 W_ROTATIONS = (0.1, 0.03, 0.01)
 #: Bones a real rig often lacks, by their end joint.
 TIE_DEGREES = 0.05
+DOWNSTREAM_PRIORS = (1e-3, 1e-4, 1e-5, 1e-6)
 TIPS = {"human": ("ToeBase", "FingerBase", "HandFinger1", "Thumb", "Neck1"),
         "quadruped": ("_foot", "tail3", "jaw")}
 
@@ -121,16 +129,78 @@ def main(argv=None) -> int:
         row["score"] = float(np.mean([row[c]["mean"] for c in ("human", "quadruped")]))
     lowest = min(r["score"] for r in rows.values())
     tied = [k for k, r in rows.items() if r["score"] <= lowest + TIE_DEGREES]
-    best = max(tied, key=lambda k: (rows[k]["w_prior"], rows[k]["w_rotations"]))
     print(f"{'setting':32s} {'human full/partial':>20s} {'animal full/partial':>20s} {'score':>7s}")
     for key, r in rows.items():
         print(f"{key:32s} {r['human']['full']:9.2f} {r['human']['partial']:9.2f}  "
               f"{r['quadruped']['full']:9.2f} {r['quadruped']['partial']:9.2f} {r['score']:7.2f}"
-              + ("  <- chosen" if key == best else "  (tie)" if key in tied else ""))
-    record("pose_code_fit", {"settings": rows, "chosen": best, "tied": tied, "tie_degrees": TIE_DEGREES, "poses_per_category": {
-        "clips_per_motion": args.clips, "frames_per_clip": args.frames}, "steps": args.steps,
-        "pool": "validation clips (data_gen.poses.clip_seeds('validation'))"})
+              + ("  (tied lowest)" if key in tied else ""))
+    down = downstream()
+    best = min(down, key=lambda k: down[k]["mean"])
+    best_pairs = np.asarray(down[best]["per_pair"])
+    for key, r in down.items():
+        d = np.asarray(r.pop("per_pair")) - best_pairs  # paired: the same characters and frames
+        boot = np.random.default_rng(0).choice(d, (2000, len(d))).mean(1)
+        r["vs_best"] = None if key == best else {"mean": float(d.mean()),
+                                                 "ci95": [float(v) for v in np.percentile(boot, [2.5, 97.5])]}
+    candidates = [k for k, r in down.items() if r["vs_best"] is None or r["vs_best"]["ci95"][0] <= 0]
+    direction = {wp: min(r["score"] for r in rows.values() if r["w_prior"] == wp) for wp in W_PRIOR}
+    chosen = min(candidates, key=lambda k: direction[down[k]["w_prior"]])
+    for key, r in down.items():
+        ci = "" if r["vs_best"] is None else (f", vs the best {r['vs_best']['mean']:+.3f} "
+                                              f"[{r['vs_best']['ci95'][0]:+.3f}, {r['vs_best']['ci95'][1]:+.3f}]")
+        print(f"downstream {key}: PMD {r['mean']:.3f} (joint positions {r['joint_positions']:.3f}, rotations and "
+              f"directions {r['rotations_and_directions']:.3f}){ci}; bones {direction[r['w_prior']]:.2f} degrees"
+              + ("  <- chosen" if key == chosen else "  (candidate)" if key in candidates else ""))
+    record("pose_code_fit", {"settings": rows, "direction_tied_lowest": tied, "tie_degrees": TIE_DEGREES,
+                             "downstream": down, "chosen": chosen, "poses_per_category": {
+                                 "clips_per_motion": args.clips, "frames_per_clip": args.frames}, "steps": args.steps,
+                             "pool": "validation clips (data_gen.poses.clip_seeds('validation')) and validation "
+                                     "characters (data_gen.stylized.pool_seeds('validation'))"})
     return 0
+
+
+def downstream(characters: int = 4) -> dict:
+    """PMD of M (no TTT) per pair on validation characters (one frame of every motion), posed by
+    codes fitted with each prior weight."""
+    import torch
+
+    from data_gen import stylized
+    from data_gen.poses import MOTIONS, clip_seeds, euler_to_rotmat, make_clip
+    from zpt_lib import retarget as R
+    from zpt_lib.evaluate import without_rig
+    from zpt_lib.metrics import pmd
+    from zpt_lib.pipeline import load_models, prepare
+    from zpt_lib.skeleton import forward_kinematics, pose_character
+    from zpt_lib.ttt import deform_with
+
+    models = load_models()
+    prior = models.prior
+    pool = [stylized.make_stylized(stylized.sample_recipe(s, "validation")) for s in stylized.pool_seeds("validation", 6)]
+    chosen = [c for c in pool if c.n_vertices < 12_000][:characters]
+    seed = clip_seeds("validation", 1)[0]
+    clips = [make_clip(m, seed) for m in MOTIONS]
+    rotations = np.stack([euler_to_rotmat(c.euler[c.n_frames // 3]).float().numpy() for c in clips])
+    prepared = [prepare(without_rig(c), models) for c in chosen]
+    rest = np.asarray(prior.config.mean_rest_joints)
+    names, parents = prior.config.joint_names, prior.config.parents
+    bones = [(names[j], names[k]) for k, j in enumerate(parents) if j >= 0 and np.linalg.norm(rest[k] - rest[j]) > 1e-6]
+    directions = R.bone_directions(prior, torch.as_tensor(rotations), bones).numpy()
+    out = {}
+    for wp in DOWNSTREAM_PRIORS:
+        from_joints, from_rotations = [], []
+        for character, ready in zip(chosen, prepared):
+            truth = pose_character(character, rotations)
+            joints, _ = forward_kinematics(torch.as_tensor(rotations, dtype=torch.float64),
+                                           character.joints.astype(np.float64), character.joint_parents)
+            for codes, into in ((R.code_from_joint_positions(prior, joints.numpy(), w_prior=wp), from_joints),
+                                (R.fit_pose_code(prior, directions, bones, rotations=rotations, steps=100, w_prior=wp),
+                                 from_rotations)):
+                posed = deform_with(models.field, ready.subject, codes)
+                into += [pmd(posed[i:i + 1], truth[i:i + 1]) for i in range(len(truth))]
+        row = {"joint_positions": float(np.mean(from_joints)), "rotations_and_directions": float(np.mean(from_rotations))}
+        out[f"w_prior={wp:g}"] = {"w_prior": wp, **row, "mean": float(np.mean(from_joints + from_rotations)),
+                                  "per_pair": from_joints + from_rotations}
+    return out
 
 
 if __name__ == "__main__":

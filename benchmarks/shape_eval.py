@@ -32,9 +32,9 @@ import numpy as np  # noqa: E402
 
 def characters(n_stylized: int, n_clothed: int):
     """The test pools and the realdata humanoids, as ``zpt eval`` draws them."""
-    from zpt_lib.evaluate import real_characters, test_characters
+    from zpt_lib.evaluate import evaluation_characters, real_characters
 
-    return {"stylized": test_characters("stylized", n_stylized), "clothed": test_characters("clothed", n_clothed),
+    return {"stylized": evaluation_characters("stylized", n_stylized), "clothed": evaluation_characters("clothed", n_clothed),
             "real": real_characters()}
 
 

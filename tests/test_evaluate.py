@@ -41,8 +41,8 @@ def test_skinning_transfer_weights_on_another_mesh(bodies):
 def test_every_method_runs_on_one_pair(ctx):
     from zpt_lib.prior import encode
 
-    character = E.test_characters("stylized", 1)[0]
-    rotations = E.test_poses(1, salt=0)
+    character = E.evaluation_characters("stylized", 1)[0]
+    rotations = E.evaluation_poses(1, salt=0)
     methods = tuple(dict.fromkeys(E.MAIN_METHODS + E.SUITE_METHODS["ablation"]))
     posed = E.posed_by_methods(ctx, E.without_rig(character), encode(ctx.models.prior, rotations), methods)
     expected = set(methods) - (set() if ctx.no_inverse else {"ours_no_inverse"})

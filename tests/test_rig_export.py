@@ -190,3 +190,7 @@ def test_zpt_rig_writes_a_file_and_refuses_bad_input(realdata, tmp_path, capsys)
     assert main(["rig", str(realdata / "quaternius" / "KnightCharacter.glb"), "-o", str(tmp_path / "y.glb"),
                  "--pose-from", str(bad_clip)]) == 3
     assert "clip.txt" in capsys.readouterr().err and not (tmp_path / "y.glb").exists()
+    witch = realdata / "quaternius" / "Witch_female.glb"  # rigged, but no animation
+    assert main(["rig", str(realdata / "quaternius" / "KnightCharacter.glb"), "-o", str(tmp_path / "z.glb"),
+                 "--pose-from", str(witch)]) == 3
+    assert "no animation clips" in capsys.readouterr().err and not (tmp_path / "z.glb").exists()

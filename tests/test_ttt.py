@@ -82,3 +82,32 @@ def test_only_the_last_layers_are_tuned(setup):
     full.update(params)
     assert np.allclose(T.deform_with(field, character, codes[:1], params),
                        T.deform_with(field, character, codes[:1], full), atol=1e-6)
+
+
+def test_one_shared_copy_for_a_clip(setup):
+    """shared=True tunes one copy of the heads on the sum of the poses' objectives: it lowers that
+    sum, and posing with the one copy is posing with it repeated for every pose."""
+    field, body, character, codes = setup
+    params, history = T.fine_tune(field, character, body, codes, T.TTTConfig(steps=10), shared=True)
+    assert all(v.shape[0] == 1 for v in params.values())
+    assert history[-1]["objective"].sum() < history[0]["objective"].sum()
+    repeated = {k: v.repeat(len(codes), *([1] * (v.dim() - 1))) for k, v in params.items()}
+    assert np.allclose(T.deform_with(field, character, codes, params),
+                       T.deform_with(field, character, codes, repeated), atol=1e-5)
+    per_pose, _ = T.fine_tune(field, character, body, codes, T.TTTConfig(steps=10))
+    assert not np.allclose(T.deform_with(field, character, codes, params),
+                           T.deform_with(field, character, codes, per_pose), atol=1e-5)
+
+
+def test_an_overshooting_run_keeps_its_best_step(setup):
+    """With a step size far too large the objective rises again; each copy returned is the one of
+    its lowest objective, the same weights a run stopped at that step ends with."""
+    field, body, character, codes = setup
+    cfg = T.TTTConfig(steps=8, lr=0.3)
+    params, history = T.fine_tune(field, character, body, codes[:1], cfg)
+    objectives = [h["objective"][0] for h in history]
+    best = int(np.argmin(objectives))
+    assert best < cfg.steps, "the test needs a run that overshoots"
+    shorter, _ = T.fine_tune(field, character, body, codes[:1], replace(cfg, steps=best))
+    for k in params:
+        assert torch.allclose(params[k], shorter[k], atol=1e-6), k

@@ -74,7 +74,7 @@ def _prepare(args) -> int:
         return _error(err)
     except _NoModels as err:
         return _error(err, EXIT_NO_MODELS)
-    prepared = prepare(character, models)
+    prepared = prepare(character, models, progress=True)
     part_names = CATEGORY_PART_NAMES[args.category]
     counts = np.bincount(prepared.parts, minlength=len(part_names))
     print(f"{args.file}: {character.n_vertices} vertices, shape code fitted in {prepared.seconds:.1f} s"
@@ -183,11 +183,12 @@ def _transfer(args) -> int:
         return _error(err.args[0] if isinstance(err, KeyError) else err)
     except _NoModels as err:
         return _error(err, EXIT_NO_MODELS)
-    prepared = prepare(character, models)
+    prepared = prepare(character, models, progress=True)
     stages.done("fit the shape code and parts" + (" (cached)" if prepared.meta.get("cached") else ""))
+    once = args.all_frames and len(codes) > 1 and not args.ttt_every_frame
     frames = transfer_clip(prepared, codes, ttt=not args.no_ttt, batch=args.batch, models=models,
-                           ttt_config=TTTConfig(steps=args.ttt_steps))
-    stages.done("pose field" + ("" if args.no_ttt else " and test-time training"))
+                           ttt_config=TTTConfig(steps=args.ttt_steps), ttt_once=once)
+    stages.done("pose field" + ("" if args.no_ttt else " and test-time training" + (" (once for the clip)" if once else "")))
     if not args.all_frames:
         save_mesh(out, frames[0], character.faces)
         stages.done("write")
@@ -215,19 +216,24 @@ def _clip_codes(args, prior) -> dict:
 
     joint_map = retarget.load_joint_map(args.joint_map) if args.joint_map else None
     clips = {}
+
+    def add(name, source, motion):  # a clip name taken already (two files' "Walk") gets its file's name
+        key = name if name not in clips else f"{source.stem}:{name}"
+        clips[key] = _codes_saying_what_is_missing(prior, motion, joint_map)
+
     for source in map(Path, args.pose_from or []):
         if not source.is_file():
             raise ValueError(f"{source}: no such file")
         if source.suffix.lower() == ".bvh":
-            clips[source.stem] = _codes_saying_what_is_missing(prior, retarget.motion_from_bvh(source), joint_map)
+            add(source.stem, source, retarget.motion_from_bvh(source))
         elif source.suffix.lower() in (".glb", ".gltf"):
             from zpt_lib.io import read_gltf
 
             rig = read_gltf(source)
-            names = [args.clip] if args.clip else list(rig.clips)
-            for clip in names:
-                motion = retarget.motion_from_gltf(rig, clip)
-                clips[clip.split("|")[-1]] = _codes_saying_what_is_missing(prior, motion, joint_map)
+            if not rig.clips:
+                raise ValueError(f"{source}: the file has no animation clips to put on the rig")
+            for clip in [args.clip] if args.clip else list(rig.clips):
+                add(clip.split("|")[-1], source, retarget.motion_from_gltf(rig, clip))
         else:
             raise ValueError(f"{source}: a clip for a rig is a .bvh or a rigged .glb/.gltf with animations")
     return clips
@@ -253,7 +259,7 @@ def _rig(args) -> int:
         return _error(err)
     except _NoModels as err:
         return _error(err, EXIT_NO_MODELS)
-    prepared = prepare(character, models)
+    prepared = prepare(character, models, progress=True)
     stages.done("fit the shape code and parts" + (" (cached)" if prepared.meta.get("cached") else ""))
     result = rig(prepared, clips, models, names=args.names, ttt=not args.no_ttt)
     stages.done("joints, weights" + ("" if args.no_ttt else " (tuned by test-time training)") + " and clips")
@@ -501,6 +507,9 @@ def main(argv=None) -> int:
     tr.add_argument("--ttt-steps", type=int, default=TTT_STEPS,
                     help=f"Adam steps of test-time training per pose (default {TTT_STEPS}; the paper: about 20)")
     tr.add_argument("--batch", type=int, default=8, help="frames per test-time training pass")
+    tr.add_argument("--ttt-every-frame", action="store_true",
+                    help="with --all-frames: test-time training for every frame (the paper's way; about 6 times "
+                         "slower) instead of once for the clip (benchmarks/results/speed.json: PMD within 2%%)")
     tr.add_argument("--joint-map", default=None,
                     help="a JSON file {our joint: their joint} overriding how --pose-from's skeleton is mapped "
                          "(see zpt info SOURCE)")

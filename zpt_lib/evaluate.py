@@ -179,7 +179,7 @@ def score(posed: dict, truth, faces) -> dict:
 # The suites' characters and poses
 # ---------------------------------------------------------------------------------------------
 
-def test_characters(kind: str, count: int) -> list:
+def evaluation_characters(kind: str, count: int) -> list:
     """The first ``count`` characters of a test pool (never seen in training): ``stylized``,
     ``clothed``, ``hippo`` (the hippo test bodies) or ``stylized-hippo``."""
     from data_gen import clothed, quadrupeds, stylized, stylized_quadrupeds
@@ -195,7 +195,7 @@ def test_characters(kind: str, count: int) -> list:
     return [clothed.make_clothed(clothed.sample_clothed_recipe(clothed.CLOTHED_SEED + i)) for i in range(count)]
 
 
-def test_poses(count: int, salt: int, category: str = "human") -> np.ndarray:
+def evaluation_poses(count: int, salt: int, category: str = "human") -> np.ndarray:
     """``count`` frames (count, J, 3, 3) of the held-out motion clips of ``category`` (one test
     clip per motion), drawn for one character (``salt``): different characters see different frames."""
     from data_gen.poses import euler_to_rotmat
@@ -326,16 +326,16 @@ def evaluate(profile_name: str = "quick", folder=None, progress: bool = True) ->
     prof = PROFILES[profile_name]
     ctx, quad = Context.load(folder), quadruped_context(folder)
     rows = {suite: [] for suite in (*SUITE_METHODS, "parts")}
-    generated = [("stylized", c, ctx) for c in test_characters("stylized", prof.stylized)] + \
-                [("clothed", c, ctx) for c in test_characters("clothed", prof.clothed)]
+    generated = [("stylized", c, ctx) for c in evaluation_characters("stylized", prof.stylized)] + \
+                [("clothed", c, ctx) for c in evaluation_characters("clothed", prof.clothed)]
     if quad is not None:
-        generated += [("hippo", c, quad) for c in test_characters("hippo", prof.hippo)] + \
-                     [("stylized-hippo", c, quad) for c in test_characters("stylized-hippo", prof.stylized_hippo)]
+        generated += [("hippo", c, quad) for c in evaluation_characters("hippo", prof.hippo)] + \
+                     [("stylized-hippo", c, quad) for c in evaluation_characters("stylized-hippo", prof.stylized_hippo)]
     real = _real_cases(prof, ctx, quad)
     total = len(generated) + sum(1 + len(clips) for _, _, _, clips, _ in real)
     with tqdm(total=total, desc="evaluating", unit="case", disable=not progress) as bar:
         for i, (suite, character, c) in enumerate(generated):
-            rotations = test_poses(prof.poses, salt=i, category=c.models.category)
+            rotations = evaluation_poses(prof.poses, salt=i, category=c.models.category)
             codes = encode(c.models.prior, rotations)
             bare = without_rig(character)
             prepared = prepare_for(c, bare)

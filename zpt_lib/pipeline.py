@@ -73,14 +73,14 @@ class Prepared:
     meta: dict = field(default_factory=dict)
 
 
-def prepare(character, models: Models | None = None) -> Prepared:
+def prepare(character, models: Models | None = None, progress: bool = False) -> Prepared:
     """Fit the character's shape code and parts (cached on disk by mesh hash), and compute the
-    pose field's features and joints for its vertices."""
+    pose field's features and joints for its vertices. ``progress``: a progress bar over the fit."""
     from zpt_lib.shape import fit_character
     from zpt_lib.ttt import make_subject
 
     models = models or load_models()
-    fit = fit_character(models.shape, character, init=models.shape_codes)
+    fit = fit_character(models.shape, character, init=models.shape_codes, progress=progress)
     subject = make_subject(models.field, character.vertices, character.faces, fit.code, parts=fit.parts)
     return Prepared(character, fit.code, fit.parts, subject, fit.seconds, {"cached": fit.meta.get("cached", False)})
 

@@ -514,9 +514,10 @@ def fit_pose_code(prior, directions=None, bones=None, rotations=None, init=None,
     and, when given, stays near ``rotations`` (B, J, 3, 3); a short Adam loop over the codes with
     the decoder frozen, from ``init`` (default: the encoder's code of ``rotations``, else zero).
 
-    The weights were chosen on generated validation clips (``benchmarks/pose_code_fit.py``): a
-    prior weight of 1e-3 held every bone about twice as far from its target as 1e-6 did, and
-    weaker ones tied; the small weight is kept so the code stays bounded on unusual poses."""
+    The prior weight was chosen on the validation pool (``benchmarks/pose_code_fit.py``): the old
+    1e-3 held every bone about twice as far from its target as 1e-6, and left the posed characters
+    measurably further off (PMD of M); 1e-4 to 1e-6 pose them alike (no measurable difference), and
+    of those 1e-6 follows the source's bones most closely."""
     import torch
 
     from zpt_lib.prior import encode
@@ -567,7 +568,7 @@ def code_from_rotations(prior, rotations, refine_steps: int = 0) -> np.ndarray:
     return fit_pose_code(prior, dirs, bones, rotations=rotations, steps=refine_steps)
 
 
-def code_from_joint_positions(prior, positions, names=None, steps: int = 300) -> np.ndarray:
+def code_from_joint_positions(prior, positions, names=None, steps: int = 300, w_prior: float | None = None) -> np.ndarray:
     """(b) Codes (B, latent) from joint positions (B, S, 3) alone, fitted through the decoder and
     forward kinematics (bone directions: scale-free, so any body size works).
 
@@ -597,7 +598,8 @@ def code_from_joint_positions(prior, positions, names=None, steps: int = 300) ->
              and np.linalg.norm(pos[0, mapping[e]] - pos[0, mapping[j]]) > 1e-6 * size]
     dirs = np.stack([pos[:, mapping[e]] - pos[:, mapping[b]] for b, e in bones], 1)
     dirs /= np.linalg.norm(dirs, axis=-1, keepdims=True) + 1e-12
-    return fit_pose_code(prior, dirs.astype(np.float32), bones, steps=steps)
+    return fit_pose_code(prior, dirs.astype(np.float32), bones, steps=steps,
+                         **({} if w_prior is None else {"w_prior": w_prior}))
 
 
 def code_from_motion(prior, motion: SourceMotion, refine_steps: int = 100,

@@ -154,7 +154,8 @@ PAPER_SCHEDULE = FitSchedule(steps=2000, batch=2000, lr=5e-3, final_lr_share=1.0
                              lbfgs_steps=0)
 
 
-def fit_code(model, points, inside, schedule: FitSchedule = FitSchedule(), init=None, seed: int = 0):
+def fit_code(model, points, inside, schedule: FitSchedule = FitSchedule(), init=None, seed: int = 0,
+             progress: bool = False):
     """Optimise one shape code (d,) against occupancy samples; the decoder stays frozen.
 
     ``init`` is a start code (d,), or candidate codes (n, d) (pass the training codes): the fit
@@ -163,11 +164,14 @@ def fit_code(model, points, inside, schedule: FitSchedule = FitSchedule(), init=
     lowest (see :class:`FitSchedule`); an L-BFGS polish on all samples ends it. The first layer's
     point term is computed once for all samples (the decoder does not change), so each step costs
     the rest of the network only. Returns ``(code, loss_history)``, the Adam steps' losses
-    followed by those of the L-BFGS evaluations.
+    followed by those of the L-BFGS evaluations. ``progress``: a progress bar over the steps.
     """
     import torch
+    from tqdm.auto import tqdm
 
     cfg = model.config
+    bar = tqdm(total=schedule.steps + (schedule.lbfgs_steps > 0), desc="fitting the shape code", unit="step",
+               disable=not progress, leave=False)
     gen = torch.Generator().manual_seed(seed)
     x = torch.as_tensor(points, dtype=torch.float32)[None]
     y = torch.as_tensor(inside, dtype=torch.float32)
@@ -202,9 +206,13 @@ def fit_code(model, points, inside, schedule: FitSchedule = FitSchedule(), init=
         opt.step()
         race.append(per_start.detach())
         history.append(float(per_start.detach().min()))
+        bar.update()
     code = _race_winner(code, race) if len(code) > 1 else code.detach()
     if schedule.lbfgs_steps > 0:
+        bar.set_postfix_str("L-BFGS polish")
         code = _polish(model, point_term, y, code, schedule.lbfgs_steps, history)
+        bar.update()
+    bar.close()
     for p in model.parameters():
         p.requires_grad_(True)
     return code[0], history
@@ -328,9 +336,10 @@ def model_hash(model) -> str:
 
 
 def fit_character(model, character, schedule: FitSchedule = FitSchedule(), init=None, seed: int = 0,
-                  cache: bool = True) -> CharacterFit:
+                  cache: bool = True, progress: bool = False) -> CharacterFit:
     """Occupancy samples, code fit and a part per vertex, for one character; cached on disk by
-    mesh and decoder hash (``.cache/shape_fits``), since it runs once per character."""
+    mesh and decoder hash (``.cache/shape_fits``), since it runs once per character.
+    ``progress``: a progress bar over the fit's steps."""
     from zpt_lib.config import cache_dir
     from zpt_lib.geometry import sample_occupancy
 
@@ -344,7 +353,7 @@ def fit_character(model, character, schedule: FitSchedule = FitSchedule(), init=
     start = time.perf_counter()
     points, inside = sample_occupancy(character.vertices, character.faces, schedule.n_points,
                                       np.random.default_rng(seed))
-    code, history = fit_code(model, points, inside, schedule, init=init, seed=seed)
+    code, history = fit_code(model, points, inside, schedule, init=init, seed=seed, progress=progress)
     parts = predict_parts(model, code, character.vertices)
     seconds = time.perf_counter() - start
     fit = CharacterFit(code.numpy(), parts, seconds, history[-1], {"cached": False})

@@ -135,7 +135,8 @@ def _draw(character: Subject, body: Subject, cfg: TTTConfig) -> _Samples:
     """Faces for the edge term, then volume pairs among those faces' vertices (both ends in one
     predicted part): every point evaluated serves both terms."""
     rng = np.random.default_rng(cfg.seed)
-    faces = character.faces[rng.choice(len(character.faces), min(cfg.edge_faces, len(character.faces)), replace=False)]
+    usable = _faces_with_edges(character)
+    faces = character.faces[rng.choice(usable, min(cfg.edge_faces, len(usable)), replace=False)]
     points, local_faces = np.unique(faces.ravel(), return_inverse=True)
     parts = character.parts[points]
     labels, counts = np.unique(parts, return_counts=True)
@@ -148,6 +149,17 @@ def _draw(character: Subject, body: Subject, cfg: TTTConfig) -> _Samples:
     rest_edges = np.stack([np.linalg.norm(v[faces[:, (k + 1) % 3]] - v[faces[:, k]], axis=1) for k in range(3)], 1)
     driving = rng.choice(len(body.vertices), min(cfg.driving_points, len(body.vertices)), replace=False)
     return _Samples(points, i, j, local_faces.reshape(-1, 3), np.maximum(rest_edges, 1e-9), driving)
+
+
+def _faces_with_edges(character: Subject) -> np.ndarray:
+    """Indices of the faces whose three edges have a length: the edge term divides by the rest
+    length, and a zero-length edge (a degenerate face, common in remeshed or welded meshes) would
+    make its ratio all rounding noise, which then steers the whole tuning (a stylized test
+    character's PMD went from 2.4 to 5.7 with TTT on one CPU and not on another)."""
+    v, f = character.vertices, character.faces
+    shortest = np.min([np.linalg.norm(v[f[:, (k + 1) % 3]] - v[f[:, k]], axis=1) for k in range(3)], axis=0)
+    usable = np.flatnonzero(shortest > 1e-6 * float(np.ptp(v, axis=0).max()))
+    return usable if len(usable) else np.arange(len(f))
 
 
 def driving_targets(prior, body: Subject, pose_codes, index):
@@ -227,6 +239,9 @@ def fine_tune(field, character: Subject, body: Subject, pose_codes, cfg: TTTConf
 
     Returns ``(params, history)``: the stacked heads (B copies, or 1 when shared; pass to
     :func:`deform_with`) and, per step, the per-pair terms and objective (numpy arrays of length B).
+    Each copy returned is the one of the step with its lowest objective: where Adam overshoots
+    and the objective rises (it did on one pair of a stylized test character: edge term 0.33 to
+    1.31, PMD 3.3 to 9.5), the tuning keeps what it had instead of what it ended with.
     """
     import torch
 
@@ -234,18 +249,25 @@ def fine_tune(field, character: Subject, body: Subject, pose_codes, cfg: TTTConf
     B = len(pose_codes)
     pair = _Pair(field, character, body, pose_codes, _draw(character, body, cfg), cfg)
     params = head_copies(field, 1 if shared else B, cfg.heads, cfg.layers)
+    best = {k: v.detach().clone() for k, v in params.items()}
+    best_objective = torch.full((1 if shared else B,), float("inf"))
     opt = torch.optim.Adam(params.values(), lr=cfg.lr)
     history = []
     for step in range(cfg.steps + 1):
         terms = ttt_losses(field, pair, for_each_pose(params, B))
         total = objective(terms, cfg)
         history.append({k: v.detach().numpy().copy() for k, v in {**terms, "objective": total}.items()})
+        mine = total.detach().sum(0, keepdim=True) if shared else total.detach()
+        better = mine < best_objective  # the copies whose objective is the lowest so far
+        best_objective = torch.where(better, mine, best_objective)
+        for k, v in params.items():
+            best[k][better] = v.detach()[better]
         if step == cfg.steps:
             break  # the last entry measures the final weights
         opt.zero_grad()
         total.sum().backward()  # a sum: each pair's copy gets exactly its own gradient
         opt.step()
-    return {k: v.detach() for k, v in params.items()}, history
+    return best, history
 
 
 def for_each_pose(params, n: int):
