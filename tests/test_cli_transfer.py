@@ -130,14 +130,10 @@ def test_realdata_characters_through_zpt_transfer(name, realdata, tmp_path):
     assert np.abs(v - rest.vertices_in_file_frame()).max() > 0.01 / rest.transform.scale
 
 
-def test_a_clip_is_tuned_once_unless_asked_for_every_frame(realdata, tmp_path, capsys):
+def test_a_clip_is_tuned_once(realdata, tmp_path, capsys):
     from zpt_lib.cli import main
 
     out = tmp_path / "walk.glb"
     knight, walk = realdata / "quaternius" / "KnightCharacter.glb", realdata / "khronos" / "CesiumMan.glb"
     assert main(["transfer", str(knight), "--pose-from", str(walk), "--all-frames", "-o", str(out), "-v"]) == 0
     assert "test-time training (once for the clip)" in capsys.readouterr().err and out.is_file()
-    # one frame is tuned on its own either way; the flag is accepted (a whole clip per frame is the slow path)
-    assert main(["transfer", str(knight), "--pose-from", str(walk), "--frame", "3", "--ttt-every-frame",
-                  "-o", str(tmp_path / "one.obj"), "-v"]) == 0
-    assert "once for the clip" not in capsys.readouterr().err

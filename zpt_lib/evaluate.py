@@ -144,7 +144,8 @@ def posed_by_methods(ctx: Context, character, codes, methods, prepared: dict | N
             if name == "skinning_transfer":
                 posed[name] = ctx.baseline.pose(character.vertices, rotations)
             else:
-                from zpt_lib.rig_export import character_rig, tuning_poses
+                from zpt_lib.rig_export import character_rig
+                from zpt_lib.ttt import tuning_poses
 
                 ours = prepared["ours"]
                 posed[name] = character_rig(ctx.models, ours.subject, ours.parts, tuning_poses(codes)).pose(rotations)

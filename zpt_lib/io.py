@@ -183,6 +183,39 @@ def save_mesh(path, vertices, faces) -> Path:
     return path
 
 
+class GlbBuffers:
+    """The binary chunk of a GLB being written: arrays become buffer views and accessors."""
+
+    def __init__(self):
+        self.blobs, self.views, self.accessors = [], [], []
+
+    def add(self, array, kind, component, target=None, minmax: bool = False) -> int:
+        """Append ``array`` (4-byte aligned); returns its accessor index. ``minmax``: store its bounds."""
+        import pygltflib as g
+
+        array = np.ascontiguousarray(array)
+        data = array.tobytes()
+        offset = sum(len(b) for b in self.blobs)
+        self.blobs.append(data + b"\0" * (-len(data) % 4))
+        self.views.append(g.BufferView(buffer=0, byteOffset=offset, byteLength=len(data), target=target))
+        acc = g.Accessor(bufferView=len(self.views) - 1, componentType=component, count=len(array), type=kind)
+        if minmax:
+            flat = array.reshape(len(array), -1)
+            acc.min, acc.max = flat.min(0).tolist(), flat.max(0).tolist()
+        self.accessors.append(acc)
+        return len(self.accessors) - 1
+
+    def save(self, gltf, path) -> Path:
+        """Attach the chunk to ``gltf`` (its accessors and views set from here) and write it atomically."""
+        import pygltflib as g
+
+        gltf.buffers = [g.Buffer(byteLength=sum(len(b) for b in self.blobs))]
+        gltf.set_binary_blob(b"".join(self.blobs))
+        with atomic_path(path) as tmp:
+            gltf.save_binary(str(tmp))
+        return Path(path)
+
+
 def save_animated_glb(path, rest_vertices, faces, frames, fps: float = 30.0) -> Path:
     """Write a vertex animation as one GLB: the rest mesh plus one morph target per frame, played
     one after the other (STEP keys at ``fps``). Viewers that play glTF animations (Blender,
@@ -195,19 +228,10 @@ def save_animated_glb(path, rest_vertices, faces, frames, fps: float = 30.0) -> 
     if frames.ndim != 3 or frames.shape[1:] != rest.shape:
         raise MeshError(f"{path}: frames must be (T, {len(rest)}, 3), got {frames.shape}")
     T = len(frames)
-    blobs, views, accessors = [], [], []
+    glb = GlbBuffers()
 
     def add(array, kind, target=None, minmax=False):
-        data = np.ascontiguousarray(array).tobytes()
-        offset = sum(len(b) for b in blobs)
-        blobs.append(data + b"\0" * (-len(data) % 4))
-        views.append(g.BufferView(buffer=0, byteOffset=offset, byteLength=len(data), target=target))
-        comp = g.UNSIGNED_INT if array.dtype == np.uint32 else g.FLOAT
-        acc = g.Accessor(bufferView=len(views) - 1, componentType=comp, count=len(array), type=kind)
-        if minmax:
-            acc.min, acc.max = np.atleast_1d(array.min(0)).tolist(), np.atleast_1d(array.max(0)).tolist()
-        accessors.append(acc)
-        return len(accessors) - 1
+        return glb.add(array, kind, g.UNSIGNED_INT if array.dtype == np.uint32 else g.FLOAT, target, minmax)
 
     position = add(rest, g.VEC3, g.ARRAY_BUFFER, minmax=True)
     indices = add(faces.astype(np.uint32).ravel(), g.SCALAR, g.ELEMENT_ARRAY_BUFFER)
@@ -221,11 +245,8 @@ def save_animated_glb(path, rest_vertices, faces, frames, fps: float = 30.0) -> 
         animations=[g.Animation(name="clip", samplers=[g.AnimationSampler(input=times, output=weights,
                                                                           interpolation="STEP")],
                                 channels=[g.AnimationChannel(sampler=0, target=g.AnimationChannelTarget(node=0, path="weights"))])],
-        accessors=accessors, bufferViews=views, buffers=[g.Buffer(byteLength=sum(len(b) for b in blobs))])
-    gltf.set_binary_blob(b"".join(blobs))
-    with atomic_path(path) as tmp:
-        gltf.save_binary(str(tmp))
-    return path
+        accessors=glb.accessors, bufferViews=glb.views)
+    return glb.save(gltf, path)
 
 
 def save_sequence(folder, frames, faces, fmt: str = "obj", stem: str = "frame") -> list:

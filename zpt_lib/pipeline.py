@@ -112,10 +112,13 @@ def transfer(prepared: Prepared, pose, ttt: bool = True, models: Models | None =
     params = None
     if ttt:
         params, _ = fine_tune(models.field, prepared.subject, models.driving_body, codes, ttt_config or TTTConfig())
-    posed = deform_with(models.field, prepared.subject, codes, params)
-    if frame == "file":
-        posed = np.stack([prepared.character.vertices_in_file_frame(v) for v in posed])
+    posed = _in_frame(prepared, deform_with(models.field, prepared.subject, codes, params), frame)
     return posed[0] if single else posed
+
+
+def _in_frame(prepared: Prepared, posed, frame: str) -> np.ndarray:
+    """Posed vertices (B, N, 3) in the file's frame (``frame="file"``) or as they are (normalised)."""
+    return np.stack([prepared.character.vertices_in_file_frame(v) for v in posed]) if frame == "file" else posed
 
 
 def transfer_clip(prepared: Prepared, codes, ttt: bool = True, batch: int = 8, models: Models | None = None,
@@ -126,8 +129,7 @@ def transfer_clip(prepared: Prepared, codes, ttt: bool = True, batch: int = 8, m
     frame; every frame is then posed with it: several times faster on a long clip."""
     from tqdm.auto import tqdm
 
-    from zpt_lib.rig_export import tuning_poses
-    from zpt_lib.ttt import TTTConfig, deform_with, fine_tune
+    from zpt_lib.ttt import TTTConfig, deform_with, fine_tune, tuning_poses
 
     models = models or load_models()
     codes = np.asarray(codes, np.float32)
@@ -141,9 +143,7 @@ def transfer_clip(prepared: Prepared, codes, ttt: bool = True, batch: int = 8, m
                                   ttt_config or TTTConfig(), shared=True)
         for chunk in chunks:
             if ttt_once or not ttt:
-                posed = deform_with(models.field, prepared.subject, chunk, params)
-                out.append(np.stack([prepared.character.vertices_in_file_frame(v) for v in posed])
-                           if frame == "file" else posed)
+                out.append(_in_frame(prepared, deform_with(models.field, prepared.subject, chunk, params), frame))
             else:
                 out.append(transfer(prepared, chunk, ttt, models, ttt_config, frame))
             bar.update(len(chunk))
@@ -154,7 +154,7 @@ def rig(prepared: Prepared, clips: dict | None = None, models: Models | None = N
         ttt: bool = True, ttt_config=None, progress: bool = True):
     """The character as a skinned rig (:class:`zpt_lib.rig_export.Rig`, in file units, y up): the
     joints M finds on it, its skinning weights tuned by test-time training over the clips' frames
-    (up to :data:`zpt_lib.rig_export.TUNING_POSES`, spread over them) or, with no clips, over a few
+    (up to :data:`zpt_lib.ttt.TUNING_POSES`, spread over them) or, with no clips, over a few
     poses that move every joint; 4 joints per vertex; separate pieces the parts put in one part
     bound rigidly. ``clips`` ({name: pose codes (T, latent)}) become skeletal animation; ``names``:
     "cmu" or "mixamo" bone names. Write it with :func:`zpt_lib.rig_export.save_rigged_glb`."""
@@ -162,6 +162,7 @@ def rig(prepared: Prepared, clips: dict | None = None, models: Models | None = N
     from tqdm.auto import tqdm
 
     from zpt_lib import rig_export as X
+    from zpt_lib.ttt import tuning_poses
 
     models = models or load_models()
     character, prior = prepared.character, models.prior
@@ -169,7 +170,7 @@ def rig(prepared: Prepared, clips: dict | None = None, models: Models | None = N
     with tqdm(total=2, desc=f"rigging {character.name}", unit="step", disable=not progress) as bar:
         tuning = None
         if ttt:
-            tuning = X.tuning_poses(np.concatenate(list(clips.values())) if clips else
+            tuning = tuning_poses(np.concatenate(list(clips.values())) if clips else
                                     X.exercise_poses(prior, models.category))
         result = X.character_rig(models, prepared.subject, prepared.parts, tuning, ttt_config, names)
         bar.update()

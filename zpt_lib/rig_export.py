@@ -21,18 +21,18 @@ The rig is written in the file's units with y up (glTF's convention; a Z-up inpu
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
 #: Joints per vertex in the exported file (glTF's JOINTS_0 / WEIGHTS_0).
 MAX_INFLUENCES = 4
-#: Poses the weights are tuned on: at most this many, spread over the clips' frames.
-TUNING_POSES = 10
 
 
 @dataclass
 class Rig:
-    """A skinned character in the export frame (file units, y up): what ``save_rigged_glb`` writes."""
+    """A skinned character: in the normalised frame as :func:`character_rig` makes it, in the export
+    frame (file units, y up) after :func:`in_export_frame`; what ``save_rigged_glb`` writes."""
 
     vertices: np.ndarray  # (N, 3) rest
     faces: np.ndarray  # (F, 3)
@@ -69,12 +69,6 @@ def exercise_poses(prior, category: str = "human") -> np.ndarray:
     frames = [P.make_clip(motion, seed) for motion in P.MOTIONS]
     rotations = np.stack([euler_to_rotmat(c.euler[c.n_frames // 4]).numpy() for c in frames]).astype(np.float32)
     return encode(prior, rotations)
-
-
-def tuning_poses(codes, count: int = TUNING_POSES) -> np.ndarray:
-    """At most ``count`` of the pose codes (T, latent), evenly spread over them."""
-    codes = np.asarray(codes, np.float32)
-    return codes[np.linspace(0, len(codes) - 1, min(count, len(codes))).astype(int)]
 
 
 def character_rig(models, subject, parts, tuning_codes=None, ttt_config=None, names: str = "cmu") -> Rig:
@@ -194,34 +188,20 @@ def _unit_quaternions(rotations) -> np.ndarray:
     return q.astype(np.float32)
 
 
-def save_rigged_glb(path, rig: Rig) -> "Path":
+def save_rigged_glb(path, rig: Rig) -> Path:
     """Write ``rig`` as one binary glTF: a skinned mesh, its joint nodes and inverse bind matrices,
     and every clip as a rotation channel per joint (LINEAR keys at ``rig.fps``). Atomic."""
-    from pathlib import Path
-
     import pygltflib as g
     import trimesh
 
     from zpt_lib.character import validate_mesh
-    from zpt_lib.io import atomic_path
+    from zpt_lib.io import GlbBuffers
 
     path = Path(path)
     vertices, faces = validate_mesh(rig.vertices, rig.faces, str(path))
     J = len(rig.joints)
-    blobs, views, accessors = [], [], []
-
-    def add(array, kind, component, target=None, minmax=False):
-        array = np.ascontiguousarray(array)
-        data = array.tobytes()
-        offset = sum(len(b) for b in blobs)
-        blobs.append(data + b"\0" * (-len(data) % 4))
-        views.append(g.BufferView(buffer=0, byteOffset=offset, byteLength=len(data), target=target))
-        acc = g.Accessor(bufferView=len(views) - 1, componentType=component, count=len(array), type=kind)
-        if minmax:
-            flat = array.reshape(len(array), -1)
-            acc.min, acc.max = flat.min(0).tolist(), flat.max(0).tolist()
-        accessors.append(acc)
-        return len(accessors) - 1
+    glb = GlbBuffers()
+    add = glb.add
 
     order = np.argsort(-rig.weights, axis=1)[:, :MAX_INFLUENCES]
     influence = np.take_along_axis(rig.weights, order, axis=1).astype(np.float32)
@@ -265,9 +245,5 @@ def save_rigged_glb(path, rig: Rig) -> "Path":
         meshes=[g.Mesh(name=path.stem, primitives=[g.Primitive(attributes=attributes, indices=indices)])],
         skins=[g.Skin(name="armature", joints=list(range(first_joint, first_joint + J)),
                       inverseBindMatrices=inverse_binds, skeleton=roots[0])],
-        animations=animations or None, accessors=accessors, bufferViews=views,
-        buffers=[g.Buffer(byteLength=sum(len(b) for b in blobs))])
-    gltf.set_binary_blob(b"".join(blobs))
-    with atomic_path(path) as tmp:
-        gltf.save_binary(str(tmp))
-    return path
+        animations=animations or None, accessors=glb.accessors, bufferViews=glb.views)
+    return glb.save(gltf, path)

@@ -270,6 +270,16 @@ def fine_tune(field, character: Subject, body: Subject, pose_codes, cfg: TTTConf
     return best, history
 
 
+#: Poses one tuning for a whole clip (or a rig) looks at: at most this many, spread over it.
+TUNING_POSES = 10
+
+
+def tuning_poses(codes, count: int = TUNING_POSES) -> np.ndarray:
+    """At most ``count`` of the pose codes (T, latent), evenly spread over them."""
+    codes = np.asarray(codes, np.float32)
+    return codes[np.linspace(0, len(codes) - 1, min(count, len(codes))).astype(int)]
+
+
 def for_each_pose(params, n: int):
     """Tuned heads for ``n`` poses: per-pose copies as they are, one shared copy seen ``n`` times."""
     if params is None or next(iter(params.values())).shape[0] == n:
