@@ -30,7 +30,7 @@ $(VENV)/.bench: $(VENV)/.installed
 	$(PIP) install -e ".[dev,bench]"
 	touch $@
 
-data/$(PROFILE)/manifest.json: $(VENV)/.installed
+data/$(PROFILE)/manifest.json: $(VENV)/.installed data_gen/build.py
 	$(PY) -m data_gen build --profile $(PROFILE) --out data/$(PROFILE)
 
 data: data/$(PROFILE)/manifest.json

@@ -128,7 +128,7 @@ def main(argv=None):
 
     data = Path(args.data)
     manifest = json.loads((data / "manifest.json").read_text())
-    bodies = [load_character_file(data / e["file"]) for e in manifest["bodies"]["test"][: args.bodies]]
+    bodies = [load_character_file(data / e["file"]) for e in manifest["bodies"]["validation"][: args.bodies]]
     body_codes = [fit_character(shape_model, b, init=train_codes).code for b in bodies]
     metrics = {"bodies": _pmd_suite(field, bodies, body_codes, rotations, codes, decoded)}
     metrics["bodies"]["pmd_refined_codes"] = _pmd_suite(field, bodies, body_codes, rotations, refined,

@@ -1,11 +1,25 @@
-"""Fitting a new character's shape code: our schedule against the paper's, in the same run.
+"""Choosing ``zpt_lib.shape.FitSchedule`` on the validation pool: quality against seconds.
 
-For unseen stylized test characters and the shipped decoder (checkpoints/shape_human.pt): time the
-whole fit of one character (occupancy samples included) with ``zpt_lib.shape.FitSchedule()`` and
-with the paper's schedule (2,000 Adam steps of 2,000 points), and the occupancy IoU each reaches
-on 20,000 held-out points. Target: at most 3.4 s, at least 99% of the 2,000-step IoU.
+A new character's shape code is fitted once per character, and on a cold ``zpt transfer`` that fit
+is most of the wait (about 2.3 s of 5 on 2 cores), so its schedule is a speed/quality trade. Every
+schedule below fits the same stylized *validation* characters (``data_gen.stylized.pool_seeds
+("validation")``; the test pool is read only by ``zpt eval``), with the shipped decoder and the
+training codes as candidate starts, the disk cache off. Per character and schedule:
 
-    python benchmarks/shape_fit.py [--characters 5]
+* seconds of the whole fit (occupancy samples, code, parts), this machine's torch threads;
+* part accuracy against the character's GT parts;
+* occupancy IoU on 20,000 held-out samples;
+* PMD of M without TTT on 4 validation clip frames (what the code is for downstream).
+
+The rule, fixed before the run: a schedule is *as good as* the current one (``FitSchedule()``)
+when the 95% paired bootstrap interval (over characters) of its difference stays within the
+margins: part accuracy not lower by more than 1 point, IoU by more than 0.005, PMD not higher by
+more than 1% of the current schedule's PMD. The chosen schedule is the fastest one that is as good.
+
+    python benchmarks/shape_fit.py [--characters 16] [--paper]
+
+``--paper`` adds the paper's schedule (2,000 Adam steps of 2,000 points, one start) as a reference.
+Result: ``benchmarks/results/shape_fit.json``.
 """
 
 from __future__ import annotations
@@ -13,56 +27,121 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from dataclasses import asdict, replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import numpy as np  # noqa: E402
 
+from benchmarks._record import record  # noqa: E402
 
-def main():
-    parser = argparse.ArgumentParser()
-    parser.add_argument("--characters", type=int, default=5)
-    parser.add_argument("--checkpoint", default="checkpoints/shape_human.pt")
-    args = parser.parse_args()
-    import torch
+MARGINS = {"part_accuracy": -1.0, "iou": -0.005, "pmd_share": 0.01}
 
-    from data_gen.stylized import make_stylized, pool_seeds, sample_recipe
+
+def candidate_schedules() -> dict:
+    """The schedules compared: the current one, and cheaper ones (fewer race steps, a shorter or
+    smaller L-BFGS polish)."""
+    from zpt_lib.shape import FitSchedule
+
+    now = FitSchedule()
+    return {"current": now,
+            "polish 25": replace(now, lbfgs_steps=25),
+            "polish 15": replace(now, lbfgs_steps=15),
+            "race 40": replace(now, steps=40, race_steps=40),
+            "race 40, polish 25": replace(now, steps=40, race_steps=40, lbfgs_steps=25),
+            "5k samples": replace(now, n_points=5000),
+            "5k samples, polish 25": replace(now, n_points=5000, lbfgs_steps=25)}
+
+
+def validation_poses(models, frames: int = 4):
+    """Joint rotations (frames, J, 3, 3) and codes of validation clip frames, of every third motion (walk, wave, kick, dance)."""
+    from data_gen.poses import MOTIONS, clip_seeds, euler_to_rotmat, make_clip
+    from zpt_lib.prior import encode
+
+    seed = clip_seeds("validation", 1)[0]
+    rotations = np.stack([euler_to_rotmat(make_clip(motion, seed).euler[20]).float().numpy()
+                          for motion in list(MOTIONS)[::3][:frames]])
+    return rotations, encode(models.prior, rotations)
+
+
+def measure(character, schedule, models, rotations, codes) -> dict:
+    from zpt_lib.evaluate import without_rig
     from zpt_lib.geometry import sample_occupancy
-    from zpt_lib.shape import PAPER_SCHEDULE, FitSchedule, fit_code, load_shape, occupancy_iou
+    from zpt_lib.metrics import part_accuracy, pmd
+    from zpt_lib.shape import fit_character, occupancy_iou
+    from zpt_lib.skeleton import pose_character
+    from zpt_lib.ttt import deform_with, make_subject
 
-    torch.set_num_threads(2)
-    model, codes, _ = load_shape(Path(__file__).resolve().parent.parent / args.checkpoint)
-    init = codes  # start from the best training code
-    ours = FitSchedule()
-    rows = []
-    for seed in pool_seeds("test", args.characters):
-        c = make_stylized(sample_recipe(seed, "test"))
-        held_out = sample_occupancy(c.vertices, c.faces, 20_000, np.random.default_rng(seed + 1))
-        result = {"character": c.name, "vertices": c.n_vertices}
-        for name, schedule in (("ours", ours), ("paper_2000_steps", PAPER_SCHEDULE)):
-            start = time.perf_counter()
-            points, inside = sample_occupancy(c.vertices, c.faces, schedule.n_points, np.random.default_rng(seed))
-            code, _ = fit_code(model, points, inside, schedule, init=init)
-            seconds = time.perf_counter() - start
-            result[f"seconds_{name}"] = seconds
-            result[f"iou_{name}"] = occupancy_iou(model, code, *held_out)
-        rows.append(result)
-        print(f"{c.name:24s} ours {result['seconds_ours']:5.2f} s IoU {result['iou_ours']:.4f} | "
-              f"2000 steps {result['seconds_paper_2000_steps']:6.2f} s IoU {result['iou_paper_2000_steps']:.4f}")
-    mean = lambda k: float(np.mean([r[k] for r in rows]))  # noqa: E731
-    metrics = {"seconds": mean("seconds_ours"), "iou": mean("iou_ours"),
-               "seconds_2000_steps": mean("seconds_paper_2000_steps"), "iou_2000_steps": mean("iou_paper_2000_steps"),
-               "iou_share_of_2000_steps": mean("iou_ours") / mean("iou_paper_2000_steps"),
-               "schedule": ours.__dict__, "paper_schedule": PAPER_SCHEDULE.__dict__,
-               "targets": {"seconds": "<= 3.4", "iou_share_of_2000_steps": ">= 0.99"}, "per_character": rows}
-    print(f"mean: ours {metrics['seconds']:.2f} s, IoU {metrics['iou']:.4f} "
-          f"({100 * metrics['iou_share_of_2000_steps']:.1f}% of the 2000-step IoU {metrics['iou_2000_steps']:.4f}, "
-          f"{metrics['seconds_2000_steps']:.1f} s)")
-    from _record import record
+    bare = without_rig(character)
+    start = time.perf_counter()
+    fit = fit_character(models.shape, bare, schedule, init=models.shape_codes, cache=False)
+    seconds = time.perf_counter() - start
+    held_out = sample_occupancy(character.vertices, character.faces, 20_000, np.random.default_rng(1))
+    subject = make_subject(models.field, character.vertices, character.faces, fit.code, parts=fit.parts)
+    posed = deform_with(models.field, subject, codes)
+    return {"seconds": seconds, "part_accuracy": part_accuracy(fit.parts, character.parts),
+            "iou": occupancy_iou(models.shape, fit.code, *held_out),
+            "pmd": pmd(posed, pose_character(character, rotations))}
 
-    print("written", record("shape_fit", metrics))
+
+def compare(rows: dict, reference: str = "current") -> dict:
+    """Per schedule: means, paired differences against ``reference`` and whether it is as good."""
+    from zpt_lib.metrics import paired_difference
+
+    ref = rows[reference]
+    summary = {}
+    for name, per_character in rows.items():
+        mean = {k: float(np.mean([r[k] for r in per_character])) for k in per_character[0]}
+        diff = {k: paired_difference([r[k] for r in per_character], [r[k] for r in ref])
+                for k in ("part_accuracy", "iou", "pmd", "seconds")}
+        good = (diff["part_accuracy"]["interval"][0] >= MARGINS["part_accuracy"]
+                and diff["iou"]["interval"][0] >= MARGINS["iou"]
+                and diff["pmd"]["interval"][1] <= MARGINS["pmd_share"] * mean["pmd"])
+        summary[name] = {"mean": mean, "vs_current": diff, "as_good": bool(good)}
+    return summary
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--characters", type=int, default=16)
+    parser.add_argument("--paper", action="store_true", help="add the paper's 2,000-step schedule")
+    args = parser.parse_args(argv)
+    import torch
+    from tqdm.auto import tqdm
+
+    from data_gen import stylized
+    from zpt_lib.pipeline import load_models
+    from zpt_lib.shape import PAPER_SCHEDULE
+
+    models = load_models()
+    rotations, codes = validation_poses(models)
+    characters = [stylized.make_stylized(stylized.sample_recipe(s, "validation"))
+                  for s in stylized.pool_seeds("validation", args.characters)]
+    schedules = candidate_schedules() | ({"paper, 2000 steps": PAPER_SCHEDULE} if args.paper else {})
+    measure(characters[0], schedules["current"], models, rotations, codes)  # warm up (first-call costs)
+    rows = {name: [] for name in schedules}
+    for character in tqdm(characters, desc="validation characters"):
+        for name, schedule in schedules.items():  # interleaved: machine noise falls on every schedule alike
+            rows[name].append({"character": character.name, **measure(character, schedule, models, rotations, codes)})
+    summary = compare({k: [{m: r[m] for m in ("seconds", "part_accuracy", "iou", "pmd")} for r in v]
+                       for k, v in rows.items()})
+    good = [k for k, s in summary.items() if s["as_good"] and k in candidate_schedules()]
+    chosen = min(good, key=lambda k: summary[k]["mean"]["seconds"])
+    print(f"{'schedule':24s} {'seconds':>8s} {'parts %':>8s} {'IoU':>7s} {'PMD':>7s}   vs current: parts, IoU, PMD")
+    for name, s in summary.items():
+        m, d = s["mean"], s["vs_current"]
+        ci = lambda k: "[{:+.3f}, {:+.3f}]".format(*d[k]["interval"])  # noqa: E731
+        print(f"{name:24s} {m['seconds']:8.2f} {m['part_accuracy']:8.2f} {m['iou']:7.4f} {m['pmd']:7.3f}   "
+              f"{ci('part_accuracy')} {ci('iou')} {ci('pmd')}"
+              + ("  <- chosen" if name == chosen else "  as good" if s["as_good"] else ""))
+    print("written", record("shape_fit", {
+        "pool": "stylized validation characters (data_gen.stylized.pool_seeds('validation'))",
+        "characters": args.characters, "torch_threads": torch.get_num_threads(), "margins": MARGINS,
+        "schedules": {k: asdict(v) for k, v in schedules.items()}, "summary": summary, "chosen": chosen,
+        "per_character": rows}))
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

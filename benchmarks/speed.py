@@ -55,10 +55,11 @@ def validation_character(near: int):
     raise RuntimeError(f"no validation character has about {near} vertices")
 
 
-#: Runs the CLI in a new process and prints that process's own peak memory at its end.
-_WITH_PEAK = ("import resource, sys\nfrom zpt_lib.cli import main\ncode = main(sys.argv[1:])\n"
-              "print(f'peak_rss_kb {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}', file=sys.stderr)\n"
-              "sys.exit(code)")
+#: Runs the CLI in a new process as the ``zpt`` command does (its entry point ``run``) and prints
+#: that process's own peak memory at its end.
+_WITH_PEAK = ("import atexit, resource, sys\n"
+              "atexit.register(lambda: print(f'peak_rss_kb {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}',"
+              " file=sys.stderr))\nfrom zpt_lib.cli import run\nrun()")
 
 
 def run_zpt(args, cache) -> dict:

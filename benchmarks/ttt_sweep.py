@@ -1,63 +1,130 @@
-"""Exploration behind zpt_lib.ttt.TTTConfig's defaults: step size, tuned heads and layers, samples.
+"""Choosing ``zpt_lib.ttt.TTTConfig`` on the validation pool: quality against seconds.
 
-5 unseen stylized test characters (every 2nd of the first 10) x 6 held-out clip frames, the shipped
-models; PMD / ELS after TTT and seconds per pair (TTT of the 6 frames batched + deformation, the
-machine's torch threads). Prints a line per setting; each setting is a JSON object of TTTConfig
-fields over its defaults (a list is given as a JSON list). The recorded runs:
-benchmarks/results/ttt_sweep.txt.
+Stylized *validation* characters (``data_gen.stylized.pool_seeds("validation")``) x frames of
+validation clips (``data_gen.poses.clip_seeds("validation")``), the shipped models; the test pools
+are read only by ``zpt eval``. Each pair is tuned on its own (one pose, as ``zpt transfer`` does;
+the seconds are that call's: TTT and the deformation of every vertex, this machine's threads).
+Per character: mean PMD and ELS over its frames.
 
-    python benchmarks/ttt_sweep.py '{"layers": null}' '{"layers": 2, "lr": 0.002}'
+The rule, fixed before the run: a setting is *as good as* the current one (``TTTConfig()``) when
+the 95% paired bootstrap interval (over characters) of its PMD difference stays below +1% of the
+current PMD and that of its ELS difference above -0.002. The chosen setting is the fastest one
+that is as good. Each setting is a JSON object of TTTConfig fields over the current defaults;
+with none given, the candidates below are run.
+
+    python benchmarks/ttt_sweep.py [--characters 12] ['{"steps": 6}' ...]
+
+Result: ``benchmarks/results/ttt_sweep.json`` (the older, test-pool sweeps that set the defaults
+before the validation pool existed are in ``benchmarks/results/ttt_sweep.txt``).
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 import time
-from dataclasses import replace
+from dataclasses import asdict, replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import numpy as np  # noqa: E402
 
+from benchmarks._record import record  # noqa: E402
 
-def main(argv=None):
-    import torch
+MARGINS = {"pmd_share": 0.01, "els": -0.002}
+CANDIDATES = [{}, {"steps": 6}, {"steps": 5}, {"edge_faces": 1000, "volume_pairs": 2000},
+              {"edge_faces": 1000, "volume_pairs": 2000, "steps": 6}]
 
-    from data_gen import stylized as sty
-    from data_gen.poses import euler_to_rotmat
+
+def validation_pairs(characters: int, frames: int):
+    from data_gen import stylized
+    from data_gen.poses import MOTIONS, clip_seeds, euler_to_rotmat, make_clip
+
+    chosen = [stylized.make_stylized(stylized.sample_recipe(s, "validation"))
+              for s in stylized.pool_seeds("validation", characters)]
+    seed = clip_seeds("validation", 2)[1]  # not the clip the shape-fit benchmark uses
+    motions = list(MOTIONS)
+    rotations = np.stack([euler_to_rotmat(make_clip(motions[(2 * i + 1) % len(motions)], seed).euler[30]).float().numpy()
+                          for i in range(frames)])
+    return chosen, rotations
+
+
+def run_setting(change: dict | None, models, prepared, characters, rotations, codes) -> list:
+    """Per character: mean PMD, ELS and seconds per pair under TTTConfig + ``change`` (None: no TTT)."""
     from zpt_lib import ttt as T
     from zpt_lib.metrics import els, pmd
+    from zpt_lib.skeleton import pose_character
+
+    cfg = None if change is None else replace(T.TTTConfig(), **{k: tuple(v) if isinstance(v, list) else v
+                                                               for k, v in change.items()})
+    rows = []
+    for character, ready in zip(characters, prepared):
+        truth = pose_character(character, rotations)
+        scores = []
+        for i in range(len(codes)):
+            start = time.perf_counter()
+            params = None if cfg is None else T.fine_tune(models.field, ready.subject, models.driving_body,
+                                                          codes[i:i + 1], cfg)[0]
+            posed = T.deform_with(models.field, ready.subject, codes[i:i + 1], params)
+            scores.append((pmd(posed, truth[i:i + 1]), els(posed, truth[i:i + 1], character.faces),
+                           time.perf_counter() - start))
+        pmds, elss, secs = np.asarray(scores).T
+        rows.append({"character": character.name, "pmd": float(pmds.mean()), "els": float(elss.mean()),
+                     "seconds": float(secs.mean())})
+    return rows
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--characters", type=int, default=12)
+    parser.add_argument("--frames", type=int, default=6)
+    parser.add_argument("settings", nargs="*", help="JSON objects of TTTConfig fields")
+    args = parser.parse_args(argv)
+    import torch
+    from tqdm.auto import tqdm
+
+    from zpt_lib.evaluate import without_rig
+    from zpt_lib.metrics import paired_difference
     from zpt_lib.pipeline import load_models, prepare
     from zpt_lib.prior import encode
-    from zpt_lib.skeleton import pose_character
-    from zpt_lib.train import held_out_clip_poses
+    from zpt_lib.ttt import TTTConfig
 
-    settings = [json.loads(a) for a in (sys.argv[1:] if argv is None else argv)] or [{}]
-    torch.manual_seed(0)
+    settings = [json.loads(s) for s in args.settings] or CANDIDATES
+    if {} not in settings:
+        settings = [{}] + settings  # the current defaults are the reference
     models = load_models()
-    frames = held_out_clip_poses(1)
-    rotations = euler_to_rotmat(frames[np.linspace(0, len(frames) - 1, 6).round().astype(int)]).float().numpy()
+    characters, rotations = validation_pairs(args.characters, args.frames)
     codes = encode(models.prior, rotations)
-    characters = [sty.make_stylized(sty.sample_recipe(s, "test")) for s in sty.pool_seeds("test", 10)[::2]]
-    prepared = [prepare(c, models) for c in characters]
-    truths = [pose_character(c, rotations) for c in characters]
-
-    def score(posed_per_character):
-        return (np.mean([pmd(p, g) for p, g in zip(posed_per_character, truths)]),
-                np.mean([els(p, g, c.faces) for p, g, c in zip(posed_per_character, truths, characters)]))
-
-    print("no TTT  PMD %.3f ELS %.4f" % score([T.deform_with(models.field, p.subject, codes) for p in prepared]))
-    for change in settings:
-        cfg = replace(T.TTTConfig(), **{k: tuple(v) if isinstance(v, list) else v for k, v in change.items()})
-        start, posed = time.perf_counter(), []
-        for p in prepared:
-            params, _ = T.fine_tune(models.field, p.subject, models.driving_body, codes, cfg)
-            posed.append(T.deform_with(models.field, p.subject, codes, params))
-        seconds = (time.perf_counter() - start) / len(prepared) / len(codes)
-        print(json.dumps(change), "PMD %.3f ELS %.4f  %.2f s/pair" % (*score(posed), seconds), flush=True)
+    prepared = [prepare(without_rig(c), models) for c in tqdm(characters, desc="shape fits")]
+    run_setting({}, models, prepared[:1], characters[:1], rotations[:1], codes[:1])  # warm up
+    rows = {"no TTT": run_setting(None, models, prepared, characters, rotations, codes)}
+    for change in tqdm(settings, desc="settings"):
+        rows[json.dumps(change)] = run_setting(change, models, prepared, characters, rotations, codes)
+    ref = rows["{}"]
+    summary = {}
+    for name, per in rows.items():
+        mean = {k: float(np.mean([r[k] for r in per])) for k in ("pmd", "els", "seconds")}
+        diff = {k: paired_difference([r[k] for r in per], [r[k] for r in ref]) for k in ("pmd", "els")}
+        good = (name != "no TTT" and diff["pmd"]["interval"][1] <= MARGINS["pmd_share"] * np.mean([r["pmd"] for r in ref])
+                and diff["els"]["interval"][0] >= MARGINS["els"])
+        summary[name] = {"mean": mean, "vs_current": diff, "as_good": bool(good)}
+    chosen = min((k for k, s in summary.items() if s["as_good"]), key=lambda k: summary[k]["mean"]["seconds"])
+    written = record("ttt_sweep", {
+        "pool": "stylized validation characters x validation clip frames", "characters": args.characters,
+        "frames": args.frames, "torch_threads": torch.get_num_threads(), "margins": MARGINS,
+        "current": asdict(TTTConfig()), "summary": summary, "chosen": chosen, "per_character": rows})
+    print(f"{'setting':58s} {'PMD':>6s} {'ELS':>7s} {'s/pair':>7s}   vs current: PMD, ELS")
+    for name, s in summary.items():
+        m, d = s["mean"], s["vs_current"]
+        (p_low, p_high), (e_low, e_high) = d["pmd"]["interval"], d["els"]["interval"]
+        verdict = "  <- chosen" if name == chosen else "  as good" if s["as_good"] else ""
+        print(f"{name:58s} {m['pmd']:6.3f} {m['els']:7.4f} {m['seconds']:7.3f}   "
+              f"[{p_low:+.3f}, {p_high:+.3f}] [{e_low:+.4f}, {e_high:+.4f}]{verdict}")
+    print("written", written)
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

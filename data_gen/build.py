@@ -32,14 +32,15 @@ from data_gen import clothed, stylized
 from data_gen import poses as pose_lib
 from zpt_lib.parts import PART_NAMES
 
-#: Base seeds: train and test bodies draw from disjoint seed ranges.
-TRAIN_BODY_SEED, TEST_BODY_SEED = 10_000, 20_000
+#: Base seeds: training bodies and the held-out *validation* bodies (what training is watched on;
+#: never evaluated: ``zpt eval`` draws its characters from the test pools) use disjoint seed ranges.
+TRAIN_BODY_SEED, VALIDATION_BODY_SEED = 10_000, 20_000
 
 
 @dataclass(frozen=True)
 class Profile:
     train_bodies: int
-    test_bodies: int
+    validation_bodies: int
     clips_per_motion_train: int
     clips_per_motion_test: int
     random_poses_train: int
@@ -157,7 +158,7 @@ def build(out, profile: str = "quick", preview: bool = True, progress: bool = Tr
     files: dict = {}
     manifest = {"profile": profile, "spec": spec.__dict__, "versions": _versions(),
                 "part_names": PART_NAMES, "joint_names": pose_lib.JOINT_NAMES,
-                "seeds": {"train_bodies": TRAIN_BODY_SEED, "test_bodies": TEST_BODY_SEED,
+                "seeds": {"train_bodies": TRAIN_BODY_SEED, "validation_bodies": VALIDATION_BODY_SEED,
                           "test_clips_from": pose_lib.TEST_SEED_START,
                           "stylized_train": stylized.POOL_SEEDS["train"], "stylized_test": stylized.POOL_SEEDS["test"],
                           "clothed_test": clothed.CLOTHED_SEED},
@@ -167,9 +168,9 @@ def build(out, profile: str = "quick", preview: bool = True, progress: bool = Tr
 
     body_lib.anny_model()  # build Anny (and its cache) before anything else
     jobs = [(split, i, base + i) for split, count, base in
-            (("train", spec.train_bodies, TRAIN_BODY_SEED), ("test", spec.test_bodies, TEST_BODY_SEED))
+            (("train", spec.train_bodies, TRAIN_BODY_SEED), ("validation", spec.validation_bodies, VALIDATION_BODY_SEED))
             for i in range(count)]
-    made = {"train": [], "test": []}
+    made = {"train": [], "validation": []}
     for split, i, seed in tqdm(jobs, desc="bodies", disable=not progress):
         params = body_lib.sample_body_params(seed)
         body = body_lib.make_body(params, name=f"{split}_body_{i:03d}")
@@ -183,7 +184,7 @@ def build(out, profile: str = "quick", preview: bool = True, progress: bool = Tr
 
     _write_clips_and_poses(staging, spec, files, manifest, pose_lib, progress)
     if preview:
-        _preview(staging / "preview.png", made["train"][:4] + made["test"][:2])
+        _preview(staging / "preview.png", made["train"][:4] + made["validation"][:2])
     return _finish(staging, out, manifest, files)
 
 
@@ -273,12 +274,12 @@ def build_quadrupeds(out, profile: str = "quick", progress: bool = True, spec: P
     files: dict = {}
     manifest = {"category": "quadruped", "profile": profile, "spec": spec.__dict__, "versions": _versions(),
                 "part_names": QUADRUPED_PART_NAMES, "joint_names": qposes.JOINT_NAMES,
-                "seeds": {"train_bodies": quad.QUADRUPED_SEEDS["train"], "test_bodies": quad.QUADRUPED_SEEDS["test"],
+                "seeds": {"train_bodies": quad.QUADRUPED_SEEDS["train"], "validation_bodies": quad.QUADRUPED_SEEDS["validation"],
                           "stylized_train": squad.STYLIZED_QUADRUPED_SEEDS["train"],
                           "stylized_test": squad.STYLIZED_QUADRUPED_SEEDS["test"]},
                 "accessory_kinds": {"train": squad.TRAIN_KINDS, "test": squad.TRAIN_KINDS + squad.TEST_ONLY_KINDS},
                 "bodies": {}, "stylized": {}, "clips": {}, "poses": {}}
-    jobs = [("bodies", split, seed) for split, count in (("train", spec.train_bodies), ("test", spec.test_bodies))
+    jobs = [("bodies", split, seed) for split, count in (("train", spec.train_bodies), ("validation", spec.validation_bodies))
             for seed in quad.quadruped_pool_seeds(split, count)]
     jobs += [("stylized", pool, seed) for pool, count in (("train", spec.stylized_train), ("test", spec.stylized_test))
              for seed in squad.quadruped_recipe_seeds(pool, count)]
@@ -328,7 +329,7 @@ def summary(manifest: dict, out) -> str:
     sizes = sorted({e["n_vertices"] for e in b["train"]})
     category = "" if manifest.get("category", "human") == "human" else f"{manifest['category']}s, "
     lines = [f"dataset ({category}{manifest['profile']} profile) in {out}",
-             f"  bodies: {len(b.get('train', []))} train, {len(b.get('test', []))} test "
+             f"  bodies: {len(b.get('train', []))} train, {len(b.get('validation', []))} validation "
              f"({f'{sizes[0]} vertices each' if len(sizes) == 1 else f'{sizes[0]}-{sizes[-1]} vertices'}, "
              f"{len(manifest['part_names'])} parts)",
              f"  clips:  {len(c.get('train', []))} train, {len(c.get('test', []))} test "
@@ -359,7 +360,7 @@ def show(data, out, what: str = "bodies") -> str:
         raise ValueError(f"what must be one of {', '.join(SHOW_CHOICES)}, got {what!r}")
     manifest = json.loads(manifest_path.read_text())
     if what == "bodies":
-        entries = manifest["bodies"]["train"][:4] + manifest["bodies"]["test"][:2]
+        entries = manifest["bodies"]["train"][:4] + manifest["bodies"].get("validation", [])[:2]
         _preview(Path(out), [load_character_file(data / e["file"]) for e in entries])
     else:
         family, pool = what.split("-")

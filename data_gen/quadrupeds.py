@@ -101,8 +101,9 @@ SPECIES = {
 TRAIN_SPECIES = ["cat", "dog", "horse"]
 TEST_SPECIES = ["hippo"]
 
-#: Seed ranges of the quadruped pools (disjoint from every human pool).
-QUADRUPED_SEEDS = {"train": 60_000, "test": 70_000}
+#: Seed ranges of the quadruped pools (disjoint from every human pool). Validation animals are
+#: hippos like the test pool's (an unseen species), from seeds of their own.
+QUADRUPED_SEEDS = {"train": 60_000, "validation": 65_000, "test": 70_000}
 
 #: Training animals: every length is scaled by exp(U(-w, w)) around its preset, and the neck
 #: angle moved by up to ``PROPORTION_JITTER["neck_angle"]`` degrees. Three narrow presets alone
@@ -117,11 +118,11 @@ PROPORTION_JITTER = {"lengths": 0.75, "neck_angle": 15.0}
 
 def sample_quadruped_params(seed: int, pool: str = "train") -> QuadrupedParams:
     """Proportions for one animal: a training species, or a blend of two, with jittered
-    proportions (train, see :data:`PROPORTION_JITTER`); a hippo (test)."""
+    proportions (train, see :data:`PROPORTION_JITTER`); a hippo (validation, test)."""
     if pool not in QUADRUPED_SEEDS:
         raise ValueError(f"pool must be one of {sorted(QUADRUPED_SEEDS)}, got {pool!r}")
     rng = np.random.default_rng([seed, 11])
-    if pool == "test":
+    if pool in ("validation", "test"):
         names, mix = ["hippo", "hippo"], 0.0
     else:
         names = list(rng.choice(TRAIN_SPECIES, 2))

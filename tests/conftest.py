@@ -21,11 +21,11 @@ def realdata():
 
 @pytest.fixture(scope="session")
 def bodies():
-    """Three Anny bodies (train seeds) and one test body, built once per session."""
+    """Three Anny bodies (train seeds) and one held-out (validation) body, built once per session."""
     from data_gen.bodies import make_body, sample_body_params
-    from data_gen.build import TEST_BODY_SEED, TRAIN_BODY_SEED
+    from data_gen.build import TRAIN_BODY_SEED, VALIDATION_BODY_SEED
 
-    seeds = [TRAIN_BODY_SEED, TRAIN_BODY_SEED + 1, TRAIN_BODY_SEED + 2, TEST_BODY_SEED]
+    seeds = [TRAIN_BODY_SEED, TRAIN_BODY_SEED + 1, TRAIN_BODY_SEED + 2, VALIDATION_BODY_SEED]
     return [make_body(sample_body_params(s), name=f"b{s}") for s in seeds]
 
 

@@ -35,16 +35,16 @@ def test_bodies_differ():
     assert np.abs(a.vertices - b.vertices).max() > 0.01
 
 
-def test_train_and_test_bodies_never_overlap():
+def test_train_and_validation_bodies_never_overlap():
     full = D.PROFILES["full"]
     train = {D.TRAIN_BODY_SEED + i for i in range(full.train_bodies)}
-    test = {D.TEST_BODY_SEED + i for i in range(full.test_bodies)}
+    test = {D.VALIDATION_BODY_SEED + i for i in range(full.validation_bodies)}
     assert not train & test
     train_ph = {tuple(B.sample_body_params(s).phenotypes.values()) for s in train}
     assert not train_ph & {tuple(B.sample_body_params(s).phenotypes.values()) for s in test}
 
 
-TINY = D.Profile(train_bodies=2, test_bodies=1, clips_per_motion_train=1, clips_per_motion_test=1,
+TINY = D.Profile(train_bodies=2, validation_bodies=1, clips_per_motion_train=1, clips_per_motion_test=1,
                  random_poses_train=10, random_poses_test=5, occupancy_points=2000,
                  stylized_train=1, stylized_test=1, clothed_test=1)
 
@@ -54,7 +54,7 @@ def test_build_writes_splits_and_is_deterministic(tmp_path):
     m2 = D.build(tmp_path / "b", spec=TINY, preview=False, progress=False)
     assert m1["files"] == m2["files"]
     manifest = json.loads((tmp_path / "a" / "manifest.json").read_text())
-    assert len(manifest["bodies"]["train"]) == 2 and len(manifest["bodies"]["test"]) == 1
+    assert len(manifest["bodies"]["train"]) == 2 and len(manifest["bodies"]["validation"]) == 1
     assert {c["motion"] for c in manifest["clips"]["test"]} >= {"walk", "run", "dance"}
     assert manifest["versions"]["anny"]
     body = D.load_character_file(tmp_path / "a" / manifest["bodies"]["train"][0]["file"])

@@ -137,3 +137,45 @@ def test_a_clip_is_tuned_once(realdata, tmp_path, capsys):
     knight, walk = realdata / "quaternius" / "KnightCharacter.glb", realdata / "khronos" / "CesiumMan.glb"
     assert main(["transfer", str(knight), "--pose-from", str(walk), "--all-frames", "-o", str(out), "-v"]) == 0
     assert "test-time training (once for the clip)" in capsys.readouterr().err and out.is_file()
+
+
+_OPTIMISERS = """
+import json, sys, torch
+if sys.argv[1] == "skip":
+    from zpt_lib.cli import skip_compile_imports
+    skip_compile_imports()
+torch.manual_seed(0)
+target = torch.randn(50)
+x = torch.zeros(50, requires_grad=True)
+adam = torch.optim.Adam([x], lr=0.1)
+for _ in range(20):
+    adam.zero_grad()
+    ((x - target) ** 4).sum().backward()
+    adam.step()
+y = x.detach().clone().requires_grad_(True)
+lbfgs = torch.optim.LBFGS([y], max_iter=10, line_search_fn="strong_wolfe")
+def closure():
+    lbfgs.zero_grad()
+    loss = ((y - target) ** 2 * torch.arange(50)).sum()
+    loss.backward()
+    return loss
+lbfgs.step(closure)
+print(json.dumps({"adam": x.tolist(), "lbfgs": y.tolist(), "dynamo": "torch._dynamo" in sys.modules}))
+"""
+
+
+def test_cli_skips_compile_imports_and_optimisers_step_the_same():
+    """The ``zpt`` entry point spares torch.compile's import; Adam and L-BFGS take the very same steps."""
+    import json
+    import subprocess
+    import sys
+
+    def run(mode):
+        out = subprocess.run([sys.executable, "-c", _OPTIMISERS, mode], capture_output=True, text=True, check=True,
+                             cwd=REPO_ROOT)
+        return json.loads(out.stdout.strip().splitlines()[-1])
+
+    plain, skipped = run("plain"), run("skip")
+    assert plain["dynamo"] and not skipped["dynamo"]
+    assert skipped["adam"] == plain["adam"] and skipped["lbfgs"] == plain["lbfgs"]
+    assert max(abs(a - b) for a, b in zip(plain["adam"], [0.0] * 50)) > 0.5  # the optimisers did move

@@ -61,15 +61,44 @@ def test_heading_turn():
         assert np.allclose(turned / np.linalg.norm(turned), b / np.linalg.norm(b))
 
 
-def test_goals_say_by_how_much():
-    suites = {"stylized": {"ours": {"pmd": 5.5, "els": 0.9}, "skinning_transfer": {"pmd": 9.0, "els": 0.85}},
-              "parts": {"stylized": {"ours": 86.0}}}
-    goals = {g["goal"].split(" (")[0]: g for g in E.goals(suites)}
+def _rows(**suites):
+    """Evaluation rows: ``suite={method: [(pmd, els) per character]}``; every other suite empty."""
+    rows = {s: [] for s in (*E.SUITE_METHODS, "parts")}
+    for suite, methods in suites.items():
+        count = len(next(iter(methods.values())))
+        rows[suite] = [{"character": f"{suite}_{i}", "pairs": 2,
+                        **{m: {"pmd": v[i][0], "els": v[i][1]} for m, v in methods.items()}} for i in range(count)]
+    return rows
+
+
+def test_goals_are_met_only_when_the_interval_says_so():
+    from types import SimpleNamespace
+
+    rows = _rows(stylized={"ours": [(5.5, 0.85), (5.51, 0.95), (5.52, 0.87), (5.53, 0.93)],
+                           "skinning_transfer": [(9.0, 0.80), (9.1, 0.80), (9.2, 0.80), (9.3, 0.80)]},
+                 hippo={"ours": [(2.0, 0.9), (3.0, 0.9), (2.0, 0.9), (3.0, 0.9)],  # a tie with the baseline
+                        "skinning_transfer": [(2.9, 0.9), (2.1, 0.9), (2.9, 0.9), (2.1, 0.9)]})
+    rows["parts"] = [{"suite": "stylized", "character": f"c{i}", "ours": 86.0} for i in range(4)]
+    metrics = E.summarise(rows, "quick", SimpleNamespace(no_inverse=None))
+    goals = {g["goal"].split(" (")[0]: g for g in metrics["goals"]}
     assert not goals["stylized PMD <= 5.06"]["met"]
-    assert goals["stylized PMD <= 5.06"]["short_by"] == pytest.approx(0.44)
-    assert goals["stylized ELS >= 0.88"]["met"]
+    assert goals["stylized PMD <= 5.06"]["short_by"] == pytest.approx(0.455)
+    els = goals["stylized ELS >= 0.88"]  # the mean (0.90) is past the target, its interval is not
+    assert els["value"] > 0.88 and els["interval"][0] < 0.88 and not els["met"]
     assert goals["stylized part accuracy >= 86.9%"]["short_by"] == pytest.approx(0.9)
     assert goals["stylized PMD: ours better than skinning transfer"]["met"]
+    tie = goals["hippo PMD: ours better than skinning transfer"]
+    assert tie["value"] == pytest.approx(0.0) and not tie["met"]
+    low, high = metrics["suites"]["stylized"]["ours"]["pmd_interval"]
+    assert low <= 5.515 <= high and high - low < 0.05
+    versus = metrics["comparisons"]["stylized"]["skinning_transfer"]["pmd"]
+    assert versus["lower_share"] == 1.0 and versus["interval"][1] < 0
+
+
+def test_a_real_characters_clips_are_one_character():
+    rows = [{"character": "Knight", "pairs": 2, "ours": {"pmd": 1.0}}, {"character": "Knight", "pairs": 2, "ours": {"pmd": 3.0}},
+            {"character": "Knight <- Soldier", "pairs": 4, "ours": {"pmd": 2.0}}, {"character": "Fox", "pairs": 2, "ours": {"pmd": 5.0}}]
+    assert E.per_character(rows, "ours", "pmd") == {"Knight": pytest.approx(2.0), "Fox": 5.0}
 
 
 def test_zpt_eval_quick(tmp_path):

@@ -81,3 +81,17 @@ def test_the_els_exercise_check(capsys):
 
     check_els(without_abs)
     assert capsys.readouterr().out.startswith("Not yet")
+
+
+def test_bootstrap_intervals():
+    from zpt_lib.metrics import bootstrap_interval, paired_difference
+
+    rng = np.random.default_rng(3)
+    few, many = rng.normal(2.0, 1.0, 8), rng.normal(2.0, 1.0, 400)
+    low, high = bootstrap_interval(few)
+    assert low < few.mean() < high and bootstrap_interval(few) == (low, high)  # seeded: the same twice
+    assert np.ptp(bootstrap_interval(many)) < 0.5 * (high - low)  # more characters, a narrower interval
+    base = rng.normal(5.0, 2.0, 12)  # characters that differ a lot; one method 0.1 better on each of them
+    d = paired_difference(base - 0.1 + rng.normal(0, 0.01, 12), base)
+    assert d["interval"][1] < 0 and d["mean"] == pytest.approx(-0.1, abs=0.02)
+    assert bootstrap_interval(base - 0.1)[1] > bootstrap_interval(base)[0]  # unpaired, the two would overlap

@@ -22,7 +22,7 @@ def test_the_dataset_is_laid_out_as_the_human_one(quadruped_data):
     out, manifest = quadruped_data
     assert json.loads((out / "manifest.json").read_text()) == manifest
     assert manifest["category"] == "quadruped" and manifest["part_names"] == QUADRUPED_PART_NAMES
-    assert [len(manifest["bodies"][s]) for s in ("train", "test")] == [3, 1]
+    assert [len(manifest["bodies"][s]) for s in ("train", "validation")] == [3, 1]
     assert [len(manifest["stylized"][s]) for s in ("train", "test")] == [2, 1]
     assert all((out / f).is_file() for f in manifest["files"])
     assert "quadrupeds, quick profile" in summary(manifest, out)
@@ -118,7 +118,7 @@ def test_a_quadruped_is_posed_by_the_quadruped_models(quadruped_data, tiny_model
     folder, _, _ = tiny_models
     models = load_models(folder, category="quadruped")
     assert models.category == "quadruped" and models.prior.n_joints == 21
-    hippo = load_character_file(out / manifest["bodies"]["test"][0]["file"])
+    hippo = load_character_file(out / manifest["bodies"]["validation"][0]["file"])
     prepared = prepare(hippo, models)
     assert prepared.parts.shape == (hippo.n_vertices,) and prepared.parts.max() < len(QUADRUPED_PART_NAMES)
     posed = transfer(prepared, np.zeros((2, 32), np.float32), models=models, ttt_config=TTTConfig(steps=2))

@@ -89,8 +89,10 @@ def test_pools_hold_their_species_and_are_deterministic():
     lightest_hippo = min(girth(p) for p in test)
     assert np.mean([girth(p) >= lightest_hippo for p in train]) < 0.05
     assert Q.sample_quadruped_params(60_003, "train") == Q.sample_quadruped_params(60_003, "train")
+    validation = [Q.sample_quadruped_params(s, "validation") for s in Q.quadruped_pool_seeds("validation", 5)]
+    assert all(p.species == "hippo" for p in validation) and validation != test  # hippos too, other seeds
     with pytest.raises(ValueError, match="pool"):
-        Q.sample_quadruped_params(1, "validation")
+        Q.sample_quadruped_params(1, "holdout")
 
 
 @pytest.mark.parametrize("name", ["quaternius/Husky.glb", "quaternius/Wolf.glb", "khronos/Fox.glb"])

@@ -100,7 +100,7 @@ def test_train_shape_on_a_tiny_dataset(tmp_path):
     from data_gen import build as D
     from zpt_lib.train import ShapeTrainConfig, load_shape_data, train_shape
 
-    spec = D.Profile(train_bodies=2, test_bodies=1, clips_per_motion_train=1, clips_per_motion_test=1,
+    spec = D.Profile(train_bodies=2, validation_bodies=1, clips_per_motion_train=1, clips_per_motion_test=1,
                      random_poses_train=5, random_poses_test=5, occupancy_points=2000, stylized_train=2)
     D.build(tmp_path / "data", spec=spec, preview=False, progress=False)
     data = load_shape_data(tmp_path / "data", surface_points=500)

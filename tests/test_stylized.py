@@ -86,9 +86,9 @@ def test_pools_share_no_seed_and_unseen_kinds_stay_out_of_training():
     test_kinds = {a["kind"] for s in test for a in S.sample_recipe(s, "test").accessories}
     assert not train_kinds & set(S.TEST_ONLY_KINDS)
     assert len(test_kinds & set(S.TEST_ONLY_KINDS)) >= 2
-    from data_gen.build import TEST_BODY_SEED, TRAIN_BODY_SEED
+    from data_gen.build import TRAIN_BODY_SEED, VALIDATION_BODY_SEED
 
-    assert not set(train + test) & set(range(TRAIN_BODY_SEED, TEST_BODY_SEED + 1000))
+    assert not set(train + test) & set(range(TRAIN_BODY_SEED, VALIDATION_BODY_SEED + 1000))
 
 
 def test_recipes_are_deterministic_and_pools_checked():

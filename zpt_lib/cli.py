@@ -594,5 +594,45 @@ def main(argv=None) -> int:
         return _error(err, err.exit_code)
 
 
-if __name__ == "__main__":
+def skip_compile_imports() -> None:
+    """Spare a command-line run torch.compile's machinery, about 0.9 s of a 4 s cold start on 2 cores.
+
+    ``torch.optim`` imports ``torch._dynamo`` on an optimizer's first use only to mark its methods
+    "do not compile" (and to place graph breaks around ``Adam.step``). A ``zpt`` process never
+    compiles, so this marks those methods as already handled and runs Adam's step as torch's own
+    wrapper does (gradients off), minus the graph breaks: the arithmetic is torch's, unchanged.
+    Only the ``zpt`` entry point calls it; a Python session that imports the library keeps torch
+    as it is. Nothing here is needed for correctness: if torch changes these internals, nothing
+    matches and the import simply happens as before."""
+    import functools
+
+    import torch
+    import torch._compile
+
+    if "torch._dynamo" in sys.modules:
+        return
+    marker = torch._compile._disable_dynamo(lambda: None).__code__  # the wrapper every marked method shares
+    for method in vars(torch.optim.Optimizer).values():
+        if getattr(method, "__code__", None) is marker and hasattr(method, "__wrapped__"):
+            method.__wrapped__.__dynamo_disable = method.__wrapped__
+    adam_step = getattr(torch.optim.Adam.step, "__wrapped__", None)
+    if adam_step is None or getattr(torch.optim.Adam.step, "hooked", False):
+        return
+
+    @functools.wraps(adam_step)
+    def step(self, closure=None):
+        with torch.no_grad():  # what torch.optim's wrapper does (differentiable=False, our only use)
+            return adam_step(self, closure)
+
+    torch.optim.Adam.step = step
+
+
+def run() -> None:
+    """The ``zpt`` console command: :func:`main` in a process of its own."""
+    if len(sys.argv) > 1 and sys.argv[1] in ("transfer", "prepare", "rig"):  # the commands a user waits on
+        skip_compile_imports()
     sys.exit(main())
+
+
+if __name__ == "__main__":
+    run()

@@ -368,72 +368,140 @@ def evaluate(profile_name: str = "quick", folder=None, progress: bool = True) ->
     return summarise(rows, profile_name, ctx)
 
 
+def per_character(rows: list, method: str, key: str) -> dict:
+    """{character: mean of ``key`` over its rows} for ``method``: the unit every interval is drawn
+    over. A real character's clips, and the pairs another rig drives it by (``"X <- Y"``), are one
+    character: they share its mesh, its fit and its parts."""
+    values = {}
+    for r in rows:
+        if method in r:
+            values.setdefault(r["character"].split(" <- ")[0], []).append((r[method][key], r["pairs"]))
+    return {name: float(np.average([v for v, _ in vs], weights=[w for _, w in vs])) for name, vs in values.items()}
+
+
+def paired(rows: list, method: str, other: str, key: str, factor: float = 1.0) -> dict | None:
+    """``method - factor x other`` per character (the same characters for both), with its bootstrap
+    interval and the share of characters where ``method`` comes out lower; None without pairs."""
+    from zpt_lib.metrics import paired_difference
+
+    a, b = per_character(rows, method, key), per_character(rows, other, key)
+    names = sorted(set(a) & set(b))
+    if not names:
+        return None
+    out = paired_difference([a[n] for n in names], [factor * b[n] for n in names])
+    out["lower_share"] = float(np.mean([a[n] < factor * b[n] for n in names]))
+    out["characters"] = len(names)
+    return out
+
+
 def summarise(rows: dict, profile_name: str, ctx: Context) -> dict:
-    """Per suite and method: PMD, ELS and pairs (pair-weighted means over the rows); part accuracy
-    per suite; the goals of the evaluation issue, met or missed and by how much."""
-    metrics = {"profile": profile_name, "suites": {}, "per_character": rows, "paper": PAPER,
+    """Per suite and method: PMD, ELS and pairs (pair-weighted means over the rows), each with a 95%
+    bootstrap interval over characters; per suite, ours against every other method per character
+    (paired differences); part accuracy per suite; the goals, met only where the interval says so."""
+    from zpt_lib.metrics import bootstrap_interval
+
+    metrics = {"profile": profile_name, "suites": {}, "comparisons": {}, "per_character": rows, "paper": PAPER,
                "no_inverse_models": ctx.no_inverse is not None}
     for suite in SUITE_METHODS:
-        table = {}
+        table, versus = {}, {}
         for method in SUITE_METHODS[suite]:
             hits = [r for r in rows[suite] if method in r]
             if not hits:
                 continue
             pairs = np.array([r["pairs"] for r in hits], float)
             table[method] = {k: float(np.average([r[method][k] for r in hits], weights=pairs)) for k in ("pmd", "els")}
+            for k in ("pmd", "els"):
+                table[method][f"{k}_interval"] = list(bootstrap_interval(list(per_character(hits, method, k).values())))
             table[method]["pairs"] = int(pairs.sum())
+            table[method]["characters"] = len(per_character(hits, method, "pmd"))
+            if method != "ours" and "ours" in table:
+                versus[method] = {k: paired(rows[suite], "ours", method, k) for k in ("pmd", "els")}
         metrics["suites"][suite] = table
+        metrics["comparisons"][suite] = versus
     parts = {}
     for suite in ("stylized", "clothed", "real", *QUADRUPED_SUITES):
         hits = [r for r in rows["parts"] if r["suite"] == suite]
         parts[suite] = {m: float(np.mean([r[m] for r in hits])) for m in ("ours", "ours_no_inverse")
                         if hits and all(m in r for r in hits)}
+        if "ours" in parts[suite]:
+            parts[suite]["ours_interval"] = list(bootstrap_interval([r["ours"] for r in hits]))
         if not parts[suite]:
             del parts[suite]
     metrics["suites"]["parts"] = parts
-    metrics["goals"] = goals(metrics["suites"])
+    metrics["goals"] = goals(metrics["suites"], rows)
     return metrics
 
 
-def goals(suites: dict) -> list:
-    """The issue's goals against the paper's figures, each with our value and the margin."""
+#: Where the generated suites stood before the honest protocol (eval.json at d96b3cf): the real-characters
+#: issue asks them to stay within 1.2 x of these.
+BEFORE_HONEST_PROTOCOL = {"stylized": 2.22, "clothed": 1.77, "hippo": 2.50}
+
+
+def goals(suites: dict, rows: dict) -> list:
+    """The goals, each with our value, its 95% interval and whether it is met. A goal is met only
+    when the whole interval is on the right side of its target: a tie, or a mean that is ahead by
+    less than the noise, is not met. ``short_by``: how far the mean is from the target (0 when met)."""
     out = []
 
-    def goal(what, value, target, higher):
-        if value is None:
+    def goal(what, value, interval, target, higher, met=None):
+        if value is None or interval is None:
             return
-        met = value >= target if higher else value <= target
-        out.append({"goal": what, "target": target, "value": value, "met": bool(met),
-                    "short_by": 0.0 if met else abs(value - target)})
+        met = (interval[0] >= target if higher else interval[1] <= target) if met is None else met
+        out.append({"goal": what, "target": target, "value": value, "interval": list(interval), "met": bool(met),
+                    "short_by": 0.0 if met else max(0.0, target - value if higher else value - target)})
 
-    def get(suite, method, key):
-        return suites.get(suite, {}).get(method, {}).get(key)
+    def level(suite, method, key):
+        row = suites.get(suite, {}).get(method, {})
+        return row.get(key), row.get(f"{key}_interval")
 
-    goal("stylized PMD <= 5.06", get("stylized", "ours", "pmd"), 5.06, False)
-    goal("stylized ELS >= 0.88", get("stylized", "ours", "els"), 0.88, True)
-    goal("clothed PMD <= 0.99", get("clothed", "ours", "pmd"), 0.99, False)
-    goal("clothed ELS >= 0.89", get("clothed", "ours", "els"), 0.89, True)
-    goal("stylized part accuracy >= 86.9%", suites.get("parts", {}).get("stylized", {}).get("ours"), 86.9, True)
-    goal("hippo PMD <= 8.28", get("hippo", "ours", "pmd"), 8.28, False)
-    goal("hippo ELS >= 0.86", get("hippo", "ours", "els"), 0.86, True)
+    def versus(suite, method, other, key, factor=1.0, what=None):
+        """A paired goal: ``method`` lower than ``factor x other`` (PMD), or higher (ELS)."""
+        d = paired(rows.get(suite, []), method, other, key, factor)
+        if d is not None:
+            goal(what, d["mean"], d["interval"], 0.0, key == "els")
+
+    def paper(suite, key, target):
+        goal(f"{suite} {key.upper()} {'>=' if key == 'els' else '<='} {target} (the paper's)", *level(suite, "ours", key),
+             target, key == "els")
+
+    for suite, pmd_, els_ in (("stylized", 5.06, 0.88), ("clothed", 0.99, 0.89), ("hippo", 8.28, 0.86)):
+        paper(suite, "pmd", pmd_)
+        paper(suite, "els", els_)
+    parts = suites.get("parts", {})
+    if "ours" in parts.get("stylized", {}):
+        goal("stylized part accuracy >= 86.9% (the paper's)", parts["stylized"]["ours"], parts["stylized"]["ours_interval"],
+             86.9, True)
+    for suite, before in BEFORE_HONEST_PROTOCOL.items():
+        goal(f"{suite} PMD <= 1.2 x {before} (before the honest protocol)", *level(suite, "ours", "pmd"), 1.2 * before,
+             False)
     for suite in ("stylized", "hippo"):
         for key in ("pmd", "els"):
-            ours, base = get(suite, "ours", key), get(suite, "skinning_transfer", key)
-            if ours is not None and base is not None:
-                goal(f"{suite} {key.upper()}: ours better than skinning transfer ({base:.3f})", ours, base, key == "els")
+            versus(suite, "ours", "skinning_transfer", key, what=f"{suite} {key.upper()}: ours better than skinning transfer")
+    # the real characters (the real-characters issue)
+    versus("real", "ours", "do_nothing", "pmd", 0.5, "real PMD: ours <= 0.5 x do-nothing")
+    versus("real", "ours", "skinning_transfer", "pmd", 0.8, "real PMD: ours <= 0.8 x skinning transfer")
+    goal("real ELS >= 0.90", *level("real", "ours", "els"), 0.90, True)
+    d = paired(rows.get("real", []), "ours", "skinning_transfer", "pmd")
+    if d is not None:
+        goal("real: ours better than skinning transfer on >= 80% of the characters (share)", d["lower_share"],
+             (d["lower_share"],) * 2, 0.8, True)
+    versus("real-quadruped", "ours", "do_nothing", "pmd", 0.5, "real-quadruped PMD: ours <= 0.5 x do-nothing")
     for suite in ("real", "real-quadruped"):
-        ours, exported = get(suite, "ours", "pmd"), get(suite, "rig_export", "pmd")
-        if ours is not None and exported is not None:
-            goal(f"{suite} PMD: rig_export within 1.1 x ours ({1.1 * ours:.3f})", exported, 1.1 * ours, False)
+        versus(suite, "ours", "ours_no_ttt", "pmd", what=f"{suite} PMD: test-time training helps")
+        d = paired(rows.get(suite, []), "ours", "ours_no_ttt", "els")
+        if d is not None:  # "does not fall": not measurably lower
+            goal(f"{suite} ELS: test-time training does not lower it", d["mean"], d["interval"], 0.0, True,
+                 met=d["interval"][1] >= 0)
+    if "ours" in parts.get("real", {}):
+        goal("real part accuracy >= 75%", parts["real"]["ours"], parts["real"]["ours_interval"], 75.0, True)
+    # the rig (the rig-export issue)
+    for suite in ("real", "real-quadruped"):
+        versus(suite, "rig_export", "ours", "pmd", 1.1, f"{suite} PMD: rig_export within 1.1 x ours")
     for suite in SUITE_METHODS:
-        base, exported = get(suite, "skinning_transfer", "pmd"), get(suite, "rig_export", "pmd")
-        if base is not None and exported is not None:
-            goal(f"{suite} PMD: rig_export better than skinning transfer ({base:.3f})", exported, base, False)
+        versus(suite, "rig_export", "skinning_transfer", "pmd", what=f"{suite} PMD: rig_export better than skinning transfer")
     for method in SUITE_METHODS["ablation"][1:]:
         for key in ("pmd", "els"):
-            ours, other = get("ablation", "ours", key), get("ablation", method, key)
-            if ours is not None and other is not None:
-                goal(f"ablation {key.upper()}: ours better than {method} ({other:.3f})", ours, other, key == "els")
+            versus("ablation", "ours", method, key, what=f"ablation {key.upper()}: ours better than {method}")
     return out
 
 
@@ -454,24 +522,35 @@ def markdown(metrics: dict, record: dict) -> str:
             lines += [f"## {suite}", "", "(no pairs: the characters are not there)", ""]
             continue
         ref = paper.get(suite) or (paper["ablation (MGN)"] if suite == "ablation" else {})
-        lines += [f"## {suite}", "", "| method | PMD | ELS | pairs | paper PMD | paper ELS |", "|---|---|---|---|---|---|"]
+        lines += [f"## {suite}", "", "| method | PMD [95% interval] | ELS [95% interval] | pairs | characters | "
+                  "ours - method, PMD [95%] | ours lower on | paper PMD | paper ELS |", "|---|---|---|---|---|---|---|---|---|"]
         for method, row in table.items():
             p = ref.get(method, {})
-            lines.append(f"| {method} | {row['pmd']:.2f} | {row['els']:.3f} | {row['pairs']} | "
-                         f"{p.get('pmd', '')} | {p.get('els', '')} |")
+            d = metrics.get("comparisons", {}).get(suite, {}).get(method, {}).get("pmd")
+            versus = ("", "") if d is None else (f"{d['mean']:+.2f} [{d['interval'][0]:+.2f}, {d['interval'][1]:+.2f}]",
+                                                 f"{100 * d['lower_share']:.0f}%")
+            lines.append(f"| {method} | {row['pmd']:.2f} [{row['pmd_interval'][0]:.2f}, {row['pmd_interval'][1]:.2f}] | "
+                         f"{row['els']:.3f} [{row['els_interval'][0]:.3f}, {row['els_interval'][1]:.3f}] | {row['pairs']} | "
+                         f"{row['characters']} | {versus[0]} | {versus[1]} | {p.get('pmd', '')} | {p.get('els', '')} |")
         if suite in ("stylized", "clothed", "hippo"):
             others = ", ".join(f"{k} {v['pmd']} / {v['els']}" for k, v in ref.items() if k != "ours")
             where = {"stylized": "Mixamo", "clothed": "MGN", "hippo": "SMAL hippo"}[suite]
             lines.append(f"\nPaper's baselines on its {where} set (PMD / ELS): {others}.")
         lines.append("")
-    lines += ["## parts (part accuracy, %)", "", "| suite | ours | ours_no_inverse |", "|---|---|---|"]
+    lines += ["## parts (part accuracy, %)", "", "| suite | ours [95% interval] | ours_no_inverse |", "|---|---|---|"]
     for suite, row in suites.get("parts", {}).items():
-        lines.append(f"| {suite} | {row.get('ours', float('nan')):.1f} | {row.get('ours_no_inverse', float('nan')):.1f} |")
+        low, high = row.get("ours_interval", (float("nan"),) * 2)
+        lines.append(f"| {suite} | {row.get('ours', float('nan')):.1f} [{low:.1f}, {high:.1f}] | "
+                     f"{row.get('ours_no_inverse', float('nan')):.1f} |")
     lines += [f"\nPaper (Mixamo): ours {paper['parts']['ours']}%, SPT {paper['parts']['SPT']}%, "
-              f"NBS {paper['parts']['NBS']}%.", "", "## goals", "", "| goal | ours | met | short by |", "|---|---|---|---|"]
+              f"NBS {paper['parts']['NBS']}%.", "", "## goals", "",
+              "A goal is met only when its whole 95% bootstrap interval (over characters) is on the right side of the "
+              "target; a paired goal (\"ours better than X\") is the per-character difference.", "",
+              "| goal | ours | 95% interval | met | short by |", "|---|---|---|---|---|"]
     for g in metrics["goals"]:
         short = "" if g["met"] else f"{g['short_by']:.3f}"
-        lines.append(f"| {g['goal']} | {g['value']:.3f} | {'yes' if g['met'] else 'no'} | {short} |")
+        lines.append(f"| {g['goal']} | {g['value']:.3f} | [{g['interval'][0]:.3f}, {g['interval'][1]:.3f}] | "
+                     f"{'yes' if g['met'] else 'no'} | {short} |")
     lines += ["", "## per character", ""]
     for suite in ("stylized", "clothed", "real", *QUADRUPED_SUITES):
         for r in metrics["per_character"].get(suite, []):

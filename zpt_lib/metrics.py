@@ -64,3 +64,32 @@ def vertex_edge_scores(predicted, target, faces) -> np.ndarray:
         np.add.at(total, e[:, end], scores)
         np.add.at(count, e[:, end], 1)
     return total / np.maximum(count, 1)
+
+
+# ---------------------------------------------------------------------------------------------
+# Intervals: how sure a mean over a few characters is
+# ---------------------------------------------------------------------------------------------
+
+#: Bootstrap resamples behind every interval the project reports.
+BOOTSTRAP_RESAMPLES = 2000
+
+
+def bootstrap_interval(values, level: float = 0.95, seed: int = 0) -> tuple[float, float]:
+    """A percentile bootstrap interval of the mean of ``values`` (one per character, say): resample
+    them with replacement, take each resample's mean, keep the middle ``level`` of those means.
+    Seeded, so a report run twice prints the same interval."""
+    values = np.asarray(values, np.float64)
+    if len(values) < 2:
+        return (float(values.mean()),) * 2 if len(values) else (float("nan"),) * 2
+    means = np.random.default_rng(seed).choice(values, (BOOTSTRAP_RESAMPLES, len(values))).mean(1)
+    low, high = np.percentile(means, [50 * (1 - level), 50 * (1 + level)])
+    return float(low), float(high)
+
+
+def paired_difference(a, b, level: float = 0.95, seed: int = 0) -> dict:
+    """``a - b`` over the same items (characters, pairs): its mean and the bootstrap interval of
+    that mean. Pairing removes what the items share (an easy character is easy for both methods),
+    so a small real difference shows where two unpaired intervals would overlap."""
+    d = np.asarray(a, np.float64) - np.asarray(b, np.float64)
+    low, high = bootstrap_interval(d, level, seed)
+    return {"mean": float(d.mean()), "interval": [low, high], "level": level}

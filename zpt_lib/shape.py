@@ -138,14 +138,19 @@ class FitSchedule:
     basin; inside it, a code of 64 numbers with an exact full-batch gradient is a small smooth
     problem where a quasi-Newton step goes much further than an Adam step
     (benchmarks/results/fit_starts.txt).
+
+    40 race steps, not the 60 first chosen on test characters: on the validation pool
+    (``benchmarks/shape_fit.py``, 16 characters) 40 steps are as good by every measure (part
+    accuracy, occupancy IoU, PMD downstream: paired intervals within the margins) and 0.3 s faster;
+    a shorter polish or fewer samples were faster still but measurably lower on IoU or PMD.
     """
 
-    steps: int = 60
+    steps: int = 40
     batch: int = 4000
     lr: float = 1e-2
     final_lr_share: float = 1.0
     n_points: int = 10_000
-    race_steps: int = 60
+    race_steps: int = 40
     race_batch: int = 2000  # points per start and step during the race
     lbfgs_steps: int = 50
 

@@ -321,11 +321,13 @@ def pose_library(data_dir, clips_per_motion: int, seed: int = 0, category: str =
     return np.concatenate([euler, pose_lib.mirror_pose(euler).astype(np.float32)])
 
 
-def held_out_clip_poses(per_motion: int = 2, category: str = "human") -> np.ndarray:
-    """Every frame (P, J, 3) of ``per_motion`` held-out test clips of each motion."""
+def held_out_clip_poses(per_motion: int = 2, category: str = "human", split: str = "test") -> np.ndarray:
+    """Every frame (P, J, 3) of ``per_motion`` held-out clips of each motion: the ``"test"`` clips
+    (read by ``zpt eval`` only) or the ``"validation"`` clips (what training watches and settings
+    are chosen on)."""
     pose_lib = pose_module(category)
     return np.concatenate([pose_lib.make_clip(m, s).euler for m in pose_lib.MOTIONS
-                           for s in pose_lib.clip_seeds("test", per_motion)])
+                           for s in pose_lib.clip_seeds(split, per_motion)])
 
 
 def prior_config_from_data(data_dir, category: str = "human"):
@@ -373,8 +375,8 @@ def train_pose_prior(data_dir, train_config=None, out=None, profile_name: str = 
                          train_config.seed, category)
     rotations = euler_to_rotmat(euler).float().numpy()
     prior, record = train_prior(rotations, config, train_config, progress=progress)
-    held_out = euler_to_rotmat(held_out_clip_poses(category=category)).float().numpy()
-    record["metrics"] = {"held_out_clips": reconstruction_error(prior, held_out),
+    held_out = euler_to_rotmat(held_out_clip_poses(category=category, split="validation")).float().numpy()
+    record["metrics"] = {"held_out_clips": reconstruction_error(prior, held_out), "held_out_split": "validation",
                          "training_poses": reconstruction_error(prior, rotations[:: max(1, len(rotations) // 5000)])}
     if out:
         out = Path(out)
@@ -534,8 +536,8 @@ class PairSampler:
 
 @dataclass
 class PoseEvalSet:
-    """Held-out pairs: test bodies (shape codes fitted, never seen in training), poses of held-out
-    clips (their codes from the prior's encoder), and the GT posed vertices by LBS with the clips'
+    """Held-out pairs: validation bodies (shape codes fitted, never seen in training), poses of
+    validation clips (their codes from the prior's encoder), and the GT posed vertices by LBS with the clips'
     own rotations. ``vertex_index`` picks the vertices evaluated (all of them for the benchmark)."""
 
     names: list
@@ -560,7 +562,8 @@ class PoseEvalSet:
 
 def pose_eval_set(data_dir, shape_model, prior, n_bodies: int | None = None, clips_per_motion: int = 2,
                   frame_stride: int = 10, n_vertices: int | None = None, seed: int = 0) -> PoseEvalSet:
-    """Build a :class:`PoseEvalSet` from the dataset's test bodies and the held-out clips."""
+    """Build a :class:`PoseEvalSet` from the dataset's validation bodies and validation clips (what
+    training is watched on; the test pools are for ``zpt eval`` only)."""
     from data_gen.build import load_character_file
     from data_gen.poses import euler_to_rotmat
     from zpt_lib.prior import encode
@@ -569,8 +572,11 @@ def pose_eval_set(data_dir, shape_model, prior, n_bodies: int | None = None, cli
 
     data_dir = Path(data_dir)
     manifest = json.loads((data_dir / "manifest.json").read_text())
-    entries = manifest["bodies"]["test"][:n_bodies]
-    euler = held_out_clip_poses(clips_per_motion, manifest.get("category", "human"))[::frame_stride]
+    if "validation" not in manifest["bodies"]:
+        raise ValueError(f"{data_dir}: the dataset has no validation bodies (it was built before they existed); "
+                         "rebuild it with 'python -m data_gen build'")
+    entries = manifest["bodies"]["validation"][:n_bodies]
+    euler = held_out_clip_poses(clips_per_motion, manifest.get("category", "human"), "validation")[::frame_stride]
     rotations = euler_to_rotmat(euler)
     codes = encode(prior, rotations.float().numpy())
     rng = np.random.default_rng(seed)

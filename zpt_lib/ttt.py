@@ -1,7 +1,7 @@
 """Volume-based test-time training (paper Sec. 3.3 and supplementary B; design 4.3).
 
 For each (character, target pose) pair, a copy of the pose field M is fine-tuned for a few Adam
-steps (the paper: about 20 at lr 5e-3; ours: 8 at 1e-3, see :class:`TTTConfig`) on
+steps (the paper: about 20 at lr 5e-3; ours: 6 at 1e-3, see :class:`TTTConfig`) on
 
     L_T = 0.05 L_v + 0.01 L_e + 3 L_dr      (the paper: 1 L_dr, on bodies about 1.7 m tall)
 
@@ -31,7 +31,8 @@ import numpy as np
 @dataclass
 class TTTConfig:
     """The paper's schedule and weights, with four changes measured on unseen stylized characters
-    (benchmarks/ttt_sweep.py, results/ttt_sweep.txt):
+    (the first sweeps, on test characters: results/ttt_sweep.txt; the validation re-sweep:
+    benchmarks/ttt_sweep.py, results/ttt_sweep.json):
 
     * many samples, drawn so that each point serves both terms: 1,500 faces for the edge term and
       3,000 volume pairs among those faces' vertices. The tuned heads act on every vertex, and
@@ -43,15 +44,17 @@ class TTTConfig:
       while the edge term (a ratio) is not;
     * step size 1e-3, not the paper's 5e-3: 5e-3 makes Adam overshoot on our heads (the objective
       rises); 1e-3 lowers it;
-    * 8 steps, not about 20: with the larger samples, steps 9-12 change PMD by 0.001 and ELS by
-      0.002 and cost a third of the time, which keeps a 100-frame clip under a minute on 2 cores.
-      ``steps=20`` gives the paper's schedule.
+    * 6 steps, not about 20: with the larger samples, steps 9-12 changed PMD by 0.001 and ELS by
+      0.002 on the test characters these settings were first swept on; on the validation pool
+      (``benchmarks/ttt_sweep.py``, 12 characters x 6 frames, paired intervals) 6 steps are as good
+      as 8 (PMD 0.05 lower, interval [-0.10, -0.00]; ELS within 0.002) and a quarter faster, while
+      5 steps, or fewer samples, lower ELS measurably. ``steps=20`` gives the paper's schedule.
 
     ``layers``: how many of each tuned head's last linear layers are tuned (None: all); tuning
     only the last 2 is faster but gains much less (the sweep). The sample counts keep one pair
     under a second on 2 CPU cores (benchmarks/ttt.py)."""
 
-    steps: int = 8
+    steps: int = 6
     lr: float = 1e-3
     heads: tuple = ("W", "R")
     layers: int | None = None

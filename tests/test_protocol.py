@@ -1,0 +1,157 @@
+"""The honest protocol: what trains the models, watches their training and chooses their settings
+never reads a test pool, a test clip or the real suite's files. Only ``zpt eval`` does.
+
+Every way into test data is closed while those steps run: the test seed ranges of every generator
+(characters, clothed humans, animals, clips), the evaluation's own loaders, the dataset's test
+files and the developer set's rigged characters. The steps then run for real (tiny sizes): a read
+of test data anywhere in them fails the test with what was read.
+"""
+
+import contextlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from data_gen import build as D
+
+TINY = D.Profile(train_bodies=2, validation_bodies=1, clips_per_motion_train=1, clips_per_motion_test=1,
+                 random_poses_train=20, random_poses_test=5, occupancy_points=2000,
+                 stylized_train=2, stylized_test=1, clothed_test=1)
+
+
+class TestDataRead(AssertionError):
+    __test__ = False  # an exception, not a test class
+
+
+@contextlib.contextmanager
+def forbid_test_data(monkeypatch):
+    """Within the block, any read of test data raises :class:`TestDataRead` naming it."""
+    from data_gen import clothed, poses, quadruped_poses, quadrupeds, stylized, stylized_quadrupeds
+    from zpt_lib import evaluate, io
+    from zpt_lib.config import REALDATA
+
+    def refuse_pool(module, name, position):
+        original = getattr(module, name)
+
+        def guarded(*args, **kwargs):
+            pool = args[position] if len(args) > position else kwargs.get("pool", kwargs.get("split"))
+            if pool == "test":
+                raise TestDataRead(f"{module.__name__}.{name}(..., 'test')")
+            return original(*args, **kwargs)
+
+        monkeypatch.setattr(module, name, guarded)
+
+    def refuse(module, name):
+        def guarded(*args, **kwargs):
+            raise TestDataRead(f"{module.__name__}.{name}{args}")
+
+        monkeypatch.setattr(module, name, guarded)
+
+    for module in (poses, quadruped_poses):
+        refuse_pool(module, "clip_seeds", 0)
+    refuse_pool(stylized, "pool_seeds", 0)
+    refuse_pool(stylized, "sample_recipe", 1)
+    refuse_pool(quadrupeds, "quadruped_pool_seeds", 0)
+    refuse_pool(quadrupeds, "sample_quadruped_params", 1)
+    refuse_pool(stylized_quadrupeds, "quadruped_recipe_seeds", 0)
+    refuse_pool(stylized_quadrupeds, "sample_quadruped_recipe", 1)
+    refuse(clothed, "sample_clothed_recipe")  # the clothed pool is a test pool only
+    for name in ("evaluation_characters", "evaluation_poses", "real_characters", "evaluate"):
+        refuse(evaluate, name)
+
+    def refuse_paths(module, name):
+        original = getattr(module, name)
+
+        def guarded(path, *args, **kwargs):
+            where = Path(str(path)).resolve()
+            if REALDATA.resolve() in where.parents or "test" in where.parent.parts[-2:] or where.name == "test.npz":
+                raise TestDataRead(f"{module.__name__}.{name}({path})")
+            return original(path, *args, **kwargs)
+
+        monkeypatch.setattr(module, name, guarded)
+
+    refuse_paths(io, "load_character")
+    refuse_paths(io, "read_gltf")
+    refuse_paths(D, "load_character_file")
+    refuse_paths(np, "load")
+    yield
+
+
+@pytest.fixture(scope="module")
+def tiny_data(tmp_path_factory):
+    """A tiny dataset (it holds test files too, as every dataset does), built before any guard."""
+    out = tmp_path_factory.mktemp("data") / "tiny"
+    D.build(out, spec=TINY, preview=False, progress=False)
+    return out
+
+
+def test_the_guard_catches_the_evaluation(monkeypatch):
+    from zpt_lib import evaluate
+    from zpt_lib.config import REALDATA
+    from zpt_lib.io import load_character
+
+    with forbid_test_data(monkeypatch):
+        with pytest.raises(TestDataRead, match="evaluation_characters"):
+            evaluate.evaluation_characters("stylized", 1)
+        with pytest.raises(TestDataRead, match="clip_seeds"):
+            from zpt_lib.train import held_out_clip_poses
+
+            held_out_clip_poses(1)  # the test clips, as zpt eval reads them
+        with pytest.raises(TestDataRead, match="realdata"):
+            load_character(REALDATA / "quaternius" / "KnightCharacter.glb")
+
+
+def test_training_and_watching_it_read_no_test_data(tiny_data, monkeypatch, tmp_path):
+    from zpt_lib.pose import PoseFieldConfig
+    from zpt_lib.prior import PriorTrainConfig
+    from zpt_lib.shape import ShapeConfig, load_shape
+    from zpt_lib.train import (
+        PoseTrainConfig,
+        ShapeTrainConfig,
+        load_pose_data,
+        load_shape_data,
+        pose_eval_set,
+        train_pose,
+        train_pose_prior,
+        train_shape,
+    )
+
+    data_dir = tiny_data
+    assert (data_dir / "stylized" / "test").is_dir()  # there to be read by mistake
+    with forbid_test_data(monkeypatch):
+        data = load_shape_data(data_dir, surface_points=1000, occupancy_points=1000)
+        config = ShapeConfig(code_dim=8, hidden=32, embed_dim=16, layers=2, n_frequencies=2, n_parts=len(data.part_names))
+        train_shape(data, config, ShapeTrainConfig(steps=3, characters_per_step=2, occupancy_points=128,
+                                                   surface_points=64, checkpoint_every=10_000, proportion_copies=0),
+                    out=tmp_path / "shape.pt", progress=False)
+        prior = train_pose_prior(data_dir, PriorTrainConfig(steps=3, batch=16), profile_name="quick",
+                                 progress=False)["prior"]
+        shape_model, _, _ = load_shape(tmp_path / "shape.pt")
+        pose_data = load_pose_data(data_dir, tmp_path / "shape.pt", prior, profile_name="quick")
+        eval_set = pose_eval_set(data_dir, shape_model, prior, n_bodies=1, frame_stride=80, n_vertices=100)
+        field_config = PoseFieldConfig(prior=prior.config.to_dict(), shape=shape_model.config.to_dict(), hidden=16,
+                                       weight_layers=1, residual_layers=1, joint_hidden=8)
+        record = train_pose(pose_data, prior, shape_model, field_config,
+                            PoseTrainConfig(steps=2, pairs_per_step=2, points_per_pair=32, eval_every=2,
+                                            checkpoint_every=10_000), eval_set=eval_set, progress=False)
+    assert len(record["curve"]["pmd"]) == 1 and np.isfinite(record["curve"]["pmd"]).all()
+
+
+def test_choosing_settings_reads_no_test_data(monkeypatch):
+    """The benchmarks that choose the fit schedule, the TTT settings and the pose-code weights
+    draw their characters and clips from the validation pools."""
+    import sys
+
+    from zpt_lib.config import REPO_ROOT
+
+    monkeypatch.syspath_prepend(str(REPO_ROOT))
+    from benchmarks import pose_code_fit, shape_fit, ttt_sweep
+    from zpt_lib.pipeline import load_models
+
+    models = load_models()
+    with forbid_test_data(monkeypatch):
+        characters, rotations = ttt_sweep.validation_pairs(1, 2)
+        assert characters[0].name.startswith("stylized_validation") and rotations.shape[0] == 2
+        assert shape_fit.validation_poses(models)[0].shape[0] == 4
+        assert len(pose_code_fit.validation_poses("quadruped", 1, 2)) == 2 * len(sys.modules["data_gen.quadruped_poses"].MOTIONS)
