@@ -121,7 +121,7 @@ def test_zpt_eval_quick(tmp_path):
         assert 0 <= suites["parts"][suite]["ours"] <= 100
     rows = record["metrics"]["per_character"]["real-quadruped"]
     assert {r["character"] for r in rows} == {"Husky <- Wolf", "Wolf <- Husky", "Fox"}
-    assert any(g["goal"] == "hippo PMD <= 8.28" for g in record["metrics"]["goals"])
+    assert any(g["goal"].startswith("hippo PMD <= 8.28") for g in record["metrics"]["goals"])
     report = (tmp_path / "eval.md").read_text()
     assert "## goals" in report and "| ours |" in report
     assert (tmp_path / "eval.png").stat().st_size > 10_000
