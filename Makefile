@@ -35,7 +35,8 @@ data/$(PROFILE)/manifest.json: $(VENV)/.installed data_gen/build.py
 
 data: data/$(PROFILE)/manifest.json
 
-# The main job: an unseen stylized character takes a held-out clip (with test-time training); out/demo/
+# The main job: a real character (the CC0 Knight, never in training) takes its own walk, its rig removed; scored
+# against its own skinning beside doing nothing and skinning transfer; out/demo/
 demo: $(VENV)/.installed
 	$(PY) scripts/demo.py --out out/demo
 

@@ -1,17 +1,18 @@
-"""The main job (``make demo``): pose a character nobody rigged like a human in a motion clip.
+"""The main job (``make demo``): a real character strikes the poses of a real clip, no rig used.
 
-A stylized character from the generated *test* pool (never seen in training) takes every frame
-of a held-out walk clip (generated, no real data needed), with test-time training. Written to
-``out/demo/``:
+The Knight of Quaternius' CC0 pack (vendored in ``examples/realdata/``; no real mesh is in any
+training set) is given as a bare mesh, its rig removed, and takes the frames of its own walk: the
+pose of each frame is read off the clip's skeleton (joint positions -> a pose code), and the file's
+own skinning at that frame is the ground truth, used for scoring only. Beside ours: doing nothing
+(the rest mesh) and skinning transfer (a human body's weights copied by nearest point), on the
+same frames. Written to ``out/demo/``:
 
-* ``posed.obj``: the character in the clip's middle frame (its own vertex order);
-* ``clip/``: one OBJ per frame and ``clip/<name>.glb``, the animated clip (vertex animation);
-* ``scene.html``: an interactive 3D scene (rest, result, GT) to open in a browser;
-* ``strip.png``: source pose | character at rest | result.
+* ``posed.obj``: the character in the frame that moves it most (its own vertex order and axes);
+* ``clip/``: one OBJ per frame and ``clip/<name>.glb``, the animated clip for Blender or three.js;
+* ``scene.html``: an interactive 3D scene (rest, ours, GT) to open in a browser;
+* ``strip.png``: rest | GT | ours | skinning transfer, seen from the side-front so the stride shows.
 
-and the PMD / ELS of the result against the character's GT rig (evaluation only) are printed.
-
-    python scripts/demo.py [--seed 40001] [--motion walk] [--out out/demo]
+    python scripts/demo.py [--character quaternius/KnightCharacter.glb] [--clip NAME] [--frames 24]
 """
 
 from __future__ import annotations
@@ -23,12 +24,18 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+METHODS = {"do_nothing": "do nothing (rest)", "skinning_transfer": "skinning transfer",
+           "ours_no_ttt": "ours without TTT", "ours": "ours (with TTT)"}
+#: The strip's view: each mesh turned about its vertical axis, so a walk's stride (in depth) shows.
+STRIP_TURN_DEGREES = -50.0
+
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description="ZPT demo: a held-out clip onto an unseen stylized character")
-    parser.add_argument("--seed", type=int, default=None, help="stylized test-pool seed (default: the pool's 2nd)")
-    parser.add_argument("--motion", default="walk", help="motion of the held-out clip (walk, run, jump, ...)")
-    parser.add_argument("--frames", type=int, default=48, help="frames of the clip")
+    parser = argparse.ArgumentParser(description="ZPT demo: a real character posed by its own clip, without its rig")
+    parser.add_argument("--character", default="quaternius/KnightCharacter.glb",
+                        help="a rigged, animated glTF under examples/realdata/ (its rig is used for scoring only)")
+    parser.add_argument("--clip", default=None, help="the clip to play (default: the first whose name has 'Walk')")
+    parser.add_argument("--frames", type=int, default=24, help="frames taken over the clip")
     parser.add_argument("--out", default=str(ROOT / "out" / "demo"))
     parser.add_argument("--checkpoints", default=str(ROOT / "checkpoints"))
     args = parser.parse_args(argv)
@@ -36,88 +43,87 @@ def main(argv=None) -> int:
     import numpy as np
 
     from data_gen.bodies import anny_model  # noqa: F401  (Anny before any 3D view: REFERENCE.md)
-    from data_gen.poses import clip_seeds, make_clip
-    from data_gen.stylized import make_stylized, pool_seeds, sample_recipe
+    from zpt_lib.baselines import SkinningTransfer
+    from zpt_lib.config import REALDATA
+    from zpt_lib.evaluate import Context, posed_by_methods, real_characters, real_frames, score, without_rig
     from zpt_lib.io import save_animated_glb, save_mesh, save_sequence
-    from zpt_lib.metrics import els, pmd
-    from zpt_lib.pipeline import load_models, prepare, transfer_clip
-    from zpt_lib.prior import encode
-    from zpt_lib.skeleton import pose_character
+    from zpt_lib.pipeline import load_models, prepare
 
-    out = Path(args.out)
-    seed = args.seed if args.seed is not None else pool_seeds("test", 2)[1]
-    character = make_stylized(sample_recipe(seed, "test"))
-    clip = make_clip(args.motion, clip_seeds("test", 1)[0], n_frames=args.frames)
-    rotations = clip.rotations().float().numpy()
-    print(f"character: {character.name} ({character.n_vertices} vertices; "
-          f"accessories: {', '.join(character.meta['accessories']) or 'none'})")
-    print(f"clip: held-out '{clip.motion}' (seed {clip.seed}), {clip.n_frames} frames")
+    found = real_characters([args.character])
+    if not found:
+        print(f"demo: error: {REALDATA / args.character}: no such rigged character", file=sys.stderr)
+        return 3
+    character = found[0]
+    rig = character.meta["rig"]
+    clips = list(rig.clips)
+    clip = args.clip or next((c for c in clips if "walk" in c.lower()), clips[0] if clips else None)
+    if clip not in clips:
+        print(f"demo: error: {args.character} has no clip {clip!r} (it has: {', '.join(clips) or 'none'})",
+              file=sys.stderr)
+        return 3
+    duration = rig.clip_duration(clip)
+    times = np.linspace(0, duration, args.frames, endpoint=False)
+    print(f"character: {args.character} ({character.n_vertices} vertices, {len(rig.joint_names)} bones, "
+          f"CC0; never in training)")
+    print(f"clip: its own '{clip}', {args.frames} frames over {duration:.2f} s")
 
     models = load_models(args.checkpoints)
-    codes = encode(models.prior, rotations)
-    prepared = prepare(character, models)
-    print(f"prepared in {prepared.seconds:.1f} s (shape code and parts)")
-    frames = transfer_clip(prepared, codes, ttt=True, models=models, frame="normalised")
-    plain = transfer_clip(prepared, codes, ttt=False, models=models, frame="normalised", progress=False)
-    gt = pose_character(character, rotations)
-    rest = np.broadcast_to(character.vertices, gt.shape)
+    ctx = Context(models, None, SkinningTransfer.from_subject(models.driving_body))
+    truth, codes = real_frames(character, clip, times, models.prior)  # GT: the file's own skinning
+    bare = without_rig(character)  # what the method is given: the mesh, nothing else
+    prepared = {"ours": prepare(bare, models)}
+    print(f"prepared in {prepared['ours'].seconds:.1f} s (shape code and parts)")
+    posed = posed_by_methods(ctx, bare, codes, tuple(METHODS), prepared)
+    scores = score(posed, truth, character.faces)
 
+    out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    mid = clip.n_frames // 2
-    file_frames = np.stack([character.vertices_in_file_frame(v) for v in frames])
-    save_mesh(out / "posed.obj", file_frames[mid], character.faces)
+    moving = int(np.argmax(np.linalg.norm(truth - character.vertices, axis=-1).mean(-1)))  # the frame that moves most
+    ours = posed["ours"]
+    file_frames = np.stack([character.vertices_in_file_frame(v) for v in ours])
+    save_mesh(out / "posed.obj", file_frames[moving], character.faces)
     clip_dir = out / "clip"
     if clip_dir.exists():
         import shutil
 
         shutil.rmtree(clip_dir)  # the demo's own output of an earlier run
+    name = Path(args.character).stem
     save_sequence(clip_dir, file_frames, character.faces)
-    save_animated_glb(clip_dir / f"{character.name}.glb", character.vertices_in_file_frame(), character.faces,
-                      file_frames, fps=clip.fps)
-    _pictures(out, character, models, codes[mid], frames[mid], gt[mid])
+    save_animated_glb(clip_dir / f"{name}.glb", character.vertices_in_file_frame(), character.faces, file_frames,
+                      fps=args.frames / duration)
+    _pictures(out, character, truth[moving], posed, moving)
 
-    print(f"\n{'':<22}{'PMD':>8}{'ELS':>8}")
-    for name, posed in (("with TTT", frames), ("without TTT", plain), ("do nothing (rest)", rest)):
-        print(f"{name:<22}{pmd(posed, gt):>8.2f}{els(posed, gt, character.faces):>8.3f}")
+    print(f"\n{'':<22}{'PMD':>8}{'ELS':>8}   over the {args.frames} frames, against the file's own skinning")
+    for method, label in METHODS.items():
+        print(f"{label:<22}{scores[method]['pmd']:>8.2f}{scores[method]['els']:>8.3f}")
     print("(PMD x100: centimetres on a 1 m character; ELS: 1 = every edge keeps its length)")
-    print(f"\nwrote {out}/posed.obj, {clip_dir}/ ({clip.n_frames} OBJ + {character.name}.glb), "
+    print(f"\nwrote {out}/posed.obj (frame {moving}), {clip_dir}/ ({args.frames} OBJ + {name}.glb), "
           f"{out}/scene.html, {out}/strip.png")
     return 0
 
 
-def _pictures(out, character, models, code, result, gt):
-    """The PNG strip (source pose | rest | result) and the interactive HTML scene."""
+def _pictures(out, character, gt, posed, frame):
+    """The PNG strip (rest | GT | ours | skinning transfer, turned) and the interactive HTML scene."""
     import pyvista as pv
-    import torch
 
     from zpt_lib import viz
     from zpt_lib.io import atomic_path
-    from zpt_lib.skeleton import pose_character
 
-    body = models.driving_body
-    with torch.no_grad():
-        rotations = models.prior.decode(torch.as_tensor(code[None]))[0].numpy()
-    source = pose_character(_rigged(body), rotations)
-    viz.gallery([(source, body.faces, None), (character.vertices, character.faces, None),
-                 (result, character.faces, None)], path=out / "strip.png",
-                titles=["source pose", "character at rest", "result (with TTT)"])
+    turn = lambda v: viz.turned(v, STRIP_TURN_DEGREES)  # noqa: E731
+    faces = character.faces
+    viz.gallery([(turn(character.vertices), faces, None), (turn(gt), faces, None),
+                 (turn(posed["ours"][frame]), faces, None), (turn(posed["skinning_transfer"][frame]), faces, None)],
+                path=out / "strip.png", titles=["at rest (given)", "GT: its own rig", "ours (with TTT)",
+                                                "skinning transfer"])
     plotter = pv.Plotter(off_screen=True, window_size=(1000, 600))
-    viz.add_character(plotter, character.vertices, character.faces, offset=(-1.2, 0, 0))
-    viz.add_character(plotter, result, character.faces)
-    viz.add_character(plotter, gt, character.faces, offset=(1.2, 0, 0), color="#99aabb")
-    plotter.add_text("rest | result | GT rig (evaluation only)", font_size=10)
+    for offset, vertices, color in ((-1.2, character.vertices, "#d9c3a5"), (0.0, posed["ours"][frame], "#d9c3a5"),
+                                    (1.2, gt, "#99aabb")):
+        viz.add_character(plotter, turn(vertices), faces, offset=(offset, 0, 0), color=color)
+    plotter.add_text("rest | ours | GT, its own rig (evaluation only)", font_size=10)
     plotter.camera_position = "xy"
     with atomic_path(out / "scene.html") as tmp:
         plotter.trame.export_html(str(tmp))  # a standalone page (REFERENCE.md)
     plotter.close()
-
-
-def _rigged(subject):
-    """A Character view of the driving body (for LBS)."""
-    from zpt_lib.character import Character
-
-    return Character(subject.vertices, subject.faces, skin_weights=subject.skin_weights, joints=subject.rig_joints,
-                     joint_parents=subject.rig_parents)
 
 
 if __name__ == "__main__":
