@@ -35,7 +35,7 @@ def characters(n_stylized: int, n_clothed: int):
     from zpt_lib.evaluate import evaluation_characters, real_characters
 
     return {"stylized": evaluation_characters("stylized", n_stylized), "clothed": evaluation_characters("clothed", n_clothed),
-            "real": real_characters()}
+            "real": [c for c in real_characters() if c.parts is not None]}  # rigs whose names give GT parts
 
 
 def evaluate(model, init, chars, seed=0, head=None):

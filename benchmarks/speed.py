@@ -4,8 +4,9 @@ Everything runs on this machine's CPU threads, in this one run, on generated cha
 *validation* pool (never the test pools) and validation clips:
 
 * **cold**: ``zpt transfer`` as a new process, a new character of about 5k vertices (its shape
-  fit not cached: a fresh ``ZPT_CACHE_DIR``), one frame of the CMU BVH: wall seconds, and the
-  seconds of each stage that ``-v`` prints. Target: 4 s.
+  fit not cached: a fresh ``ZPT_CACHE_DIR``), one frame of the CMU BVH: wall seconds (the median of
+  3), and the seconds of each stage that ``-v`` prints; beside it the reference, the same command
+  without the entry point's fast start (``cold_reference``). Target: 4 s.
 * **one pose**: ``zpt_lib.pipeline.transfer`` with test-time training on a prepared character,
   the median of 5. Target: 0.5 s.
 * **clip**: a 100-frame validation clip onto the prepared character with test-time training, per
@@ -55,19 +56,21 @@ def validation_character(near: int):
     raise RuntimeError(f"no validation character has about {near} vertices")
 
 
-#: Runs the CLI in a new process as the ``zpt`` command does (its entry point ``run``) and prints
-#: that process's own peak memory at its end.
+#: Runs the CLI in a new process as the ``zpt`` command does (its entry point ``run``, which spares
+#: torch.compile's import), or as before (``main`` alone: the reference), and prints that process's
+#: own peak memory at its end.
 _WITH_PEAK = ("import atexit, resource, sys\n"
               "atexit.register(lambda: print(f'peak_rss_kb {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}',"
-              " file=sys.stderr))\nfrom zpt_lib.cli import run\nrun()")
+              " file=sys.stderr))\nfrom zpt_lib.cli import main, run\n{entry}")
+ENTRIES = {"zpt": "run()", "reference": "sys.exit(main(sys.argv[1:]))"}
 
 
-def run_zpt(args, cache) -> dict:
+def run_zpt(args, cache, entry: str = "zpt") -> dict:
     """Run ``zpt ARGS -v`` as a new process: wall seconds, the stages it printed, its peak memory (GB)."""
     env = {**os.environ, "ZPT_CACHE_DIR": str(cache)}
     start = time.perf_counter()
-    done = subprocess.run([sys.executable, "-c", _WITH_PEAK, *args, "-v"], capture_output=True, text=True, env=env,
-                          cwd=ROOT)
+    done = subprocess.run([sys.executable, "-c", _WITH_PEAK.replace("{entry}", ENTRIES[entry]), *args, "-v"],
+                          capture_output=True, text=True, env=env, cwd=ROOT)
     wall = time.perf_counter() - start
     if done.returncode != 0:
         raise RuntimeError(f"zpt {' '.join(args)} failed:\n{done.stderr}")
@@ -144,10 +147,18 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         mesh = save_mesh(tmp / f"{character.name}.obj", character.vertices, character.faces)
-        print(f"cold zpt transfer of a new {character.n_vertices}-vertex character ...")
-        metrics["cold"] = run_zpt(["transfer", str(mesh), "--pose-from", str(BVH), "--frame", "120",
-                                   "-o", str(tmp / "posed.obj")], tmp / "cache")
-        print(f"  {metrics['cold']['wall_seconds']:.1f} s")
+        print(f"cold zpt transfer of a new {character.n_vertices}-vertex character, 3 times each way ...")
+        runs = {"zpt": [], "reference": []}
+        for i in range(3):  # interleaved: machine noise falls on both alike; a fresh cache each time
+            for entry in runs:
+                runs[entry].append(run_zpt(["transfer", str(mesh), "--pose-from", str(BVH), "--frame", "120",
+                                            "-o", str(tmp / f"posed_{entry}_{i}.obj")], tmp / f"cache_{entry}_{i}", entry))
+        median = lambda rows: sorted(rows, key=lambda r: r["wall_seconds"])[len(rows) // 2]  # noqa: E731
+        metrics["cold"] = {**median(runs["zpt"]), "runs_seconds": [r["wall_seconds"] for r in runs["zpt"]]}
+        metrics["cold_reference"] = {**median(runs["reference"]),
+                                     "runs_seconds": [r["wall_seconds"] for r in runs["reference"]],
+                                     "what": "the same command through main() alone: torch.compile's machinery imported"}
+        print(f"  median {metrics['cold']['wall_seconds']:.1f} s (reference {metrics['cold_reference']['wall_seconds']:.1f} s)")
         print("zpt rig, no clip ...")
         metrics["rig"] = run_zpt(["rig", str(mesh), "-o", str(tmp / "rigged.glb")], tmp / "cache")
         print(f"  {metrics['rig']['wall_seconds']:.1f} s")

@@ -6,7 +6,10 @@ import pytest
 
 from zpt_lib.cli import EXIT_BAD_INPUT, main
 from zpt_lib.config import REPO_ROOT
-from zpt_lib.evaluate import REAL_HUMANOIDS as REAL
+#: real humanoids through the CLI, one of each kind: low-poly A-pose, several primitives, a skirt and a wide hat,
+#: a textured T-pose, a Draco-compressed mech, a robot holding a weightless gun
+REAL = ["quaternius/KnightCharacter.glb", "quaternius/Adventurer_male.glb", "quaternius/Witch_female.glb",
+        "khronos/CesiumMan.glb", "quaternius/Space_Mech_FinnTheFrog.glb", "quaternius/Cyberpunk_Enemy_2Legs.glb"]
 
 CHECKPOINTS = REPO_ROOT / "checkpoints"
 

@@ -41,8 +41,15 @@ import numpy as np
 
 from zpt_lib.config import REALDATA, REPO_ROOT
 
+#: The `real` suite: every rigged humanoid of the developer set (examples/realdata/PROVENANCE.md). Those with
+#: clips give (character, frame) pairs, GT their own skinning; all of them give parts. None is in any training set.
 REAL_HUMANOIDS = ["quaternius/KnightCharacter.glb", "quaternius/Adventurer_male.glb",
-                  "quaternius/Witch_female.glb", "khronos/CesiumMan.glb"]
+                  "quaternius/Witch_female.glb", "khronos/CesiumMan.glb",
+                  "quaternius/Cyberpunk_Enemy_2Legs.glb", "quaternius/Cyberpunk_Enemy_Large.glb",
+                  "quaternius/Space_Astronaut_BarbaraTheBee.glb", "quaternius/Space_Astronaut_FernandoTheFlamingo.glb",
+                  "quaternius/Space_Astronaut_FinnTheFrog.glb", "quaternius/Space_Astronaut_RaeTheRedPanda.glb",
+                  "quaternius/Space_Enemy_Large.glb", "quaternius/Space_Mech_BarbaraTheBee.glb",
+                  "quaternius/Space_Mech_FinnTheFrog.glb"]
 NO_INVERSE = {"folder": REPO_ROOT / "checkpoints" / "no_inverse",
               "shape": REPO_ROOT / "checkpoints" / "shape_human_no_inverse.pt"}
 
@@ -87,9 +94,11 @@ class EvalProfile:
     real_frames: int  # frames per clip
     hippo: int = 0  # hippo test bodies
     stylized_hippo: int = 0  # stylized hippo test characters
+    real_humanoids: int | None = None  # the first this many of REAL_HUMANOIDS (None: all of them)
 
 
-PROFILES = {"quick": EvalProfile(stylized=2, clothed=1, poses=2, real_clips=1, real_frames=2, hippo=1, stylized_hippo=1),
+PROFILES = {"quick": EvalProfile(stylized=2, clothed=1, poses=2, real_clips=1, real_frames=2, hippo=1, stylized_hippo=1,
+                                  real_humanoids=4),
             "full": EvalProfile(stylized=20, clothed=10, poses=8, real_clips=None, real_frames=4, hippo=10,
                                 stylized_hippo=10)}
 
@@ -209,18 +218,27 @@ def evaluation_poses(count: int, salt: int, category: str = "human") -> np.ndarr
 
 def real_characters(names=REAL_HUMANOIDS, category: str = "human") -> list:
     """The rigged realdata characters there are (humanoids, or ``category="quadruped"`` animals),
-    with GT parts from their skin weights."""
+    with GT parts from their skin weights merged by bone name. A rig whose bone names say nothing
+    (a robot's ``Leg1.L``, a mech's ``Body``: the name tables do not find its limbs) gets no GT
+    parts (``parts`` None): its pairs are scored, its part accuracy is not."""
     from zpt_lib import parts as P
     from zpt_lib.io import load_character
+    from zpt_lib.retarget import HUMAN_SKELETON, QUADRUPED_SKELETON, UnmappedJointsError, match_joints
 
     table, part_names = ((P.QUADRUPED_RIG_BONE_TO_PART, P.QUADRUPED_PART_NAMES) if category == "quadruped"
                          else (P.OTHER_RIG_BONE_TO_PART, P.PART_NAMES))
+    skeleton = QUADRUPED_SKELETON if category == "quadruped" else HUMAN_SKELETON
     out = []
     for name in names:
         if (REALDATA / name).is_file():
             c = load_character(REALDATA / name, category=category)
-            bone_to_part = P.rig_bone_to_part(c.joint_names, c.joint_parents, table)
-            c.parts = P.parts_from_weights(c.skin_weights, c.joint_names, bone_to_part, part_names)
+            try:
+                match_joints(c.joint_names, name, skeleton)  # do the names tell the limbs apart?
+            except UnmappedJointsError:
+                c.parts = None
+            else:
+                bone_to_part = P.rig_bone_to_part(c.joint_names, c.joint_parents, table)
+                c.parts = P.parts_from_weights(c.skin_weights, c.joint_names, bone_to_part, part_names)
             out.append(c)
     return out
 
@@ -249,14 +267,15 @@ def real_frames(character, clip: str, times, prior, source=None):
         HUMAN_SKELETON,
         code_from_joint_positions,
         code_from_motion,
-        match_joints,
+        map_source_joints,
         motion_from_gltf,
         skeleton_for,
     )
 
     rig, transform = character.meta["rig"], character.transform
     skeleton = skeleton_for(prior.config.joint_names)
-    _, mapping = match_joints(rig.joint_names, str(character.meta.get("file", character.name)), skeleton)
+    # the rig read as zpt reads any pose source: by its structure, names as hints (a robot's Leg1.L is a thigh)
+    mapping = map_source_joints(motion_from_gltf(rig, clip, np.asarray(times[:1])), skeleton).mapping
     hips = mapping[skeleton.axis_pair[0]]
     left, right = (mapping[j] for j in skeleton.left_pair)
     rest = transform.to_normalised(rig.rest_joint_positions())
@@ -271,7 +290,7 @@ def real_frames(character, clip: str, times, prior, source=None):
         joints.append(j_file)
     if skeleton is HUMAN_SKELETON:
         # the rest skeleton first: the code fit reads the file's axes from the first frame
-        codes = code_from_joint_positions(prior, np.stack(joints), rig.joint_names)[1:]
+        codes = code_from_joint_positions(prior, np.stack(joints), mapping=mapping)[1:]
     else:
         codes = code_from_motion(prior, motion_from_gltf(source or rig, clip, np.asarray(times)))[0]
     return np.stack(truths).astype(np.float32), codes
@@ -305,7 +324,8 @@ def quadruped_context(folder=None):
 
 def _real_cases(prof: EvalProfile, ctx: Context, quad: Context | None) -> list:
     """(suite, character, context, clips, source rig or None) of every realdata character there is."""
-    cases = [("real", c, ctx, list(c.meta.get("clips", []))[:prof.real_clips], None) for c in real_characters()]
+    cases = [("real", c, ctx, list(c.meta.get("clips", []))[:prof.real_clips], None)
+             for c in real_characters(REAL_HUMANOIDS[:prof.real_humanoids])]
     if quad is not None:
         animals = {name: real_characters([name], "quadruped") for name in REAL_QUADRUPEDS}  # each file read once
         for name, source_name in REAL_QUADRUPEDS.items():
@@ -362,8 +382,9 @@ def evaluate(profile_name: str = "quick", folder=None, progress: bool = True) ->
                 rows[suite].append({"character": name, "clip": clip, "pairs": len(codes),
                                     **score(posed, truth, character.faces)})
                 bar.update()
-            rows["parts"].append({"suite": suite, "character": character.name,
-                                  **_part_accuracy(predicted_parts(c, bare, prepared), character.parts)})
+            if character.parts is not None:
+                rows["parts"].append({"suite": suite, "character": character.name,
+                                      **_part_accuracy(predicted_parts(c, bare, prepared), character.parts)})
             bar.update()
     return summarise(rows, profile_name, ctx)
 

@@ -568,22 +568,26 @@ def code_from_rotations(prior, rotations, refine_steps: int = 0) -> np.ndarray:
     return fit_pose_code(prior, dirs, bones, rotations=rotations, steps=refine_steps)
 
 
-def code_from_joint_positions(prior, positions, names=None, steps: int = 300, w_prior: float | None = None) -> np.ndarray:
+def code_from_joint_positions(prior, positions, names=None, steps: int = 300, w_prior: float | None = None,
+                              mapping: dict | None = None) -> np.ndarray:
     """(b) Codes (B, latent) from joint positions (B, S, 3) alone, fitted through the decoder and
     forward kinematics (bone directions: scale-free, so any body size works).
 
-    ``names=None``: the positions are our joints, in our order and frame (y up, facing +z).
-    Otherwise they are a source skeleton's joints (``names``), in any frame: the frame is read from
-    the first frame's hips and head, and each frame's heading (where the hips face) is removed.
+    ``names=None`` and no ``mapping``: the positions are our joints, in our order and frame (y up,
+    facing +z). Otherwise they are a source skeleton's joints, in any frame, mapped onto ours by
+    ``mapping`` ({our joint: source index}, as :func:`map_source_joints` reads a rig by its
+    structure) or else by their ``names``: the frame is read from the first frame's hips and head,
+    and each frame's heading (where the hips face) is removed.
     """
     positions = np.asarray(positions, np.float64)
     positions = positions[None] if positions.ndim == 2 else positions
     ours = prior.config.joint_names
     skeleton = skeleton_for(ours)
-    if names is None:
+    if names is None and mapping is None:
         mapping, pos = {n: i for i, n in enumerate(ours)}, positions
     else:
-        _, mapping = match_joints(names, skeleton=skeleton)
+        if mapping is None:
+            _, mapping = match_joints(names, skeleton=skeleton)
         A = _frame_alignment(positions[0], mapping, skeleton)
         pos = positions @ A.T
         # remove each frame's heading: the turn about y that brings hips left-right back onto +x
