@@ -76,9 +76,10 @@ bench: $(VENV)/.bench
 	$(PY) benchmarks/ttt.py --characters 5 --poses 6
 	$(PY) benchmarks/quadruped_parts.py
 
-# The recorded evaluation report (benchmarks/results/eval.md, .json, .png): every suite, full profile
+# The recorded evaluation report (and a picture per real character: benchmarks/results/real_gallery.png) (benchmarks/results/eval.md, .json, .png): every suite, full profile
 eval: $(VENV)/.installed
 	$(PY) -m zpt_lib.cli eval --profile full
+	$(PY) benchmarks/real_gallery.py
 
 # The shipped checkpoints: the two shape decoders (about 25 min each on 2 CPU cores, side by side with
 # 1 thread each), then the human and quadruped pose priors (about 3 min each), the quadruped data, shape

@@ -125,3 +125,13 @@ def test_zpt_eval_quick(tmp_path):
     report = (tmp_path / "eval.md").read_text()
     assert "## goals" in report and "| ours |" in report
     assert (tmp_path / "eval.png").stat().st_size > 10_000
+
+
+def test_the_report_has_a_row_per_real_character():
+    rows = _rows(real={"do_nothing": [(10.0, 0.9), (6.0, 0.9), (8.0, 0.9)], "ours": [(5.0, 0.95), (7.0, 0.93), (9.0, 0.9)]})
+    for r, name in zip(rows["real"], ("Knight", "Knight", "Mech")):
+        r["character"] = name
+    rows["parts"] = [{"suite": "real", "character": "Knight", "ours": 6.4}]
+    lines = E.real_character_tables({"per_character": rows})
+    assert "| Knight | 2 | 8.00 / 0.900 | 6.00 / 0.940 | 6.4 |" in lines
+    assert "| Mech | 1 | 8.00 / 0.900 | 9.00 / 0.900 | no GT parts |" in lines

@@ -572,12 +572,37 @@ def markdown(metrics: dict, record: dict) -> str:
         short = "" if g["met"] else f"{g['short_by']:.3f}"
         lines.append(f"| {g['goal']} | {g['value']:.3f} | [{g['interval'][0]:.3f}, {g['interval'][1]:.3f}] | "
                      f"{'yes' if g['met'] else 'no'} | {short} |")
+    lines += real_character_tables(metrics)
     lines += ["", "## per character", ""]
     for suite in ("stylized", "clothed", "real", *QUADRUPED_SUITES):
         for r in metrics["per_character"].get(suite, []):
             cells = ", ".join(f"{m} {v['pmd']:.2f}/{v['els']:.3f}" for m, v in r.items() if isinstance(v, dict))
             lines.append(f"- {suite} {r['character']}{' ' + r['clip'] if 'clip' in r else ''} ({r['pairs']} pairs): {cells}")
     return "\n".join(lines) + "\n"
+
+
+def real_character_tables(metrics: dict) -> list:
+    """Markdown lines: per real character, each method's PMD / ELS over all its clips (the unit the
+    intervals are drawn over), its clip count and its part accuracy (where its bone names give GT parts)."""
+    lines = []
+    parts = {r["character"]: r["ours"] for r in metrics["per_character"].get("parts", []) if "ours" in r}
+    for suite in ("real", "real-quadruped"):
+        rows = metrics["per_character"].get(suite, [])
+        methods = [m for m in SUITE_METHODS[suite] if any(m in r for r in rows)]
+        if not rows or not methods:
+            continue
+        pmd_, els_ = ({m: per_character(rows, m, k) for m in methods} for k in ("pmd", "els"))
+        clips = {}
+        for r in rows:
+            name = r["character"].split(" <- ")[0]
+            clips[name] = clips.get(name, 0) + 1
+        lines += ["", f"## {suite}, per character (PMD / ELS over all its clips)", "",
+                  "| character | clips | " + " | ".join(methods) + " | parts % |", "|---|---|" + "---|" * (len(methods) + 1)]
+        for name in pmd_[methods[0]]:
+            cells = " | ".join(f"{pmd_[m][name]:.2f} / {els_[m][name]:.3f}" for m in methods)
+            lines.append(f"| {name} | {clips[name]} | {cells} | "
+                         + (f"{parts[name]:.1f}" if name in parts else "no GT parts") + " |")
+    return lines
 
 
 def plot(metrics: dict, path) -> Path:
