@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from zpt_lib import evaluate as E
+from zpt_lib.geometry import turn_about_y
 
 
 @pytest.fixture(scope="module")
@@ -57,7 +58,7 @@ def test_every_method_runs_on_one_pair(ctx):
 def test_heading_turn():
     for a, b in [([1.0, 0, 0], [0, 0, 1.0]), ([0.3, 0, -0.9], [-1.0, 0, 0.2])]:
         a, b = np.array(a), np.array(b)
-        turned = E._turn_y(E._yaw(a) - E._yaw(b)) @ a
+        turned = turn_about_y(E._yaw(a) - E._yaw(b)) @ a
         assert np.allclose(turned / np.linalg.norm(turned), b / np.linalg.norm(b))
 
 

@@ -95,3 +95,13 @@ def test_bootstrap_intervals():
     d = paired_difference(base - 0.1 + rng.normal(0, 0.01, 12), base)
     assert d["interval"][1] < 0 and d["mean"] == pytest.approx(-0.1, abs=0.02)
     assert bootstrap_interval(base - 0.1)[1] > bootstrap_interval(base)[0]  # unpaired, the two would overlap
+
+
+def test_a_weighted_interval_is_that_of_the_weighted_mean():
+    from zpt_lib.metrics import bootstrap_interval
+
+    assert bootstrap_interval([1.0] * 5 + [10.0], weights=[1] * 5 + [0]) == (1.0, 1.0)  # a weightless character counts not
+    values, weights = [1.0, 3.0, 2.0, 4.0], [3, 1, 3, 1]
+    low, high = bootstrap_interval(values, weights=weights)
+    assert low < np.average(values, weights=weights) < high
+    assert low + high < sum(bootstrap_interval(values))  # the heavy characters pull it toward theirs

@@ -40,6 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from zpt_lib.config import REALDATA, REPO_ROOT
+from zpt_lib.geometry import turn_about_y
 
 #: The `real` suite: every rigged humanoid of the developer set (examples/realdata/PROVENANCE.md). Those with
 #: clips give (character, frame) pairs, GT their own skinning; all of them give parts. None is in any training set.
@@ -248,11 +249,6 @@ def _yaw(left: np.ndarray) -> float:
     return float(np.arctan2(left[2], left[0]))
 
 
-def _turn_y(angle: float) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]], np.float64)
-
-
 def real_frames(character, clip: str, times, prior, source=None):
     """For a rigged glTF character: the GT posed vertices (T, N, 3) at ``times`` of ``clip``, in
     its normalised frame, root travel and heading removed; and the pose codes (T, latent).
@@ -285,7 +281,7 @@ def real_frames(character, clip: str, times, prior, source=None):
         j_file = rig.joint_positions(clip, t, source)
         j = transform.to_normalised(j_file)
         # turn about +y so that the hips face as in the rest pose, then put them back at rest
-        turn = _turn_y(_yaw(j[left] - j[right]) - _yaw(rest[left] - rest[right]))
+        turn = turn_about_y(_yaw(j[left] - j[right]) - _yaw(rest[left] - rest[right]))
         truths.append((verts - j[hips]) @ turn.T + rest[hips])
         joints.append(j_file)
     if skeleton is HUMAN_SKELETON:
@@ -400,6 +396,15 @@ def per_character(rows: list, method: str, key: str) -> dict:
     return {name: float(np.average([v for v, _ in vs], weights=[w for _, w in vs])) for name, vs in values.items()}
 
 
+def pairs_per_character(rows: list) -> dict:
+    """{character: its number of pairs}, characters as :func:`per_character` counts them."""
+    out = {}
+    for r in rows:
+        name = r["character"].split(" <- ")[0]
+        out[name] = out.get(name, 0) + r["pairs"]
+    return out
+
+
 def paired(rows: list, method: str, other: str, key: str, factor: float = 1.0) -> dict | None:
     """``method - factor x other`` per character (the same characters for both), with its bootstrap
     interval and the share of characters where ``method`` comes out lower; None without pairs."""
@@ -431,10 +436,13 @@ def summarise(rows: dict, profile_name: str, ctx: Context) -> dict:
                 continue
             pairs = np.array([r["pairs"] for r in hits], float)
             table[method] = {k: float(np.average([r[method][k] for r in hits], weights=pairs)) for k in ("pmd", "els")}
+            weights = pairs_per_character(hits)
             for k in ("pmd", "els"):
-                table[method][f"{k}_interval"] = list(bootstrap_interval(list(per_character(hits, method, k).values())))
+                means = per_character(hits, method, k)  # the interval of the pair-weighted mean, over characters
+                table[method][f"{k}_interval"] = list(bootstrap_interval(list(means.values()),
+                                                                         weights=[weights[n] for n in means]))
             table[method]["pairs"] = int(pairs.sum())
-            table[method]["characters"] = len(per_character(hits, method, "pmd"))
+            table[method]["characters"] = len(weights)
             if method != "ours" and "ours" in table:
                 versus[method] = {k: paired(rows[suite], "ours", method, k) for k in ("pmd", "els")}
         metrics["suites"][suite] = table
@@ -584,6 +592,8 @@ def markdown(metrics: dict, record: dict) -> str:
 def real_character_tables(metrics: dict) -> list:
     """Markdown lines: per real character, each method's PMD / ELS over all its clips (the unit the
     intervals are drawn over), its clip count and its part accuracy (where its bone names give GT parts)."""
+    from collections import Counter
+
     lines = []
     parts = {r["character"]: r["ours"] for r in metrics["per_character"].get("parts", []) if "ours" in r}
     for suite in ("real", "real-quadruped"):
@@ -592,10 +602,7 @@ def real_character_tables(metrics: dict) -> list:
         if not rows or not methods:
             continue
         pmd_, els_ = ({m: per_character(rows, m, k) for m in methods} for k in ("pmd", "els"))
-        clips = {}
-        for r in rows:
-            name = r["character"].split(" <- ")[0]
-            clips[name] = clips.get(name, 0) + 1
+        clips = Counter(r["character"].split(" <- ")[0] for r in rows)  # rows are clips
         lines += ["", f"## {suite}, per character (PMD / ELS over all its clips)", "",
                   "| character | clips | " + " | ".join(methods) + " | parts % |", "|---|---|" + "---|" * (len(methods) + 1)]
         for name in pmd_[methods[0]]:

@@ -207,3 +207,9 @@ def weld(vertices: np.ndarray, faces: np.ndarray, tol: float = 1e-6):
     _, first, index = np.unique(keys, axis=0, return_index=True, return_inverse=True)
     index = index.ravel()
     return np.asarray(vertices)[first].astype(np.float32), index[faces].astype(np.int64), index
+
+
+def turn_about_y(angle: float) -> np.ndarray:
+    """The rotation (3, 3) by ``angle`` radians about the vertical (+y) axis."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]], np.float64)

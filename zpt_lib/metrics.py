@@ -74,14 +74,17 @@ def vertex_edge_scores(predicted, target, faces) -> np.ndarray:
 BOOTSTRAP_RESAMPLES = 2000
 
 
-def bootstrap_interval(values, level: float = 0.95, seed: int = 0) -> tuple[float, float]:
+def bootstrap_interval(values, level: float = 0.95, seed: int = 0, weights=None) -> tuple[float, float]:
     """A percentile bootstrap interval of the mean of ``values`` (one per character, say): resample
-    them with replacement, take each resample's mean, keep the middle ``level`` of those means.
-    Seeded, so a report run twice prints the same interval."""
+    them with replacement, take each resample's mean (weighted by ``weights`` when given: a
+    character's pair count, so the interval is that of the pair-weighted mean a table prints),
+    keep the middle ``level`` of those means. Seeded, so a report run twice prints the same interval."""
     values = np.asarray(values, np.float64)
     if len(values) < 2:
         return (float(values.mean()),) * 2 if len(values) else (float("nan"),) * 2
-    means = np.random.default_rng(seed).choice(values, (BOOTSTRAP_RESAMPLES, len(values))).mean(1)
+    w = np.ones_like(values) if weights is None else np.asarray(weights, np.float64)
+    pick = np.random.default_rng(seed).integers(len(values), size=(BOOTSTRAP_RESAMPLES, len(values)))
+    means = (values[pick] * w[pick]).sum(1) / w[pick].sum(1)
     low, high = np.percentile(means, [50 * (1 - level), 50 * (1 + level)])
     return float(low), float(high)
 

@@ -47,11 +47,11 @@ def turned(vertices, degrees: float) -> np.ndarray:
     """The vertices turned about the vertical (+y) axis through their bounding box's centre: seen
     from the front afterwards, a character turned by -50 degrees shows its side and front at once
     (a stride or a kick, which moves in depth, becomes visible)."""
+    from zpt_lib.geometry import turn_about_y
+
     v = np.asarray(vertices, np.float64)
     centre = (v.min(0) + v.max(0)) / 2
-    a = np.radians(degrees)
-    turn = np.array([[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]])
-    return ((v - centre) @ turn.T + centre).astype(np.float32)
+    return ((v - centre) @ turn_about_y(np.radians(degrees)).T + centre).astype(np.float32)
 
 
 def gallery(items, path=None, spacing: float = 1.1, titles=None, columns: int | None = None,
