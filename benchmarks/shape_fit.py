@@ -11,7 +11,8 @@ training codes as candidate starts, the disk cache off. Per character and schedu
 * occupancy IoU on 20,000 held-out samples;
 * PMD of M without TTT on 4 validation clip frames (what the code is for downstream).
 
-The rule, fixed before the run: a schedule is *as good as* the current one (``FitSchedule()``)
+The rule, fixed before the run: a schedule is *as good as* the current one (``BEFORE``, the
+default before rounds 1 and 2; ``FitSchedule()`` is now round 2's choice)
 when the 95% paired bootstrap interval (over characters) of its difference stays within the
 margins: part accuracy not lower by more than 1 point, IoU by more than 0.005, PMD not higher by
 more than 1% of the current schedule's PMD. The chosen schedule is the fastest one that is as good.
@@ -39,19 +40,37 @@ from benchmarks._record import record  # noqa: E402
 MARGINS = {"part_accuracy": -1.0, "iou": -0.005, "pmd_share": 0.01}
 
 
-def candidate_schedules() -> dict:
-    """The schedules compared: the current one, and cheaper ones (fewer race steps, a shorter or
-    smaller L-BFGS polish)."""
+def _before():
     from zpt_lib.shape import FitSchedule
 
-    now = FitSchedule()
+    return FitSchedule(steps=40, race_steps=40, race_batch=2000, lbfgs_steps=50, candidate_points=512)
+
+
+#: The schedule rounds 1 and 2 were measured against (the default before them).
+BEFORE = _before()
+
+
+def candidate_schedules(round_: int = 2) -> dict:
+    """The schedules compared: the current one and cheaper ones. Round 1 changed one thing at a
+    time (fewer race steps, a shorter polish, fewer samples to compare the candidate starts on, a
+    smaller race batch): each alone was as good (``shape_fit_round1.json``). Round 2 stacks them,
+    cheapest first, to find how far they go together."""
+    now = BEFORE
+    if round_ == 1:
+        return {"current": now,
+                "candidates on 256": replace(now, candidate_points=256),
+                "candidates on 128": replace(now, candidate_points=128),
+                "race 30": replace(now, steps=30, race_steps=30),
+                "race batch 1000": replace(now, race_batch=1000),
+                "polish 40": replace(now, lbfgs_steps=40),
+                "race 30, candidates on 256": replace(now, steps=30, race_steps=30, candidate_points=256),
+                "polish 40, candidates on 256": replace(now, lbfgs_steps=40, candidate_points=256)}
+    small_race = replace(now, race_batch=1000)
     return {"current": now,
-            "polish 25": replace(now, lbfgs_steps=25),
-            "polish 15": replace(now, lbfgs_steps=15),
-            "race 40": replace(now, steps=40, race_steps=40),
-            "race 40, polish 25": replace(now, steps=40, race_steps=40, lbfgs_steps=25),
-            "5k samples": replace(now, n_points=5000),
-            "5k samples, polish 25": replace(now, n_points=5000, lbfgs_steps=25)}
+            "race batch 1000": small_race,
+            "race batch 1000, candidates on 128": replace(small_race, candidate_points=128),
+            "+ race 30": replace(small_race, candidate_points=128, steps=30, race_steps=30),
+            "+ race 30, polish 40": replace(small_race, candidate_points=128, steps=30, race_steps=30, lbfgs_steps=40)}
 
 
 def validation_poses(models, frames: int = 4):
@@ -106,6 +125,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--characters", type=int, default=16)
     parser.add_argument("--paper", action="store_true", help="add the paper's 2,000-step schedule")
+    parser.add_argument("--round", type=int, default=2, choices=[1, 2],
+                        help="1: one change at a time; 2: the changes stacked (default)")
     args = parser.parse_args(argv)
     import torch
     from tqdm.auto import tqdm
@@ -118,7 +139,7 @@ def main(argv=None) -> int:
     rotations, codes = validation_poses(models)
     characters = [stylized.make_stylized(stylized.sample_recipe(s, "validation"))
                   for s in stylized.pool_seeds("validation", args.characters)]
-    schedules = candidate_schedules() | ({"paper, 2000 steps": PAPER_SCHEDULE} if args.paper else {})
+    schedules = candidate_schedules(args.round) | ({"paper, 2000 steps": PAPER_SCHEDULE} if args.paper else {})
     measure(characters[0], schedules["current"], models, rotations, codes)  # warm up (first-call costs)
     rows = {name: [] for name in schedules}
     for character in tqdm(characters, desc="validation characters"):
@@ -126,7 +147,7 @@ def main(argv=None) -> int:
             rows[name].append({"character": character.name, **measure(character, schedule, models, rotations, codes)})
     summary = compare({k: [{m: r[m] for m in ("seconds", "part_accuracy", "iou", "pmd")} for r in v]
                        for k, v in rows.items()})
-    good = [k for k, s in summary.items() if s["as_good"] and k in candidate_schedules()]
+    good = [k for k, s in summary.items() if s["as_good"] and k in candidate_schedules(args.round)]
     chosen = min(good, key=lambda k: summary[k]["mean"]["seconds"])
     print(f"{'schedule':24s} {'seconds':>8s} {'parts %':>8s} {'IoU':>7s} {'PMD':>7s}   vs current: parts, IoU, PMD")
     for name, s in summary.items():
@@ -135,9 +156,9 @@ def main(argv=None) -> int:
         print(f"{name:24s} {m['seconds']:8.2f} {m['part_accuracy']:8.2f} {m['iou']:7.4f} {m['pmd']:7.3f}   "
               f"{ci('part_accuracy')} {ci('iou')} {ci('pmd')}"
               + ("  <- chosen" if name == chosen else "  as good" if s["as_good"] else ""))
-    print("written", record("shape_fit", {
+    print("written", record("shape_fit" if args.round == 2 else "shape_fit_round1", {
         "pool": "stylized validation characters (data_gen.stylized.pool_seeds('validation'))",
-        "characters": args.characters, "torch_threads": torch.get_num_threads(), "margins": MARGINS,
+        "round": args.round, "characters": args.characters, "torch_threads": torch.get_num_threads(), "margins": MARGINS,
         "schedules": {k: asdict(v) for k, v in schedules.items()}, "summary": summary, "chosen": chosen,
         "per_character": rows}))
     return 0

@@ -6,7 +6,7 @@ Everything runs on this machine's CPU threads, in this one run, on generated cha
 * **cold**: ``zpt transfer`` as a new process, a new character of about 5k vertices (its shape
   fit not cached: a fresh ``ZPT_CACHE_DIR``), one frame of the CMU BVH: wall seconds (the median of
   3), and the seconds of each stage that ``-v`` prints; beside it the reference, the same command
-  without the entry point's fast start (``cold_reference``). Target: 4 s.
+  without the entry point's fast start and exit (``cold_reference``). Target: 4 s.
 * **one pose**: ``zpt_lib.pipeline.transfer`` with test-time training on a prepared character,
   the median of 5. Target: 0.5 s.
 * **clip**: a 100-frame validation clip onto the prepared character with test-time training, per
@@ -57,26 +57,28 @@ def validation_character(near: int):
 
 
 #: Runs the CLI in a new process as the ``zpt`` command does (its entry point ``run``, which spares
-#: torch.compile's import), or as before (``main`` alone: the reference), and prints that process's
-#: own peak memory at its end.
-_WITH_PEAK = ("import atexit, resource, sys\n"
-              "atexit.register(lambda: print(f'peak_rss_kb {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}',"
-              " file=sys.stderr))\nfrom zpt_lib.cli import main, run\n{entry}")
+#: torch.compile's import and Python's teardown), or as before (``main`` alone: the reference).
+_ENTRY = "import sys\nsys.argv[0] = 'zpt'\nfrom zpt_lib.cli import main, run\n{entry}"
 ENTRIES = {"zpt": "run()", "reference": "sys.exit(main(sys.argv[1:]))"}
 
 
 def run_zpt(args, cache, entry: str = "zpt") -> dict:
-    """Run ``zpt ARGS -v`` as a new process: wall seconds, the stages it printed, its peak memory (GB)."""
+    """Run ``zpt ARGS -v`` as a new process: wall seconds, the stages it printed, its peak memory
+    (GB, the kernel's account of that process, read when it is reaped)."""
     env = {**os.environ, "ZPT_CACHE_DIR": str(cache)}
-    start = time.perf_counter()
-    done = subprocess.run([sys.executable, "-c", _WITH_PEAK.replace("{entry}", ENTRIES[entry]), *args, "-v"],
-                          capture_output=True, text=True, env=env, cwd=ROOT)
-    wall = time.perf_counter() - start
-    if done.returncode != 0:
-        raise RuntimeError(f"zpt {' '.join(args)} failed:\n{done.stderr}")
-    stages = {m.group(1): float(m.group(2)) for m in re.finditer(r"zpt: (.+?): ([0-9.]+) s", done.stderr)}
-    peak_kb = int(re.search(r"peak_rss_kb (\d+)", done.stderr).group(1))  # kB on Linux
-    return {"wall_seconds": wall, "stages": stages, "peak_gb": peak_kb / 1024 ** 2}
+    with tempfile.TemporaryFile("w+") as err:
+        start = time.perf_counter()
+        child = subprocess.Popen([sys.executable, "-c", _ENTRY.replace("{entry}", ENTRIES[entry]), *args, "-v"],
+                                 stdout=subprocess.DEVNULL, stderr=err, text=True, env=env, cwd=ROOT)
+        _, status, usage = os.wait4(child.pid, 0)
+        wall = time.perf_counter() - start
+        child.returncode = os.waitstatus_to_exitcode(status)
+        err.seek(0)
+        stderr = err.read()
+    if child.returncode != 0:
+        raise RuntimeError(f"zpt {' '.join(args)} failed:\n{stderr}")
+    stages = {m.group(1): float(m.group(2)) for m in re.finditer(r"zpt: (.+?): ([0-9.]+) s", stderr)}
+    return {"wall_seconds": wall, "stages": stages, "peak_gb": usage.ru_maxrss / 1024 ** 2}  # kB on Linux
 
 
 def clip_paths(prepared, models, character, clip_rotations) -> dict:
@@ -157,7 +159,8 @@ def main(argv=None) -> int:
         metrics["cold"] = {**median(runs["zpt"]), "runs_seconds": [r["wall_seconds"] for r in runs["zpt"]]}
         metrics["cold_reference"] = {**median(runs["reference"]),
                                      "runs_seconds": [r["wall_seconds"] for r in runs["reference"]],
-                                     "what": "the same command through main() alone: torch.compile's machinery imported"}
+                                     "what": "the same command through main() alone: torch.compile's machinery imported, "
+                                             "Python's teardown at the end"}
         print(f"  median {metrics['cold']['wall_seconds']:.1f} s (reference {metrics['cold_reference']['wall_seconds']:.1f} s)")
         print("zpt rig, no clip ...")
         metrics["rig"] = run_zpt(["rig", str(mesh), "-o", str(tmp / "rigged.glb")], tmp / "cache")

@@ -182,3 +182,28 @@ def test_cli_skips_compile_imports_and_optimisers_step_the_same():
     assert plain["dynamo"] and not skipped["dynamo"]
     assert skipped["adam"] == plain["adam"] and skipped["lbfgs"] == plain["lbfgs"]
     assert max(abs(a - b) for a, b in zip(plain["adam"], [0.0] * 50)) > 0.5  # the optimisers did move
+
+
+def test_the_zpt_command_ends_fast_with_its_output_written_and_its_exit_code(small_obj, tmp_path):
+    """The console entry (``run``) leaves without Python's teardown once ``main`` returns: the posed
+    file is complete, what it printed arrives, and a bad input still exits non-zero."""
+    import subprocess
+    import sys
+
+    from zpt_lib.io import read_mesh
+
+    path, body, _ = small_obj
+    pose = tmp_path / "pose.npy"
+    np.save(pose, np.tile(np.eye(3, dtype=np.float32), (31, 1, 1)))
+    entry = "import sys; sys.argv[0] = 'zpt'; from zpt_lib.cli import run; run()"
+    out = tmp_path / "posed.obj"
+    done = subprocess.run([sys.executable, "-c", entry, "transfer", str(path), "--pose-from", str(pose), "-o", str(out),
+                           "--no-ttt"], capture_output=True, text=True, cwd=REPO_ROOT)
+    assert done.returncode == 0, done.stderr
+    assert f"wrote {out}" in done.stdout
+    assert read_mesh(out)[0].shape == (body.n_vertices, 3)
+    missing = subprocess.run([sys.executable, "-c", entry, "transfer", str(tmp_path / "nobody.obj"), "--pose-from",
+                              str(pose), "-o", str(tmp_path / "never.obj")], capture_output=True, text=True,
+                             cwd=REPO_ROOT)
+    assert missing.returncode == EXIT_BAD_INPUT and "nobody.obj" in missing.stderr
+    assert not (tmp_path / "never.obj").exists()

@@ -143,11 +143,12 @@ def test_fit_starts_from_the_best_candidate(sphere):
     candidates = torch.cat([torch.randn(7, 8) * 0.01, good[None]])  # near the unfitted start
     with torch.no_grad():
         term = model.point_term(torch.as_tensor(points)[None])
+    # an untrained tiny decoder tells the candidates apart on 512 samples (not on 128, the shipped one's number)
     chosen = S._best_candidate(model, term, torch.as_tensor(inside, dtype=torch.float32), candidates,
-                               torch.Generator().manual_seed(0))
+                               torch.Generator().manual_seed(0), n_points=512)
     assert torch.equal(chosen, good)
-    code, _ = S.fit_code(model, points, inside, S.FitSchedule(steps=2, batch=1000, lr=1e-6, lbfgs_steps=0),
-                           init=candidates)
+    schedule = S.FitSchedule(steps=2, batch=1000, lr=1e-6, lbfgs_steps=0, candidate_points=512)
+    code, _ = S.fit_code(model, points, inside, schedule, init=candidates)
     assert torch.allclose(code, good, atol=1e-3)  # started from the good candidate
 
 

@@ -45,3 +45,40 @@ def test_skeleton_rejects_bad_order():
 
     with pytest.raises(ValueError, match="parents-first"):
         Skeleton(["a", "b"], [1, -1], np.zeros((2, 3)))
+
+
+def _joint_by_joint(rotations, rest, parents, translation):
+    """World rotations and positions composed one joint at a time, parents first."""
+    world_rot, world_pos = [], []
+    for j, p in enumerate(parents):
+        if p < 0:
+            world_rot.append(rotations[:, j])
+            world_pos.append(rest[j] + translation)
+        else:
+            world_rot.append(world_rot[p] @ rotations[:, j])
+            world_pos.append(world_pos[p] + (world_rot[p] @ (rest[j] - rest[p])[:, None])[..., 0])
+    return torch.stack(world_rot, 1), torch.stack(world_pos, 1)
+
+
+def test_forward_kinematics_by_generation_composes_like_joint_by_joint():
+    """A branching tree with two roots and uneven depths: the generation-at-a-time walk gives the
+    very transforms of composing joint by joint."""
+    parents = [-1, 0, 1, 1, 0, 4, 5, 6, -1, 8, 3]
+    gen = torch.Generator().manual_seed(0)
+    skew = torch.randn(4, len(parents), 3, 3, generator=gen, dtype=torch.float64)
+    rotations = torch.linalg.matrix_exp(skew - skew.transpose(-1, -2))
+    rest = torch.randn(len(parents), 3, generator=gen, dtype=torch.float64)
+    translation = torch.randn(4, 3, generator=gen, dtype=torch.float64)
+    joints, transforms = forward_kinematics(rotations, rest, parents, translation)
+    want_rot, want_pos = _joint_by_joint(rotations, rest, parents, translation[:, None].squeeze(1))
+    assert torch.allclose(transforms[..., :3, :3], want_rot, atol=1e-12)
+    assert torch.allclose(joints, want_pos, atol=1e-12)
+    shift = want_pos - (want_rot @ rest[None, :, :, None])[..., 0]
+    assert torch.allclose(transforms[..., :3, 3], shift, atol=1e-12)
+
+
+def test_forward_kinematics_rejects_a_child_before_its_parent():
+    import pytest
+
+    with pytest.raises(ValueError, match="parents must come first"):
+        forward_kinematics(torch.eye(3).repeat(1, 2, 1, 1), torch.zeros(2, 3), [1, -1])

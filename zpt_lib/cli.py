@@ -14,6 +14,7 @@ to a temporary name and renamed into place: a failed run leaves nothing behind.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -628,10 +629,25 @@ def skip_compile_imports() -> None:
 
 
 def run() -> None:
-    """The ``zpt`` console command: :func:`main` in a process of its own."""
-    if len(sys.argv) > 1 and sys.argv[1] in ("transfer", "prepare", "rig"):  # the commands a user waits on
+    """The ``zpt`` console command: :func:`main` in a process of its own.
+
+    For the commands a user waits on, the process ends as soon as ``main`` returns and the
+    output is flushed (``os._exit``): Python's own teardown of a process that imported torch
+    and loaded models takes about 0.3 s of a 4 s cold start on 2 cores, and frees nothing the
+    operating system would not. Every file the library writes is closed (and moved into place)
+    before ``main`` returns; an exception still ends the process the usual way."""
+    waited_on = len(sys.argv) > 1 and sys.argv[1] in ("transfer", "prepare", "rig")
+    if waited_on:
         skip_compile_imports()
-    sys.exit(main())
+    code = main()
+    if not waited_on:
+        sys.exit(code)
+    import logging
+
+    logging.shutdown()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code or 0)
 
 
 if __name__ == "__main__":

@@ -24,6 +24,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from zpt_lib.parts import K
+from zpt_lib.gradients import scaled_backward
 
 
 @dataclass
@@ -139,20 +140,24 @@ class FitSchedule:
     problem where a quasi-Newton step goes much further than an Adam step
     (benchmarks/results/fit_starts.txt).
 
-    40 race steps, not the 60 first chosen on test characters: on the validation pool
-    (``benchmarks/shape_fit.py``, 16 characters) 40 steps are as good by every measure (part
-    accuracy, occupancy IoU, PMD downstream: paired intervals within the margins) and 0.3 s faster;
-    a shorter polish or fewer samples were faster still but measurably lower on IoU or PMD.
+    The schedule was chosen on the validation pool (``benchmarks/shape_fit.py``, 16 stylized
+    characters, a rule fixed before each run: part accuracy, occupancy IoU and PMD downstream
+    within their margins, paired intervals). First 40 race steps instead of the 60 chosen on test
+    characters (``shape_fit_first.json``); then each of 30 race steps, a 40-step polish, 128
+    samples to compare the candidates on and a race batch of 1,000 was as good alone
+    (``shape_fit_round1.json``), and all four together too (``shape_fit.json``): 1.2 s instead of
+    1.9 s. A 25-step polish or 5,000 samples lowered IoU measurably.
     """
 
-    steps: int = 40
+    steps: int = 30
     batch: int = 4000
     lr: float = 1e-2
     final_lr_share: float = 1.0
     n_points: int = 10_000
-    race_steps: int = 40
-    race_batch: int = 2000  # points per start and step during the race
-    lbfgs_steps: int = 50
+    race_steps: int = 30
+    race_batch: int = 1000  # points per start and step during the race
+    lbfgs_steps: int = 40
+    candidate_points: int = 128  # samples the candidate codes are compared on
 
 
 PAPER_SCHEDULE = FitSchedule(steps=2000, batch=2000, lr=5e-3, final_lr_share=1.0, n_points=10_000, race_steps=0,
@@ -186,7 +191,8 @@ def fit_code(model, points, inside, schedule: FitSchedule = FitSchedule(), init=
         point_term = model.point_term(x)
     init = torch.zeros(cfg.code_dim) if init is None else torch.as_tensor(init, dtype=torch.float32)
     if init.dim() == 2:  # candidate codes (e.g. the training codes): race three starts
-        starts = torch.stack([_best_candidate(model, point_term, y, init, gen), torch.zeros(cfg.code_dim),
+        best = _best_candidate(model, point_term, y, init, gen, schedule.candidate_points)
+        starts = torch.stack([best, torch.zeros(cfg.code_dim),
                               init.mean(0)])
         starts = starts if schedule.race_steps > 0 else starts[:1]
     else:
@@ -207,7 +213,7 @@ def fit_code(model, points, inside, schedule: FitSchedule = FitSchedule(), init=
         idx = torch.randint(n, (min(batch, n),), generator=gen)
         per_start = _occupancy_loss(model, point_term[:, idx], y[idx], code, cfg.w_code)
         opt.zero_grad()
-        per_start.sum().backward()  # a sum: every start gets exactly its own gradient
+        scaled_backward(per_start.sum(), [code])  # a sum: every start gets exactly its own gradient
         opt.step()
         race.append(per_start.detach())
         history.append(float(per_start.detach().min()))
@@ -243,7 +249,7 @@ def _polish(model, point_term, inside, code, steps: int, history: list):
     def closure():
         opt.zero_grad()
         loss = _occupancy_loss(model, point_term, inside, code, model.config.w_code).sum()
-        loss.backward()
+        scaled_backward(loss, [code])
         history.append(float(loss.detach()))
         return loss
 
@@ -259,7 +265,7 @@ def _race_winner(codes, losses):
     return codes.detach()[best:best + 1].clone()
 
 
-def _best_candidate(model, point_term, inside, candidates, gen, n_points: int = 512, chunk: int = 64):
+def _best_candidate(model, point_term, inside, candidates, gen, n_points: int, chunk: int = 64):
     """The candidate code with the lowest occupancy loss on a few of the samples (a cheap
     multi-start: a good start saves most of the steps a fit from the mean code needs)."""
     import torch

@@ -8,6 +8,7 @@ by ``sum_j w_j * G_j @ [I | -rest_j] @ v`` (linear blend skinning).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,6 +50,10 @@ def forward_kinematics(rotations, rest_joints, parents, translation=None):
     parents: sequence of J ints (parents first); translation: (B, 3) root offset or None.
     Returns ``(posed_joints (B, J, 3), skinning_transforms (B, J, 4, 4))`` where the skinning
     transform of joint j maps a rest-pose point to its posed position if rigidly bound to j.
+
+    The chain is walked a generation at a time (all joints of one depth in one product): the
+    same arithmetic as joint by joint, in a tenth of the operations for a 31-joint body, which
+    is what a short fit over poses (a few hundred tiny steps) spends its time on.
     """
     import torch
 
@@ -57,21 +62,18 @@ def forward_kinematics(rotations, rest_joints, parents, translation=None):
     rest = torch.as_tensor(rest_joints, dtype=rotations.dtype, device=rotations.device)
     if rest.dim() == 2:
         rest = rest.expand(batch, -1, -1)
-    parents = [int(p) for p in parents]
-    world_rot, world_pos = [], []
-    for j, p in enumerate(parents):
-        if p < 0:
-            pos = rest[:, j]
-            if translation is not None:
-                pos = pos + torch.as_tensor(translation, dtype=rotations.dtype)
-            world_rot.append(rotations[:, j])
-            world_pos.append(pos)
-        else:
-            bone = (rest[:, j] - rest[:, p]).unsqueeze(-1)
-            world_rot.append(world_rot[p] @ rotations[:, j])
-            world_pos.append(world_pos[p] + (world_rot[p] @ bone).squeeze(-1))
-    rot = torch.stack(world_rot, dim=1)
-    pos = torch.stack(world_pos, dim=1)
+    generations, order = _generations(tuple(int(p) for p in parents))
+    roots = generations[0][0]
+    world_rot = [rotations[:, roots]]
+    world_pos = [rest[:, roots] if translation is None else
+                 rest[:, roots] + torch.as_tensor(translation, dtype=rotations.dtype)[:, None]]
+    for joints, parent_slots, parent_joints in generations[1:]:
+        parent_rot, parent_pos = world_rot[-1][:, parent_slots], world_pos[-1][:, parent_slots]
+        bone = (rest[:, joints] - rest[:, parent_joints]).unsqueeze(-1)
+        world_rot.append(parent_rot @ rotations[:, joints])
+        world_pos.append(parent_pos + (parent_rot @ bone).squeeze(-1))
+    rot = torch.cat(world_rot, dim=1)[:, order]
+    pos = torch.cat(world_pos, dim=1)[:, order]
     # skinning transform: x -> rot @ (x - rest_j) + pos_j
     shift = pos - (rot @ rest.unsqueeze(-1)).squeeze(-1)
     transforms = torch.zeros(batch, len(parents), 4, 4, dtype=rot.dtype, device=rot.device)
@@ -79,6 +81,27 @@ def forward_kinematics(rotations, rest_joints, parents, translation=None):
     transforms[..., :3, 3] = shift
     transforms[..., 3, 3] = 1
     return pos, transforms
+
+
+@functools.lru_cache(maxsize=64)
+def _generations(parents: tuple):
+    """The joints by depth: per generation ``(joints, where each one's parent sits in the
+    previous generation, the parents)`` as index lists, and the order that puts the
+    generations' concatenation back in joint order."""
+    depth = []
+    for j, p in enumerate(parents):
+        if p >= j:
+            raise ValueError(f"joint {j}'s parent {p} does not come before it: parents must come first")
+        depth.append(0 if p < 0 else depth[p] + 1)
+    generations, slot = [], {}
+    for d in range(max(depth) + 1):
+        joints = [j for j in range(len(parents)) if depth[j] == d]
+        previous = generations[-1][0] if generations else []
+        generations.append((joints, [previous.index(parents[j]) for j in joints] if d else [],
+                            [parents[j] for j in joints] if d else []))
+        slot.update({j: len(slot) + i for i, j in enumerate(joints)})
+    order = [slot[j] for j in range(len(parents))]
+    return generations, order
 
 
 def skin(vertices, weights, transforms):

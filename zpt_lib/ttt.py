@@ -27,6 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from zpt_lib.gradients import scaled_backward
+
 
 @dataclass
 class TTTConfig:
@@ -268,7 +270,7 @@ def fine_tune(field, character: Subject, body: Subject, pose_codes, cfg: TTTConf
         if step == cfg.steps:
             break  # the last entry measures the final weights
         opt.zero_grad()
-        total.sum().backward()  # a sum: each pair's copy gets exactly its own gradient
+        scaled_backward(total.sum(), params.values())  # a sum: each pair's copy gets exactly its own gradient
         opt.step()
     return best, history
 

@@ -1,0 +1,28 @@
+"""Backward passes that stay fast on the CPU: gradients lifted out of the subnormal range.
+
+The losses here are means over thousands of points, and many points are already fitted (an
+occupancy logit of -80 has a gradient of about e^-80 / N): their gradients are subnormal
+floats (below 1.2e-38), and a matrix product that meets them runs several times slower on x86
+(measured: 3.6 x on a 10,000 x 128 product in the shape fit's backward pass; `benchmarks/speed.py`).
+Flushing subnormals to zero does not reach the math library's worker threads. Scaling the
+backward pass by a power of two does: backward is linear in the incoming gradient and a power of
+two multiplies floats exactly, so the gradient is the same number, only its smallest
+contributions are no longer lost to underflow.
+"""
+
+from __future__ import annotations
+
+#: 2^24: lifts gradients as small as 1e-45 above the subnormal range; the largest gradient of a
+#: mean loss here (about 1) stays far below float32's limit (3e38).
+SCALE = 2.0 ** 24
+
+
+def scaled_backward(loss, tensors) -> None:
+    """``loss.backward()``, computed at ``SCALE`` times the loss and divided back, for the
+    leaf ``tensors`` whose ``.grad`` the caller reads (their gradients must be zero before)."""
+    import torch
+
+    loss.backward(torch.full_like(loss, SCALE))
+    for tensor in tensors:
+        if tensor.grad is not None:
+            tensor.grad.mul_(1.0 / SCALE)
