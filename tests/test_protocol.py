@@ -139,14 +139,14 @@ def test_training_and_watching_it_read_no_test_data(tiny_data, monkeypatch, tmp_
 
 
 def test_choosing_settings_reads_no_test_data(monkeypatch):
-    """The benchmarks that choose the fit schedule, the TTT settings and the pose-code weights
-    draw their characters and clips from the validation pools."""
+    """The benchmarks that choose the fit schedule, the TTT settings, the pose-code weights and the
+    clip tuning draw their characters and clips from the validation pools."""
     import sys
 
     from zpt_lib.config import REPO_ROOT
 
     monkeypatch.syspath_prepend(str(REPO_ROOT))
-    from benchmarks import pose_code_fit, shape_fit, ttt_sweep
+    from benchmarks import clip_tuning, pose_code_fit, shape_fit, ttt_sweep
     from zpt_lib.pipeline import load_models
 
     models = load_models()
@@ -154,4 +154,6 @@ def test_choosing_settings_reads_no_test_data(monkeypatch):
         characters, rotations = ttt_sweep.validation_pairs(1, 2)
         assert characters[0].name.startswith("stylized_validation") and rotations.shape[0] == 2
         assert shape_fit.validation_poses(models)[0].shape[0] == 4
+        (character, motion, clip), = clip_tuning.clips(1, frames=3)
+        assert character.name.startswith("stylized_validation") and clip.shape[0] == 3
         assert len(pose_code_fit.validation_poses("quadruped", 1, 2)) == 2 * len(sys.modules["data_gen.quadruped_poses"].MOTIONS)

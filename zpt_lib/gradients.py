@@ -1,13 +1,14 @@
-"""Backward passes that stay fast on the CPU: gradients lifted out of the subnormal range.
+"""Backward passes that stay fast on the CPU: gradients lifted away from the subnormal range.
 
 The losses here are means over thousands of points, and many points are already fitted (an
-occupancy logit of -80 has a gradient of about e^-80 / N): their gradients are subnormal
-floats (below 1.2e-38), and a matrix product that meets them runs several times slower on x86
-(measured: 3.6 x on a 10,000 x 128 product in the shape fit's backward pass; `benchmarks/speed.py`).
-Flushing subnormals to zero does not reach the math library's worker threads. Scaling the
-backward pass by a power of two does: backward is linear in the incoming gradient and a power of
-two multiplies floats exactly, so the gradient is the same number, only its smallest
-contributions are no longer lost to underflow.
+occupancy logit of -80 has a gradient of about e^-80 / N): their gradients are tiny, down into
+subnormal floats (below 1.2e-38), and x86 arithmetic on those is slow. Flushing subnormals to
+zero does not reach the math library's worker threads. Scaling the backward pass by a power of
+two does: backward is linear in the incoming gradient and a power of two multiplies floats
+exactly, so the gradient is the same number, only its smallest contributions are no longer lost
+to underflow. Measured (``benchmarks/subnormals.py``): one of the shape fit's backward products
+1.2 x faster, the fit's L-BFGS polish 3% and one pose's test-time training 8% faster, with
+bit-identical results on that character.
 """
 
 from __future__ import annotations

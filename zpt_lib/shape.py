@@ -23,8 +23,8 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from zpt_lib.parts import K
 from zpt_lib.gradients import scaled_backward
+from zpt_lib.parts import K
 
 
 @dataclass
@@ -192,8 +192,7 @@ def fit_code(model, points, inside, schedule: FitSchedule = FitSchedule(), init=
     init = torch.zeros(cfg.code_dim) if init is None else torch.as_tensor(init, dtype=torch.float32)
     if init.dim() == 2:  # candidate codes (e.g. the training codes): race three starts
         best = _best_candidate(model, point_term, y, init, gen, schedule.candidate_points)
-        starts = torch.stack([best, torch.zeros(cfg.code_dim),
-                              init.mean(0)])
+        starts = torch.stack([best, torch.zeros(cfg.code_dim), init.mean(0)])
         starts = starts if schedule.race_steps > 0 else starts[:1]
     else:
         starts = init[None]
