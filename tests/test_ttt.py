@@ -111,3 +111,35 @@ def test_an_overshooting_run_keeps_its_best_step(setup):
     shorter, _ = T.fine_tune(field, character, body, codes[:1], replace(cfg, steps=best))
     for k in params:
         assert torch.allclose(params[k], shorter[k], atol=1e-6), k
+
+
+def test_pose_groups_split_a_clip_into_its_kinds_of_frame():
+    """Two kinds of frame (standing, deep squat) far apart in code space come out as two groups,
+    the same every time; more groups than frames is as many groups as frames."""
+    rng = np.random.default_rng(0)
+    standing, squatting = rng.normal(0, 0.05, (6, 32)), 2.0 + rng.normal(0, 0.05, (4, 32))
+    clip = np.concatenate([standing[:3], squatting[:2], standing[3:], squatting[2:]])
+    labels = T.pose_groups(clip, 2)
+    kind = np.array([0, 0, 0, 1, 1, 0, 0, 0, 1, 1])
+    assert (labels == kind).all() or (labels == 1 - kind).all()
+    assert (T.pose_groups(clip, 2) == labels).all()
+    assert (T.pose_groups(clip, 1) == 0).all()
+    assert len(np.unique(T.pose_groups(clip[:2], 5))) == 2
+
+
+def test_a_clip_tuned_once_per_group_of_frames(setup):
+    """``transfer_clip(..., ttt_groups=2)``: each frame is posed with its own group's shared copy."""
+    from types import SimpleNamespace
+
+    from zpt_lib.pipeline import Models, Prepared, transfer_clip
+
+    field, body, character, codes = setup
+    clip = np.concatenate([codes[:1] + 0.01 * np.arange(3)[:, None], codes[1:2] + 0.01 * np.arange(3)[:, None]])
+    models = Models(None, None, field.prior, field, body, None, "human")
+    prepared = Prepared(SimpleNamespace(name="character"), character.code, character.parts, character, 0.0)
+    cfg = T.TTTConfig(steps=3)
+    grouped = transfer_clip(prepared, clip, models=models, ttt_config=cfg, progress=False, frame="normalised",
+                            ttt_once=True, ttt_groups=2)
+    for frames in (slice(0, 3), slice(3, 6)):
+        own, _ = T.fine_tune(field, character, body, T.tuning_poses(clip[frames], 5), cfg, shared=True)
+        assert np.allclose(grouped[frames], T.deform_with(field, character, clip[frames], own), atol=1e-5)

@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 
 from zpt_lib.errors import EXIT_BAD_INPUT, EXIT_NO_MODELS, ZptError
-from zpt_lib.ttt import TTTConfig  # numpy only at import time
+from zpt_lib.ttt import CLIP_STEPS, TTTConfig  # numpy only at import time
 
 TTT_STEPS = TTTConfig.steps
 WRITABLE_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb")  # what save_mesh writes
@@ -187,8 +187,9 @@ def _transfer(args) -> int:
     prepared = prepare(character, models, progress=True)
     stages.done("fit the shape code and parts" + (" (cached)" if prepared.meta.get("cached") else ""))
     once = args.all_frames and len(codes) > 1 and not args.ttt_every_frame
-    frames = transfer_clip(prepared, codes, ttt=not args.no_ttt, batch=args.batch, models=models,
-                           ttt_config=TTTConfig(steps=args.ttt_steps), ttt_once=once)
+    ttt_config = None if args.ttt_steps is None else TTTConfig(steps=args.ttt_steps)  # None: each path's default
+    frames = transfer_clip(prepared, codes, ttt=not args.no_ttt, batch=args.batch, models=models, ttt_config=ttt_config,
+                           ttt_once=once)
     stages.done("pose field" + ("" if args.no_ttt else " and test-time training" + (" (once for the clip)" if once else "")))
     if not args.all_frames:
         save_mesh(out, frames[0], character.faces)
@@ -505,12 +506,14 @@ def main(argv=None) -> int:
     tr.add_argument("-o", "--output", required=True, help="mesh file (one pose) or folder / .glb (--all-frames)")
     tr.add_argument("--format", choices=["obj", "ply"], default="obj", help="per-frame files (--all-frames)")
     tr.add_argument("--no-ttt", action="store_true", help="skip test-time training (faster, rougher)")
-    tr.add_argument("--ttt-steps", type=int, default=TTT_STEPS,
-                    help=f"Adam steps of test-time training per pose (default {TTT_STEPS}; the paper: about 20)")
+    tr.add_argument("--ttt-steps", type=int, default=None,
+                    help=f"Adam steps of test-time training (default {TTT_STEPS} per pose, {CLIP_STEPS} for a clip tuned "
+                         "once; the paper: about 20)")
     tr.add_argument("--batch", type=int, default=8, help="frames per test-time training pass")
     tr.add_argument("--ttt-every-frame", action="store_true",
-                    help="with --all-frames: test-time training for every frame (the paper's way; about 6 times "
-                         "slower) instead of once for the clip (benchmarks/results/speed.json: PMD within 2%%)")
+                    help="with --all-frames: test-time training for every frame (the paper's way; about 4 times "
+                         "slower) instead of once for the clip (benchmarks/results/speed.json: PMD 0.95-1.023 x the "
+                         "per-frame way's on validation clips)")
     tr.add_argument("--joint-map", default=None,
                     help="a JSON file {our joint: their joint} overriding how --pose-from's skeleton is mapped "
                          "(see zpt info SOURCE)")

@@ -278,11 +278,40 @@ def fine_tune(field, character: Subject, body: Subject, pose_codes, cfg: TTTConf
 #: Poses one tuning for a whole clip (or a rig) looks at: at most this many, spread over it.
 TUNING_POSES = 10
 
+#: A clip tuned once (``zpt_lib.pipeline.transfer_clip(..., ttt_once=True)``): one shared copy of the
+#: heads per group of similar frames (:func:`pose_groups`), the ``TUNING_POSES`` frames shared among
+#: the groups, each copy tuned for ``CLIP_STEPS`` steps. Chosen on validation clips
+#: (``benchmarks/clip_tuning.py``, rule: every clip within 2% of the per-frame path's PMD and ELS):
+#: one copy missed on squats at any step count (up to 6% worse), three groups were worse still; two
+#: groups and 9 steps kept every clip within 1% (PMD 0.98 x the per-frame path's on average).
+CLIP_GROUPS = 2
+CLIP_STEPS = 9
+
 
 def tuning_poses(codes, count: int = TUNING_POSES) -> np.ndarray:
     """At most ``count`` of the pose codes (T, latent), evenly spread over them."""
     codes = np.asarray(codes, np.float32)
     return codes[np.linspace(0, len(codes) - 1, min(count, len(codes))).astype(int)]
+
+
+def pose_groups(codes, groups: int) -> np.ndarray:
+    """A group label (T,) per pose code: ``groups`` clusters of the codes by distance (k-means,
+    started from the first code and then each time the code farthest from the starts chosen, so
+    the result is deterministic). A clip's deep squats and its standing frames fall apart."""
+    codes = np.asarray(codes, np.float64)
+    groups = max(1, min(groups, len(codes)))
+    centres = [codes[0]]
+    while len(centres) < groups:
+        distance = np.min([np.linalg.norm(codes - c, axis=1) for c in centres], axis=0)
+        centres.append(codes[int(distance.argmax())])
+    centres = np.stack(centres)
+    for _ in range(20):
+        labels = np.linalg.norm(codes[:, None] - centres[None], axis=-1).argmin(1)
+        moved = np.stack([codes[labels == g].mean(0) if (labels == g).any() else centres[g] for g in range(groups)])
+        if np.allclose(moved, centres):
+            break
+        centres = moved
+    return labels
 
 
 def for_each_pose(params, n: int):
