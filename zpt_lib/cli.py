@@ -512,8 +512,8 @@ def main(argv=None) -> int:
     tr.add_argument("--batch", type=int, default=8, help="frames per test-time training pass")
     tr.add_argument("--ttt-every-frame", action="store_true",
                     help="with --all-frames: test-time training for every frame (the paper's way; about 4 times "
-                         "slower) instead of once for the clip (benchmarks/results/speed.json: PMD 0.95-1.023 x the "
-                         "per-frame way's on validation clips)")
+                         "slower) instead of once for the clip (PMD 1.00 x the per-frame way's on average over validation "
+                         "clips, up to 1.09 x on a fast 100-frame kick: benchmarks/results/clip_tuning.json)")
     tr.add_argument("--joint-map", default=None,
                     help="a JSON file {our joint: their joint} overriding how --pose-from's skeleton is mapped "
                          "(see zpt info SOURCE)")

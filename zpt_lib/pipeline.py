@@ -133,14 +133,15 @@ def _in_frame(prepared: Prepared, posed, frame: str) -> np.ndarray:
 
 def transfer_clip(prepared: Prepared, codes, ttt: bool = True, batch: int = 8, models: Models | None = None,
                   ttt_config=None, progress: bool = True, frame: str = "file", ttt_once: bool = False,
-                  ttt_groups: int | None = None) -> np.ndarray:
+                  ttt_groups: int | None = None, ttt_frames: int | None = None) -> np.ndarray:
     """A whole clip (T, latent) onto one prepared character, ``batch`` frames per pass, with a
     progress bar. Returns (T, N, 3). ``ttt_once``: test-time training runs once for the clip
     instead of once per frame: one shared copy of the heads per group of similar frames
     (``ttt_groups``, default :data:`zpt_lib.ttt.CLIP_GROUPS`; :func:`zpt_lib.ttt.pose_groups`), tuned
     on up to 10 of its frames spread over the groups, for :data:`zpt_lib.ttt.CLIP_STEPS` steps
     unless ``ttt_config`` says otherwise; every frame is then posed with its group's copy: several
-    times faster on a long clip."""
+    times faster on a long clip. ``ttt_frames``: how many frames the tuning looks at (default
+    :data:`zpt_lib.ttt.TUNING_POSES`)."""
     from tqdm.auto import tqdm
 
     from zpt_lib.ttt import (
@@ -165,7 +166,7 @@ def transfer_clip(prepared: Prepared, codes, ttt: bool = True, batch: int = 8, m
         if ttt and ttt_once:
             bar.set_postfix_str("tuning once for the clip")
             groups = pose_groups(codes, ttt_groups)
-            count = max(1, TUNING_POSES // (groups.max() + 1))
+            count = max(1, (ttt_frames or TUNING_POSES) // (groups.max() + 1))
             tuned = [fine_tune(models.field, prepared.subject, models.driving_body,
                                tuning_poses(codes[groups == g], count), ttt_config or TTTConfig(), shared=True)[0]
                      for g in range(groups.max() + 1)]
