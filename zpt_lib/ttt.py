@@ -283,7 +283,9 @@ TUNING_POSES = 10
 #: the groups, each copy tuned for ``CLIP_STEPS`` steps. Chosen on validation clips
 #: (``benchmarks/clip_tuning.py``, rule: every clip within 2% of the per-frame path's PMD and ELS):
 #: one copy missed on squats at any step count (up to 6% worse), three groups were worse still; two
-#: groups and 9 steps kept every clip within 1% (PMD 0.98 x the per-frame path's on average).
+#: groups and 9 steps kept every 50-frame clip within 1% (PMD 0.98 x the per-frame path's on average).
+#: On 100-frame clips (round 3) it is on average as good (1.01 x) but 9% worse on a fast kick, and
+#: more tuning frames did not bring every clip within 2%: see the README's speed section.
 CLIP_GROUPS = 2
 CLIP_STEPS = 9
 
