@@ -29,50 +29,39 @@ from benchmarks._record import record  # noqa: E402
 SIDES = ("Left", "Right")
 
 
-def arm_below_horizontal(shoulder, elbow) -> float:
-    d = np.asarray(elbow, float) - np.asarray(shoulder, float)
-    return float(np.degrees(np.arcsin(np.clip(-d[1] / (np.linalg.norm(d) + 1e-12), -1.0, 1.0))))
-
-
 def thigh_out_from_down(hip, knee) -> float:
     d = np.asarray(knee, float) - np.asarray(hip, float)
     return float(np.degrees(np.arccos(np.clip(-d[1] / (np.linalg.norm(d) + 1e-12), -1.0, 1.0))))
 
 
-def gt_angles(character) -> dict:
-    """The rig's rest angles, in our frame (y up), its joints read by structure."""
-    from zpt_lib.retarget import (
-        SourceMotion,
-        _deforming_joints,
-        _frame_alignment,
-        _rotation_part,
-        map_source_joints,
-    )
+def angles(positions, index) -> dict:
+    """Both sides' upper-arm and thigh angles of joint ``positions`` (our frame), ``index`` mapping
+    our joint names to rows of ``positions`` (None where a joint is missing)."""
+    from zpt_lib.retarget import below_horizontal_degrees
 
-    rig = character.meta["rig"]
-    rest = rig.node_world_matrices()[rig.joint_nodes]  # the rig at rest only: some files have no clips
-    motion = SourceMotion(rig.path, rig.joint_names, _rotation_part(rest), rest[:, :3, 3], _rotation_part(rest)[None],
-                          rest[None, :, :3, 3], np.asarray(rig.joint_parents), _deforming_joints(rig))
-    found = map_source_joints(motion)
-    frame = found.frame if found.frame is not None else _frame_alignment(motion.rest_positions, found.mapping)
-    rest = motion.rest_positions @ np.asarray(frame).T
     out = {}
     for side in SIDES:
-        arm, fore = found.mapping.get(f"{side}Arm"), found.mapping.get(f"{side}ForeArm")
-        hip, knee = found.mapping.get(f"{side}UpLeg"), found.mapping.get(f"{side}Leg")
-        out[f"{side} arm"] = None if arm is None or fore is None else arm_below_horizontal(rest[arm], rest[fore])
-        out[f"{side} thigh"] = None if hip is None or knee is None else thigh_out_from_down(rest[hip], rest[knee])
+        arm, fore = index.get(f"{side}Arm"), index.get(f"{side}ForeArm")
+        hip, knee = index.get(f"{side}UpLeg"), index.get(f"{side}Leg")
+        out[f"{side} arm"] = None if arm is None or fore is None else below_horizontal_degrees(positions[arm],
+                                                                                                positions[fore])
+        out[f"{side} thigh"] = None if hip is None or knee is None else thigh_out_from_down(positions[hip],
+                                                                                            positions[knee])
     return out
+
+
+def gt_angles(character) -> dict:
+    """The rig's rest angles, in our frame (y up), its joints read by structure."""
+    from zpt_lib.retarget import map_source_joints, motion_at_rest, rest_in_our_frame
+
+    motion = motion_at_rest(character.meta["rig"])  # some files have no clips
+    found = map_source_joints(motion)
+    return angles(rest_in_our_frame(found, motion), found.mapping)
 
 
 def found_angles(joints, names) -> dict:
     """The same angles of the joints M finds (J, 3), our joint order and frame."""
-    j = {n: joints[i] for i, n in enumerate(names)}
-    out = {}
-    for side in SIDES:
-        out[f"{side} arm"] = arm_below_horizontal(j[f"{side}Arm"], j[f"{side}ForeArm"])
-        out[f"{side} thigh"] = thigh_out_from_down(j[f"{side}UpLeg"], j[f"{side}Leg"])
-    return out
+    return angles(joints, {n: i for i, n in enumerate(names)})
 
 
 def main() -> int:

@@ -168,7 +168,7 @@ def transfer_clip(prepared: Prepared, codes, ttt: bool = True, batch: int = 8, m
             groups = pose_groups(codes, ttt_groups)
             count = max(1, (ttt_frames or TUNING_POSES) // (groups.max() + 1))
             tuned = [fine_tune(models.field, prepared.subject, models.driving_body,
-                               tuning_poses(codes[groups == g], count), ttt_config or TTTConfig(), shared=True)[0]
+                               tuning_poses(codes[groups == g], count), ttt_config, shared=True)[0]
                      for g in range(groups.max() + 1)]
         for a in range(0, len(codes), batch):
             chunk = codes[a:a + batch]

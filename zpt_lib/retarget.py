@@ -279,8 +279,16 @@ def motion_from_gltf(rig, clip=None, times=None) -> SourceMotion:
             raise ZptError(f"{rig.path}: clip {clip} out of range (the file has {len(names)}: {', '.join(names)})")
         clip = names[clip]
     times = rig.frame_times(clip) if times is None else np.atleast_1d(times)
-    rest = rig.node_world_matrices()[rig.joint_nodes]
     frames = np.stack([rig.node_world_matrices(clip, t)[rig.joint_nodes] for t in times])
+    return motion_at_rest(rig, frames)
+
+
+def motion_at_rest(rig, frames=None) -> SourceMotion:
+    """A glTF rig as a :class:`SourceMotion` whose one frame is its rest pose (a rig with no clips
+    can still be read for its structure and rest), or whose frames are the world matrices
+    ``frames`` (T, S, 4, 4) of its joints."""
+    rest = rig.node_world_matrices()[rig.joint_nodes]
+    frames = rest[None] if frames is None else frames
     return SourceMotion(rig.path, rig.joint_names, _rotation_part(rest), rest[:, :3, 3],
                         _rotation_part(frames), frames[..., :3, 3], np.asarray(rig.joint_parents),
                         _deforming_joints(rig))
@@ -368,15 +376,23 @@ def describe_mapping(found: SourceMapping, motion: SourceMotion, skeleton: Retar
     return lines
 
 
+def rest_in_our_frame(found: SourceMapping, motion: SourceMotion) -> np.ndarray:
+    """The source's rest joint positions (S, 3) turned into our frame (y up, facing +z)."""
+    A = found.frame if found.frame is not None else _frame_alignment(motion.rest_positions, found.mapping)
+    return motion.rest_positions @ np.asarray(A).T
+
+
+def below_horizontal_degrees(start, end) -> float:
+    """The angle of the bone ``start -> end`` below the horizontal (90: straight down, < 0: up)."""
+    d = np.asarray(end, float) - np.asarray(start, float)
+    return float(np.degrees(np.arcsin(np.clip(-d[1] / (np.linalg.norm(d) + 1e-12), -1.0, 1.0))))
+
+
 def rest_pose_kind(found: SourceMapping, motion: SourceMotion) -> str:
     """"T-pose", "A-pose" or "arms down", with the upper arms' mean angle below horizontal."""
-    A = found.frame if found.frame is not None else _frame_alignment(motion.rest_positions, found.mapping)
-    angles = []
-    for side in ("Left", "Right"):
-        arm, fore = found.mapping.get(f"{side}Arm"), found.mapping.get(f"{side}ForeArm")
-        if arm is not None and fore is not None:
-            d = A @ (motion.rest_positions[fore] - motion.rest_positions[arm])
-            angles.append(np.degrees(np.arcsin(np.clip(-d[1] / (np.linalg.norm(d) + 1e-12), -1, 1))))
+    rest = rest_in_our_frame(found, motion)
+    ends = [(found.mapping.get(f"{side}Arm"), found.mapping.get(f"{side}ForeArm")) for side in ("Left", "Right")]
+    angles = [below_horizontal_degrees(rest[arm], rest[fore]) for arm, fore in ends if arm is not None and fore is not None]
     if not angles:
         return "rest pose: no arms to tell a T-pose from an A-pose"
     angle = float(np.mean(angles))

@@ -313,7 +313,7 @@ def pose_groups(codes, groups: int) -> np.ndarray:
         if np.allclose(moved, centres):
             break
         centres = moved
-    return labels
+    return np.unique(labels, return_inverse=True)[1].reshape(-1)  # 0, 1, ...: a group left empty is dropped
 
 
 def for_each_pose(params, n: int):
