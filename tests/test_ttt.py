@@ -113,33 +113,52 @@ def test_an_overshooting_run_keeps_its_best_step(setup):
         assert torch.allclose(params[k], shorter[k], atol=1e-6), k
 
 
-def test_pose_groups_split_a_clip_into_its_kinds_of_frame():
-    """Two kinds of frame (standing, deep squat) far apart in code space come out as two groups,
-    the same every time; more groups than frames is as many groups as frames."""
+def test_key_poses_go_where_the_clip_moves():
+    """Sixty frames standing still and a kick of eight different frames: after the first key (the
+    frame nearest the mean, a standing one) every key lands in the kick, none is repeated, and a clip
+    of one repeated pose gives one key."""
     rng = np.random.default_rng(0)
-    standing, squatting = rng.normal(0, 0.05, (6, 32)), 2.0 + rng.normal(0, 0.05, (4, 32))
-    clip = np.concatenate([standing[:3], squatting[:2], standing[3:], squatting[2:]])
-    labels = T.pose_groups(clip, 2)
-    kind = np.array([0, 0, 0, 1, 1, 0, 0, 0, 1, 1])
-    assert (labels == kind).all() or (labels == 1 - kind).all()
-    assert (T.pose_groups(clip, 2) == labels).all()
-    assert (T.pose_groups(clip, 1) == 0).all()
-    assert len(np.unique(T.pose_groups(clip[:2], 5))) == 2
+    standing, kick = np.zeros((60, 32)), 1.0 + rng.normal(0, 1.0, (8, 32))
+    clip = np.concatenate([standing[:30], kick, standing[30:]])
+    keys = T.key_poses(clip, 5)
+    assert len(set(keys.tolist())) == 5 and 30 <= keys[1:].min() and keys[1:].max() < 38
+    assert np.all(clip[keys[0]] == 0)
+    assert (T.key_poses(clip, 5) == keys).all()
+    assert T.key_poses(standing, 5).tolist() == [0]
 
 
-def test_a_clip_tuned_once_per_group_of_frames(setup):
-    """``transfer_clip(..., ttt_groups=2)``: each frame is posed with its own group's shared copy."""
+def test_key_pose_weights_are_a_smooth_blend_that_favours_the_nearest_key():
+    rng = np.random.default_rng(1)
+    keys = rng.normal(0, 1, (4, 32))
+    path = keys[0] + np.linspace(0, 1, 50)[:, None] * (keys[1] - keys[0])  # from key 0 to key 1
+    weights = T.key_pose_weights(path, keys)
+    assert np.allclose(weights.sum(1), 1) and (weights >= 0).all()
+    assert weights[0].argmax() == 0 and weights[-1].argmax() == 1
+    assert np.abs(np.diff(weights, axis=0)).max() < 0.2  # no jump from one frame to the next
+    nearest = T.key_pose_weights(path, keys, softness=0)
+    assert set(np.unique(nearest)) == {0.0, 1.0} and (nearest.argmax(1) == weights.argmax(1)).all()
+
+
+def test_a_clip_tuned_once_poses_its_key_frames_as_the_per_frame_path_does(setup):
+    """``transfer_clip(..., ttt_once=True)``: a key frame gets its own tuning (the per-frame path's,
+    so the same pose), and with ``ttt_softness=0`` every other frame takes its nearest key's heads."""
     from types import SimpleNamespace
 
     from zpt_lib.pipeline import Models, Prepared, transfer_clip
 
     field, body, character, codes = setup
-    clip = np.concatenate([codes[:1] + 0.01 * np.arange(3)[:, None], codes[1:2] + 0.01 * np.arange(3)[:, None]])
+    clip = np.concatenate([codes[:1] + 0.01 * np.arange(3)[:, None], codes[1:2] + 0.01 * np.arange(3)[:, None]]).astype(np.float32)
     models = Models(None, None, field.prior, field, body, None, "human")
     prepared = Prepared(SimpleNamespace(name="character"), character.code, character.parts, character, 0.0)
     cfg = T.TTTConfig(steps=3)
-    grouped = transfer_clip(prepared, clip, models=models, ttt_config=cfg, progress=False, frame="normalised",
-                            ttt_once=True, ttt_groups=2)
-    for frames in (slice(0, 3), slice(3, 6)):
-        own, _ = T.fine_tune(field, character, body, T.tuning_poses(clip[frames], 5), cfg, shared=True)
-        assert np.allclose(grouped[frames], T.deform_with(field, character, clip[frames], own), atol=1e-5)
+    once = transfer_clip(prepared, clip, models=models, ttt_config=cfg, progress=False, frame="normalised",
+                         ttt_once=True, ttt_keys=2, ttt_softness=0)
+    per_frame = transfer_clip(prepared, clip, models=models, ttt_config=cfg, progress=False, frame="normalised")
+    keys = T.key_poses(clip, 2)
+    assert np.allclose(once[keys], per_frame[keys], atol=1e-5)
+    tuned, _ = T.fine_tune(field, character, body, clip[keys], cfg)
+    nearest = np.linalg.norm(clip[:, None] - clip[keys][None], axis=-1).argmin(1)
+    for frame in range(len(clip)):
+        own = {k: v[nearest[frame]:nearest[frame] + 1] for k, v in tuned.items()}
+        assert np.allclose(once[frame], T.deform_with(field, character, clip[frame], own)[0], atol=1e-5)
+

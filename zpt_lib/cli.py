@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 
 from zpt_lib.errors import EXIT_BAD_INPUT, EXIT_NO_MODELS, ZptError
-from zpt_lib.ttt import CLIP_STEPS, TTTConfig  # numpy only at import time
+from zpt_lib.ttt import CLIP_KEYS, TTTConfig  # numpy only at import time
 
 TTT_STEPS = TTTConfig.steps
 WRITABLE_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb")  # what save_mesh writes
@@ -187,7 +187,7 @@ def _transfer(args) -> int:
     prepared = prepare(character, models, progress=True)
     stages.done("fit the shape code and parts" + (" (cached)" if prepared.meta.get("cached") else ""))
     once = args.all_frames and len(codes) > 1 and not args.ttt_every_frame
-    ttt_config = None if args.ttt_steps is None else TTTConfig(steps=args.ttt_steps)  # None: each path's default
+    ttt_config = None if args.ttt_steps is None else TTTConfig(steps=args.ttt_steps)  # None: the default steps
     frames = transfer_clip(prepared, codes, ttt=not args.no_ttt, batch=args.batch, models=models, ttt_config=ttt_config,
                            ttt_once=once)
     stages.done("pose field" + ("" if args.no_ttt else " and test-time training" + (" (once for the clip)" if once else "")))
@@ -507,13 +507,13 @@ def main(argv=None) -> int:
     tr.add_argument("--format", choices=["obj", "ply"], default="obj", help="per-frame files (--all-frames)")
     tr.add_argument("--no-ttt", action="store_true", help="skip test-time training (faster, rougher)")
     tr.add_argument("--ttt-steps", type=int, default=None,
-                    help=f"Adam steps of test-time training (default {TTT_STEPS} per pose, {CLIP_STEPS} for a clip tuned "
-                         "once; the paper: about 20)")
+                    help=f"Adam steps of test-time training per pose (default {TTT_STEPS}; a clip tuned once tunes "
+                         f"{CLIP_KEYS} key frames so; the paper: about 20)")
     tr.add_argument("--batch", type=int, default=8, help="frames per test-time training pass")
     tr.add_argument("--ttt-every-frame", action="store_true",
-                    help="with --all-frames: test-time training for every frame (the paper's way; about 4 times "
-                         "slower) instead of once for the clip (PMD 1.00 x the per-frame way's on average over validation "
-                         "clips, up to 1.09 x on a fast 100-frame kick: benchmarks/results/clip_tuning.json)")
+                    help="with --all-frames: test-time training for every frame (the paper's way; about 5 times "
+                         "slower) instead of on 12 key frames blended over the clip (PMD 0.99 x the per-frame way's on "
+                         "average over six 100-frame validation clips, at most 1.013 x: benchmarks/results/clip_tuning.json)")
     tr.add_argument("--joint-map", default=None,
                     help="a JSON file {our joint: their joint} overriding how --pose-from's skeleton is mapped "
                          "(see zpt info SOURCE)")

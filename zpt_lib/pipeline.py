@@ -116,16 +116,6 @@ def transfer(prepared: Prepared, pose, ttt: bool = True, models: Models | None =
     return posed[0] if single else posed
 
 
-def _frames_heads(tuned, groups):
-    """The tuned heads for frames of ``groups``: None (no tuning), the one shared copy, or a copy
-    per frame taken from its group's."""
-    if tuned is None or len(tuned) == 1:
-        return None if tuned is None else tuned[0]
-    import torch
-
-    return {k: torch.cat([tuned[g][k] for g in groups]) for k in tuned[0]}
-
-
 def _in_frame(prepared: Prepared, posed, frame: str) -> np.ndarray:
     """Posed vertices (B, N, 3) in the file's frame (``frame="file"``) or as they are (normalised)."""
     return np.stack([prepared.character.vertices_in_file_frame(v) for v in posed]) if frame == "file" else posed
@@ -133,52 +123,50 @@ def _in_frame(prepared: Prepared, posed, frame: str) -> np.ndarray:
 
 def transfer_clip(prepared: Prepared, codes, ttt: bool = True, batch: int = 8, models: Models | None = None,
                   ttt_config=None, progress: bool = True, frame: str = "file", ttt_once: bool = False,
-                  ttt_groups: int | None = None, ttt_frames: int | None = None) -> np.ndarray:
+                  ttt_keys: int | None = None, ttt_softness: float | None = None) -> np.ndarray:
     """A whole clip (T, latent) onto one prepared character, ``batch`` frames per pass, with a
     progress bar. Returns (T, N, 3). ``ttt_once``: test-time training runs once for the clip
-    instead of once per frame: one shared copy of the heads per group of similar frames
-    (``ttt_groups``, default :data:`zpt_lib.ttt.CLIP_GROUPS`; :func:`zpt_lib.ttt.pose_groups`), tuned
-    on up to 10 of its frames spread over the groups, for :data:`zpt_lib.ttt.CLIP_STEPS` steps
-    unless ``ttt_config`` says otherwise; every frame is then posed with its group's copy: several
-    times faster on a long clip. ``ttt_frames``: how many frames the tuning looks at (default
-    :data:`zpt_lib.ttt.TUNING_POSES`)."""
+    instead of once per frame: ``ttt_keys`` key frames spread over the clip's poses (default
+    :data:`zpt_lib.ttt.CLIP_KEYS`; :func:`zpt_lib.ttt.key_poses`) are tuned as the per-frame path
+    tunes a frame, and every frame is posed with a blend of the keys' tuned heads weighted by how
+    near its pose is to theirs (``ttt_softness``, default :data:`zpt_lib.ttt.CLIP_SOFTNESS`;
+    :func:`zpt_lib.ttt.key_pose_weights`): several times faster on a long clip."""
     from tqdm.auto import tqdm
 
-    from zpt_lib.ttt import (
-        CLIP_GROUPS,
-        CLIP_STEPS,
-        TUNING_POSES,
-        TTTConfig,
-        deform_with,
-        fine_tune,
-        pose_groups,
-        tuning_poses,
-    )
+    from zpt_lib.ttt import CLIP_KEYS, CLIP_SOFTNESS, blend_heads, deform_with, key_pose_weights, key_poses
 
     models = models or load_models()
-    if ttt_once and ttt_config is None:
-        ttt_config = TTTConfig(steps=CLIP_STEPS)
-    ttt_groups = CLIP_GROUPS if ttt_groups is None else ttt_groups
     codes = np.asarray(codes, np.float32)
     out = []
     with tqdm(total=len(codes), desc=f"posing {prepared.character.name}", unit="frame", disable=not progress) as bar:
-        groups, tuned = np.zeros(len(codes), int), None
+        tuned = weights = None
         if ttt and ttt_once:
-            bar.set_postfix_str("tuning once for the clip")
-            groups = pose_groups(codes, ttt_groups)
-            count = max(1, (ttt_frames or TUNING_POSES) // (groups.max() + 1))
-            tuned = [fine_tune(models.field, prepared.subject, models.driving_body,
-                               tuning_poses(codes[groups == g], count), ttt_config, shared=True)[0]
-                     for g in range(groups.max() + 1)]
+            bar.set_postfix_str("tuning the key frames")
+            keys = key_poses(codes, CLIP_KEYS if ttt_keys is None else ttt_keys)
+            tuned = tune_in_batches(models, prepared, codes[keys], ttt_config, batch)
+            weights = key_pose_weights(codes, codes[keys], CLIP_SOFTNESS if ttt_softness is None else ttt_softness)
+            bar.set_postfix_str("")
         for a in range(0, len(codes), batch):
             chunk = codes[a:a + batch]
             if ttt_once or not ttt:
-                params = _frames_heads(tuned, groups[a:a + batch])
+                params = None if tuned is None else blend_heads(tuned, weights[a:a + batch])
                 out.append(_in_frame(prepared, deform_with(models.field, prepared.subject, chunk, params), frame))
             else:
                 out.append(transfer(prepared, chunk, ttt, models, ttt_config, frame))
             bar.update(len(chunk))
     return np.concatenate(out)
+
+
+def tune_in_batches(models: Models, prepared: Prepared, codes, ttt_config=None, batch: int = 8) -> dict:
+    """One copy of M's tuned heads per pose code (B, latent), tuned ``batch`` poses at a time as
+    :func:`transfer` tunes them (so memory stays that of one batch)."""
+    import torch
+
+    from zpt_lib.ttt import TTTConfig, fine_tune
+
+    copies = [fine_tune(models.field, prepared.subject, models.driving_body, codes[a:a + batch],
+                        ttt_config or TTTConfig())[0] for a in range(0, len(codes), batch)]
+    return {k: torch.cat([c[k] for c in copies]) for k in copies[0]}
 
 
 def rig(prepared: Prepared, clips: dict | None = None, models: Models | None = None, names: str = "cmu",

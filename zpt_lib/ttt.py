@@ -278,16 +278,15 @@ def fine_tune(field, character: Subject, body: Subject, pose_codes, cfg: TTTConf
 #: Poses one tuning for a whole clip (or a rig) looks at: at most this many, spread over it.
 TUNING_POSES = 10
 
-#: A clip tuned once (``zpt_lib.pipeline.transfer_clip(..., ttt_once=True)``): one shared copy of the
-#: heads per group of similar frames (:func:`pose_groups`), the ``TUNING_POSES`` frames shared among
-#: the groups, each copy tuned for ``CLIP_STEPS`` steps. Chosen on validation clips
-#: (``benchmarks/clip_tuning.py``, rule: every clip within 2% of the per-frame path's PMD and ELS):
-#: one copy missed on squats at any step count (up to 6% worse), three groups were worse still; two
-#: groups and 9 steps kept every 50-frame clip within 1% (PMD 0.98 x the per-frame path's on average).
-#: On 100-frame clips (round 3) it is on average as good (1.01 x) but 9% worse on a fast kick, and
-#: more tuning frames did not bring every clip within 2%: see the README's speed section.
-CLIP_GROUPS = 2
-CLIP_STEPS = 9
+#: A clip tuned once (``zpt_lib.pipeline.transfer_clip(..., ttt_once=True)``): ``CLIP_KEYS`` key
+#: frames (:func:`key_poses`) get the per-frame path's own tuning, each in its own copy of the heads,
+#: and every frame is posed with a blend of the keys' copies (:func:`key_pose_weights`,
+#: ``CLIP_SOFTNESS``). Chosen on validation clips (``benchmarks/clip_tuning.py``, round 4; rule: every
+#: clip within 2% of the per-frame path's PMD and ELS). The earlier way, one shared copy per group of
+#: similar frames, was 9% worse on a fast 100-frame kick: its one copy could not fit both the rising
+#: and the lifted leg (round 3).
+CLIP_KEYS = 12
+CLIP_SOFTNESS = 1.0
 
 
 def tuning_poses(codes, count: int = TUNING_POSES) -> np.ndarray:
@@ -296,24 +295,44 @@ def tuning_poses(codes, count: int = TUNING_POSES) -> np.ndarray:
     return codes[np.linspace(0, len(codes) - 1, min(count, len(codes))).astype(int)]
 
 
-def pose_groups(codes, groups: int) -> np.ndarray:
-    """A group label (T,) per pose code: ``groups`` clusters of the codes by distance (k-means,
-    started from the first code and then each time the code farthest from the starts chosen, so
-    the result is deterministic). A clip's deep squats and its standing frames fall apart."""
+def key_poses(codes, count: int = CLIP_KEYS) -> np.ndarray:
+    """Indices of at most ``count`` key frames of a clip's pose codes (T, latent), spread over code
+    space rather than over time: the frame nearest the clip's mean first, then each time the frame
+    farthest from the keys chosen (farthest-point sampling). A clip that stands still for 60 frames
+    and kicks for 20 puts nearly all its keys in the kick. Repeated codes are never chosen twice."""
     codes = np.asarray(codes, np.float64)
-    groups = max(1, min(groups, len(codes)))
-    centres = [codes[0]]
-    while len(centres) < groups:
-        distance = np.min([np.linalg.norm(codes - c, axis=1) for c in centres], axis=0)
-        centres.append(codes[int(distance.argmax())])
-    centres = np.stack(centres)
-    for _ in range(20):
-        labels = np.linalg.norm(codes[:, None] - centres[None], axis=-1).argmin(1)
-        moved = np.stack([codes[labels == g].mean(0) if (labels == g).any() else centres[g] for g in range(groups)])
-        if np.allclose(moved, centres):
-            break
-        centres = moved
-    return np.unique(labels, return_inverse=True)[1].reshape(-1)  # 0, 1, ...: a group left empty is dropped
+    keys = [int(np.linalg.norm(codes - codes.mean(0), axis=1).argmin())]
+    distance = np.linalg.norm(codes - codes[keys[0]], axis=1)
+    while len(keys) < min(count, len(codes)) and distance.max() > 0:
+        keys.append(int(distance.argmax()))
+        distance = np.minimum(distance, np.linalg.norm(codes - codes[keys[-1]], axis=1))
+    return np.array(keys)
+
+
+def key_pose_weights(codes, key_codes, softness: float = CLIP_SOFTNESS) -> np.ndarray:
+    """How much each key's tuned heads count for each frame (T, K), rows summing to 1: a Gaussian
+    of the frame's code distance to the key, its width ``softness`` times the median distance from
+    a key to its nearest other key, so that the heads change smoothly from frame to frame. ``softness``
+    0: each frame takes its nearest key's heads."""
+    codes, key_codes = np.asarray(codes, np.float64), np.asarray(key_codes, np.float64)
+    distance = np.linalg.norm(codes[:, None] - key_codes[None], axis=-1)
+    nearest = distance.min(1, keepdims=True)
+    if softness <= 0 or len(key_codes) == 1:
+        return (distance == nearest).astype(np.float64) / (distance == nearest).sum(1, keepdims=True)
+    between = np.linalg.norm(key_codes[:, None] - key_codes[None], axis=-1)
+    np.fill_diagonal(between, np.inf)
+    width = softness * np.median(between.min(1))
+    weights = np.exp(-(distance ** 2 - nearest ** 2) / (2 * width ** 2))  # relative to the nearest: no underflow
+    return weights / weights.sum(1, keepdims=True)
+
+
+def blend_heads(params: dict, weights) -> dict:
+    """Per-frame heads (T copies) as the ``weights`` (T, K) blend of K tuned copies: all start from
+    the same trained heads and move a little, so a blend of copies is a blend of their changes."""
+    import torch
+
+    weights = torch.as_tensor(np.asarray(weights), dtype=next(iter(params.values())).dtype)
+    return {k: torch.einsum("tk,k...->t...", weights, v) for k, v in params.items()}
 
 
 def for_each_pose(params, n: int):
