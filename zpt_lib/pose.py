@@ -50,98 +50,12 @@ class PoseFieldConfig:
 
 
 def build_pose_field(config: PoseFieldConfig, prior=None, shape_model=None):
-    """M as a torch module. ``prior`` and ``shape_model``: trained modules whose weights are
-    copied in (frozen); without them they are left untrained (to be loaded from a checkpoint)."""
-    import torch
-    from torch import nn
+    """M as a torch module (:class:`zpt_lib.nets.PoseField`). ``prior`` and ``shape_model``: trained
+    modules whose weights are copied in (frozen); without them they are left untrained (to be
+    loaded from a checkpoint)."""
+    from zpt_lib.nets import PoseField
 
-    from zpt_lib.prior import PriorConfig, build_prior
-    from zpt_lib.shape import ShapeConfig, _mlp, build_model
-    from zpt_lib.skeleton import forward_kinematics
-
-    class PoseField(nn.Module):
-        def __init__(self, cfg: PoseFieldConfig):
-            super().__init__()
-            self.config = cfg
-            pcfg, scfg = PriorConfig(**cfg.prior), ShapeConfig(**cfg.shape)
-            self.prior, self.shape = build_prior(pcfg), build_model(scfg)
-            for frozen, trained in ((self.prior, prior), (self.shape, shape_model)):
-                if trained is not None:
-                    frozen.load_state_dict(trained.state_dict())
-                frozen.requires_grad_(False)
-            self.parents = list(pcfg.parents)
-            n_joints = len(pcfg.joint_names)
-            feats = scfg.embed_dim + scfg.n_parts
-            h = cfg.hidden
-            self.W = _mlp([feats] + [h] * cfg.weight_layers + [n_joints], nn)
-            self.A = _mlp([feats, cfg.joint_hidden, cfg.joint_hidden, n_joints], nn)
-            self.R = _mlp([feats + pcfg.latent_dim] + [h] * cfg.residual_layers + [3], nn)
-            nn.init.zeros_(self.R[-1].weight)  # start as "no residual"
-            nn.init.zeros_(self.R[-1].bias)
-
-        def head(self, name, x, params=None, start=0, stop=None):
-            """Run head ``name`` ("W", "A" or "R"), or its layers ``start:stop`` only. A layer whose
-            weights are in ``params`` ({"W.6.weight": (B, out, in), ...}) uses, for each of the B
-            items, that item's own copy (test-time training); the others use the module's."""
-            seq = getattr(self, name)
-            for i in range(start, len(seq) if stop is None else stop):
-                layer, key = seq[i], f"{name}.{i}"
-                if params is not None and f"{key}.weight" in params:
-                    w, b = params[f"{key}.weight"], params[f"{key}.bias"]
-                    x = torch.baddbmm(b[:, None, :], x, w.transpose(1, 2))
-                else:
-                    x = layer(x)
-            return x
-
-        def features(self, x, s):
-            """The shape module's view of each point: ``[e, P(e)]`` (B, N, embed + parts)."""
-            e = self.shape.embed(x, s)
-            return torch.cat([e, torch.softmax(self.shape.P(e), dim=-1)], dim=-1)
-
-        def joints(self, x, feats):
-            """Each joint as an attention-weighted mean of the points ``x`` (B, N, 3) -> (B, J, 3)."""
-            attention = torch.softmax(self.A(feats), dim=1)  # over the points
-            return torch.einsum("bnj,bnc->bjc", attention, x)
-
-        def joint_motions(self, m, joints):
-            """``(rotations, transforms)``: the joint rotations the prior decodes from ``m`` and the
-            rigid motion of each joint about ``joints`` (forward kinematics)."""
-            rotations = self.prior.decode(m)
-            _, transforms = forward_kinematics(rotations, joints, self.parents)
-            return rotations, transforms
-
-        def skin(self, x, feats, m, joints, params=None, weights=None, motions=None):
-            """The blended rigid motions: ``(skinned points, weights, rotations)``. ``weights`` and
-            ``motions`` (:meth:`joint_motions`) may be given when already known: neither depends
-            on the points' positions, and the motions not on the weights."""
-            if weights is None:
-                weights = torch.softmax(self.head("W", feats, params), dim=-1)
-            rotations, transforms = self.joint_motions(m, joints) if motions is None else motions
-            blended = torch.einsum("bnj,bjrc->bnrc", weights, transforms[..., :3, :])
-            skinned = (blended[..., :3] @ x.unsqueeze(-1)).squeeze(-1) + blended[..., 3]
-            return skinned, weights, rotations
-
-        def residual_input(self, feats, m):
-            return torch.cat([feats, m[:, None, :].expand(-1, feats.shape[1], -1)], -1)
-
-        def residual(self, feats, m, params=None):
-            return self.head("R", self.residual_input(feats, m), params)
-
-        def forward(self, x, s, m, joints=None, feats=None, params=None):
-            """x (B, N, 3) rest points, s (B, code), m (B, latent) -> a dict with ``offsets`` (B, N, 3),
-            ``weights`` (B, N, J), ``joints`` (B, J, 3), ``rotations`` (B, J, 3, 3), ``residual``.
-            ``joints``: precomputed from the whole character (see :func:`deform`); by default they
-            are pooled over ``x`` itself. ``feats``: :meth:`features` of ``x``, when already known.
-            ``params``: per-item copies of the W and R heads (see :meth:`head`)."""
-            feats = self.features(x, s) if feats is None else feats
-            if joints is None:
-                joints = self.joints(x, feats)
-            skinned, weights, rotations = self.skin(x, feats, m, joints, params)
-            residual = self.residual(feats, m, params)
-            return {"offsets": skinned - x + residual, "weights": weights, "joints": joints,
-                    "rotations": rotations, "residual": residual}
-
-    return PoseField(config)
+    return PoseField(config, prior, shape_model)
 
 
 def pose_field_loss(out: dict, offsets, weights=None, joints=None, config: PoseFieldConfig | None = None) -> dict:

@@ -66,43 +66,8 @@ def rotmat_from_6d(d6):
 
 
 def build_prior(config: PriorConfig):
-    import torch
-    from torch import nn
-
-    class PosePrior(nn.Module):
-        def __init__(self, cfg: PriorConfig):
-            super().__init__()
-            self.config = cfg
-            n_in = 6 * len(cfg.active)
-            h = cfg.hidden
-            self.encoder = nn.Sequential(nn.Linear(n_in, h), nn.LeakyReLU(0.2), nn.Linear(h, h), nn.LeakyReLU(0.2))
-            self.to_mean = nn.Linear(h, cfg.latent_dim)
-            self.to_scale = nn.Linear(h, cfg.latent_dim)
-            self.decoder = nn.Sequential(nn.Linear(cfg.latent_dim, h), nn.LeakyReLU(0.2), nn.Linear(h, h),
-                                         nn.LeakyReLU(0.2), nn.Linear(h, n_in))
-            self.register_buffer("active_index", torch.as_tensor(cfg.active, dtype=torch.long))
-            self.register_buffer("mean_rest_joints", torch.as_tensor(cfg.mean_rest_joints, dtype=torch.float32))
-
-        @property
-        def n_joints(self) -> int:
-            return len(self.config.joint_names)
-
-        def encode(self, rotations):
-            """Local rotations (B, J, 3, 3) -> the code's distribution (a torch Normal)."""
-            x = rotmat_to_6d(rotations[:, self.active_index].float()).flatten(1)
-            h = self.encoder(x)
-            return torch.distributions.Normal(self.to_mean(h), nn.functional.softplus(self.to_scale(h)) + 1e-6)
-
-        def decode(self, code):
-            """Codes (B, latent) -> local rotations (B, J, 3, 3); fixed joints are the identity."""
-            out = rotmat_from_6d(self.decoder(code).reshape(len(code), -1, 6))
-            full = torch.eye(3, dtype=out.dtype, device=out.device).repeat(len(code), self.n_joints, 1, 1)
-            return full.index_copy(1, self.active_index, out)
-
-        def forward(self, rotations):
-            q = self.encode(rotations)
-            code = q.rsample()
-            return self.decode(code), q
+    """The prior as a torch module (:class:`zpt_lib.nets.PosePrior`), untrained."""
+    from zpt_lib.nets import PosePrior
 
     return PosePrior(config)
 
@@ -139,34 +104,17 @@ def prior_loss(prior, rotations) -> dict:
 def train_prior(rotations: np.ndarray, config: PriorConfig, train: PriorTrainConfig = PriorTrainConfig(),
                 progress: bool = True) -> tuple:
     """Train a prior on local rotations (P, J, 3, 3); returns ``(prior, record)``."""
-    import time
-
     import torch
-    from tqdm.auto import tqdm
 
-    from zpt_lib.train import cosine_lr_share
+    from zpt_lib.training import new_record, train_loop
 
     torch.manual_seed(train.seed)
     rng = np.random.default_rng(train.seed)
     prior = build_prior(config)
     data = torch.as_tensor(rotations, dtype=torch.float32)
     opt = torch.optim.Adam(prior.parameters(), lr=train.lr)
-    record = {"steps": [], "losses": []}
-    start, running = time.perf_counter(), None
-    for step in tqdm(range(train.steps), desc="pose prior", disable=not progress):
-        for g in opt.param_groups:
-            g["lr"] = train.lr * cosine_lr_share(train, step)
-        batch = data[rng.integers(len(data), size=train.batch)]
-        terms = prior_loss(prior, batch)
-        opt.zero_grad()
-        terms["total"].backward()
-        opt.step()
-        values = {k: float(v.detach()) for k, v in terms.items()}
-        running = values if running is None else {k: 0.9 * running[k] + 0.1 * v for k, v in values.items()}
-        if step % train.log_every == 0 or step == train.steps - 1:
-            record["steps"].append(step)
-            record["losses"].append(running)
-    record["seconds"] = time.perf_counter() - start
+    record = train_loop(opt, train, lambda step: prior_loss(prior, data[rng.integers(len(data), size=train.batch)]),
+                        new_record(), "pose prior", progress)
     prior.eval()
     return prior, record
 

@@ -55,47 +55,9 @@ def positional_encoding(x, n_frequencies: int):
     return torch.cat(feats, dim=-1)
 
 
-def _mlp(sizes, torch_nn, first_activation=False):
-    layers = [torch_nn.SiLU()] if first_activation else []
-    for i in range(len(sizes) - 1):
-        layers.append(torch_nn.Linear(sizes[i], sizes[i + 1]))
-        if i < len(sizes) - 2:
-            layers.append(torch_nn.SiLU())
-    return torch_nn.Sequential(*layers)
-
-
 def build_model(config: ShapeConfig):
-    """The decoder F, O, P, Q as one torch module (codes live outside it)."""
-    import torch
-    from torch import nn
-
-    class ShapeDecoder(nn.Module):
-        def __init__(self, cfg: ShapeConfig):
-            super().__init__()
-            self.config = cfg
-            pe_dim = 3 * (1 + 2 * cfg.n_frequencies)
-            self.first_x = nn.Linear(pe_dim, cfg.hidden)
-            self.first_s = nn.Linear(cfg.code_dim, cfg.hidden, bias=False)
-            self.F = _mlp([cfg.hidden] * cfg.layers + [cfg.embed_dim], nn, first_activation=True)
-            half = cfg.hidden // 2
-            self.O = _mlp([cfg.embed_dim, half, 1], nn, first_activation=True)
-            self.P = _mlp([cfg.embed_dim, half, cfg.n_parts], nn, first_activation=True)
-            self.Q = _mlp([cfg.embed_dim + cfg.code_dim, half, 3], nn, first_activation=True)
-
-        def point_term(self, x):
-            """The code-independent part of F's first layer, computed once per point set."""
-            return self.first_x(positional_encoding(x, self.config.n_frequencies))
-
-        def embed(self, x, s, point_term=None):
-            """e = F([x, s]); x (B, N, 3), s (B, d); ``point_term`` may be precomputed."""
-            h = (self.point_term(x) if point_term is None else point_term) + self.first_s(s)[:, None, :]
-            return self.F(h)
-
-        def forward(self, x, s, point_term=None):
-            e = self.embed(x, s, point_term)
-            s_n = s[:, None, :].expand(-1, e.shape[1], -1)
-            return {"embedding": e, "occupancy": self.O(e)[..., 0], "parts": self.P(e),
-                    "inverse": self.Q(torch.cat([s_n, e], dim=-1))}
+    """The decoder F, O, P, Q as one torch module (:class:`zpt_lib.nets.ShapeDecoder`; codes live outside it)."""
+    from zpt_lib.nets import ShapeDecoder
 
     return ShapeDecoder(config)
 
@@ -391,9 +353,8 @@ def save_shape(path, model, codes, info: dict):
 
 def load_shape(path):
     """Load a shape checkpoint: returns ``(decoder, codes (n, d) tensor, info)``."""
-    import torch
-
     from zpt_lib.checkpoints import CheckpointError, load_state, read_info
+    from zpt_lib.nets import ShapeCheckpoint
 
     info = read_info(path)
     try:
@@ -401,15 +362,7 @@ def load_shape(path):
     except TypeError as err:
         raise CheckpointError(f"{path}: its config does not describe a shape decoder ({err})") from err
     model = build_model(config)
-    n_codes = int(info.get("n_codes", 0))
-
-    class _Holder(torch.nn.Module):
-        def __init__(self):
-            super().__init__()
-            self.decoder = model
-            self.register_buffer("codes", torch.zeros(n_codes, config.code_dim))
-
-    holder = _Holder()
+    holder = ShapeCheckpoint(model, int(info.get("n_codes", 0)))
     load_state(holder, path)
     model.eval()
     return model, holder.codes.clone(), info

@@ -8,7 +8,6 @@ stylized training pool in rest pose (occupancy only: their GT parts are never re
 from __future__ import annotations
 
 import json
-import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
@@ -160,9 +159,10 @@ def train_shape(data: ShapeData, shape_config=None, train_config: ShapeTrainConf
     continues from its step. Returns the training record (losses, metrics, seconds).
     """
     import torch
-    from tqdm.auto import tqdm
 
+    from zpt_lib.io import atomic_path
     from zpt_lib.shape import ShapeConfig, build_model, shape_loss
+    from zpt_lib.training import new_record, train_loop
 
     shape_config = shape_config or ShapeConfig()
     torch.manual_seed(train_config.seed)
@@ -170,7 +170,7 @@ def train_shape(data: ShapeData, shape_config=None, train_config: ShapeTrainConf
     model = build_model(shape_config)
     codes = torch.nn.Parameter(torch.randn(len(data.names), shape_config.code_dim) * shape_config.code_init_std)
     opt = torch.optim.Adam([{"params": model.parameters()}, {"params": [codes]}], lr=train_config.lr)
-    record = {"losses": [], "steps": [], "seconds": 0.0, "start_step": 0}
+    record = new_record(start_step=0)
     state_path = Path(str(out) + ".state") if out else None
     if resume and state_path and state_path.is_file():
         state = torch.load(state_path, map_location="cpu", weights_only=False)
@@ -180,35 +180,17 @@ def train_shape(data: ShapeData, shape_config=None, train_config: ShapeTrainConf
             opt.load_state_dict(state["opt"])
             record = state["record"]
             rng = state["rng"]
-    start_step = record["steps"][-1] + 1 if record["steps"] else 0
-    t0 = time.perf_counter() - record["seconds"]
-    bar = tqdm(range(start_step, train_config.steps), desc="shape", disable=not progress,
-               initial=start_step, total=train_config.steps)
-    running = None
-    for step in bar:
-        for g in opt.param_groups:
-            g["lr"] = train_config.lr * cosine_lr_share(train_config, step)
-        ids, pts, inside, parts, labelled = _batch(data, rng, train_config)
-        out_ = model(pts, codes[ids])
-        terms = shape_loss(out_, pts, inside, parts, labelled, codes[ids], shape_config)
-        opt.zero_grad()
-        terms["total"].backward()
-        opt.step()
-        values = {k: float(v.detach()) for k, v in terms.items()}
-        running = values if running is None else {k: 0.9 * running.get(k, v) + 0.1 * v for k, v in values.items()}
-        if step % train_config.log_every == 0 or step == train_config.steps - 1:
-            record["steps"].append(step)
-            record["losses"].append(running)
-            bar.set_postfix(loss=f"{running['total']:.4f}")
-        if state_path and (step + 1) % train_config.checkpoint_every == 0 and step + 1 < train_config.steps:
-            record["seconds"] = time.perf_counter() - t0
-            from zpt_lib.io import atomic_path
 
-            with atomic_path(state_path) as tmp:
-                torch.save({"model": model.state_dict(), "codes": codes.data, "opt": opt.state_dict(),
-                            "record": record, "rng": rng, "shape_config": shape_config.to_dict(),
-                            "train_config": asdict(train_config)}, tmp)
-    record["seconds"] = time.perf_counter() - t0
+    def loss_at(step):
+        ids, pts, inside, parts, labelled = _batch(data, rng, train_config)
+        return shape_loss(model(pts, codes[ids]), pts, inside, parts, labelled, codes[ids], shape_config)
+
+    def checkpoint(step):
+        with atomic_path(state_path) as tmp:
+            torch.save({"model": model.state_dict(), "codes": codes.data, "opt": opt.state_dict(), "record": record,
+                        "rng": rng, "shape_config": shape_config.to_dict(), "train_config": asdict(train_config)}, tmp)
+
+    train_loop(opt, train_config, loss_at, record, "shape", progress, checkpoint if state_path else None)
     model.eval()
     record["metrics"] = training_metrics(model, codes.detach(), data)
     if out:
@@ -595,11 +577,6 @@ def pose_eval_set(data_dir, shape_model, prior, n_bodies: int | None = None, cli
     return out
 
 
-def cosine_lr_share(cfg, step):
-    """The share of ``cfg.lr`` at ``step``: a cosine from 1 down to ``cfg.final_lr_share``."""
-    return cfg.final_lr_share + (1 - cfg.final_lr_share) * 0.5 * (1 + np.cos(np.pi * step / cfg.steps))
-
-
 def _distributed():
     """(rank, world size, device), starting the process group when run under ``torchrun``."""
     import os
@@ -626,10 +603,10 @@ def train_pose(data: PoseTrainData, prior, shape_model, field_config=None, cfg: 
     DistributedDataParallel averages the gradients, so all processes hold the same weights; only
     rank 0 evaluates and writes. The record has the loss curve and PMD against training time."""
     import torch
-    from tqdm.auto import tqdm
 
     from zpt_lib.io import atomic_path
     from zpt_lib.pose import PoseFieldConfig, build_pose_field, pose_field_loss
+    from zpt_lib.training import new_record, train_loop
 
     rank, world, device = _distributed()
     field_config = field_config or PoseFieldConfig(prior=prior.config.to_dict(), shape=shape_model.config.to_dict())
@@ -641,8 +618,7 @@ def train_pose(data: PoseTrainData, prior, shape_model, field_config=None, cfg: 
     params = [p for p in field.parameters() if p.requires_grad]
     opt = torch.optim.Adam(params, lr=cfg.lr)
     rng = np.random.default_rng([cfg.seed, rank])
-    record = {"steps": [], "losses": [], "seconds": 0.0, "curve": {"step": [], "seconds": [], "pmd": []},
-              "world_size": world}
+    record = new_record(curve={"step": [], "seconds": [], "pmd": []}, world_size=world)
     state_path = Path(str(out) + ".state") if out else None
     if resume and state_path and state_path.is_file():
         state = torch.load(state_path, map_location="cpu", weights_only=False)
@@ -653,44 +629,29 @@ def train_pose(data: PoseTrainData, prior, shape_model, field_config=None, cfg: 
             record = state["record"]
             rng = state["rngs"][rank]
     sampler = PairSampler(data, prior, cfg, rng)
-    start = record["steps"][-1] + 1 if record["steps"] else 0
-    clock = time.perf_counter() - record["seconds"]
-    running = None
-    bar = tqdm(range(start, cfg.steps), desc="pose field", disable=not progress or rank != 0,
-               initial=start, total=cfg.steps)
-    for step in bar:
-        for g in opt.param_groups:
-            g["lr"] = cfg.lr * cosine_lr_share(cfg, step)
+
+    def loss_at(step):
         batch = {k: v.to(device) for k, v in sampler.sample().items()}
         out_ = model(batch["x"], batch["s"], batch["m"])
-        terms = pose_field_loss(out_, batch["offsets"], batch["weights"], batch["joints"], field_config)
-        opt.zero_grad()
-        terms["total"].backward()
-        opt.step()
-        values = {k: float(v.detach()) for k, v in terms.items()}
-        running = values if running is None else {k: 0.9 * running[k] + 0.1 * v for k, v in values.items()}
-        if step % cfg.log_every == 0 or step == cfg.steps - 1:
-            record["steps"].append(step)
-            record["losses"].append(running)
-            bar.set_postfix(loss=f"{running['total']:.2e}")
+        return pose_field_loss(out_, batch["offsets"], batch["weights"], batch["joints"], field_config)
+
+    def evaluate(step, seconds):
         if rank == 0 and eval_set is not None and ((step + 1) % cfg.eval_every == 0 or step == cfg.steps - 1):
-            seconds = time.perf_counter() - clock
             import copy
 
-            value = eval_set.pmd(copy.deepcopy(field).cpu().eval())  # a copy: DDP keeps its own parameters
             record["curve"]["step"].append(step + 1)
             record["curve"]["seconds"].append(seconds)
-            record["curve"]["pmd"].append(value)
-            clock += time.perf_counter() - clock - seconds  # evaluation time is not training time
-        if state_path and (step + 1) % cfg.checkpoint_every == 0 and step + 1 < cfg.steps:
-            record["seconds"] = time.perf_counter() - clock
-            rngs = _gather_rngs(sampler.rng, world)
-            if rank == 0:
-                with atomic_path(state_path) as tmp:
-                    torch.save({"model": field.state_dict(), "opt": opt.state_dict(), "record": record,
-                                "rngs": rngs, "field_config": field_config.to_dict(),
-                                "train_config": asdict(cfg)}, tmp)
-    record["seconds"] = time.perf_counter() - clock
+            record["curve"]["pmd"].append(eval_set.pmd(copy.deepcopy(field).cpu().eval()))  # DDP keeps its own copy
+
+    def checkpoint(step):
+        rngs = _gather_rngs(sampler.rng, world)  # every process takes part
+        if rank == 0:
+            with atomic_path(state_path) as tmp:
+                torch.save({"model": field.state_dict(), "opt": opt.state_dict(), "record": record, "rngs": rngs,
+                            "field_config": field_config.to_dict(), "train_config": asdict(cfg)}, tmp)
+
+    train_loop(opt, cfg, loss_at, record, "pose field", progress and rank == 0, checkpoint if state_path else None,
+               evaluate)
     field = field.cpu().eval()
     if out and rank == 0:
         _write_pose_outputs(out, field, data, cfg, record, eval_set)
