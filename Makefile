@@ -1,7 +1,8 @@
 # ZPT Workbook. Two commands set everything up on a fresh machine:
 #   make demo   creates .venv, installs, runs the main job (pose transfer; writes to out/demo/)
 #   make test   the test command (unit tests, then every notebook under nbval); .ci/run calls it
-# Other targets: make lab (JupyterLab with the course), make data, make bench, make eval, make train, make clean,
+# Other targets: make lab (JupyterLab with the course), make student (the course without its solutions),
+#   make data, make bench, make eval, make train, make clean,
 #   make test-portability (the notebooks under other thread counts and CPU kernels), make tools (the glTF validator).
 
 PYTHON ?= python3
@@ -16,7 +17,7 @@ export PYVISTA_JUPYTER_BACKEND ?= static
 export VTK_DEFAULT_OPENGL_WINDOW ?= vtkEGLRenderWindow
 export ANNY_CACHE_DIR ?= $(CURDIR)/.cache/anny
 
-.PHONY: demo test unit notebooks test-portability lab data bench eval train clean tools
+.PHONY: demo test unit notebooks test-portability lab student data bench eval train clean tools
 
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -49,7 +50,7 @@ $(VALIDATOR): tools/gltf_validator/package.json tools/gltf_validator/package-loc
 
 tools: $(VALIDATOR)
 
-unit: $(VENV)/.installed $(VALIDATOR)
+unit: $(VENV)/.installed $(VALIDATOR) data/quick/manifest.json
 	$(PY) -m pytest tests
 
 notebooks: data/quick/manifest.json
@@ -65,8 +66,12 @@ test-portability: data/quick/manifest.json
 	OMP_NUM_THREADS=2 $(NBVAL)
 	ATEN_CPU_CAPABILITY=default $(NBVAL)
 
-lab: data/$(PROFILE)/manifest.json
-	PYVISTA_OFF_SCREEN=false PYVISTA_JUPYTER_BACKEND=trame $(VENV)/bin/jupyter lab notebooks
+lab: data/$(PROFILE)/manifest.json $(if $(STUDENT),student)
+	PYVISTA_OFF_SCREEN=false PYVISTA_JUPYTER_BACKEND=trame $(VENV)/bin/jupyter lab $(if $(STUDENT),student,notebooks)
+
+# The student edition: the notebooks without their solutions, in student/ (make lab STUDENT=1 opens it)
+student: $(VENV)/.installed
+	$(PY) scripts/student.py --out student
 
 bench: $(VENV)/.bench
 	$(PY) benchmarks/occupancy.py

@@ -118,3 +118,180 @@ def check_els(my_els) -> None:
             hint = " (a stretch and a shrink must not cancel: |l_pred / l_gt - 1|)" if got > want else ""
             return _report(False, f"on {name} you get {got:.5f}, expected {want:.5f}{hint}.")
     _report(True, "your ELS matches on a rigid move (1.0), a uniform scale (0.8) and a squash.")
+
+
+# ---------------------------------------------------------------------------------------------
+# The method's core, written by the learner: each check tests what the code does (it lowers the
+# loss it should, leaves alone what it should, is invariant where the method needs it), not that
+# it equals a hidden copy.
+# ---------------------------------------------------------------------------------------------
+
+def _occupancy_bce(model, code, points, inside) -> float:
+    import torch
+    import torch.nn.functional as Fn
+
+    with torch.no_grad():
+        x = torch.as_tensor(np.asarray(points), dtype=torch.float32)[None]
+        logits = model(x, torch.as_tensor(np.asarray(code), dtype=torch.float32).reshape(1, -1))["occupancy"][0]
+        return float(Fn.binary_cross_entropy_with_logits(logits, torch.as_tensor(np.asarray(inside), dtype=torch.float32)))
+
+
+def check_fit_loop(my_fit_code, model, points, inside, start, held_out, library_code) -> None:
+    """Exercise (02): the code-fit loop. The learner's code must lower the occupancy loss on points
+    it never saw (``held_out``) well below the start's, leave every decoder weight as it was, and
+    describe the character about as well as the library's fit (IoU within 0.1)."""
+    import torch
+
+    from zpt_lib.shape import occupancy_iou
+
+    before = {k: v.clone() for k, v in model.state_dict().items()}
+    try:
+        code = my_fit_code(model, points, inside, start)
+    except NotImplementedError:
+        return _report(False, "my_fit_code still raises NotImplementedError; fill it in.")
+    code = np.asarray(code.detach() if isinstance(code, torch.Tensor) else code, np.float32).reshape(-1)
+    if code.shape != (model.config.code_dim,):
+        return _report(False, f"the code has shape {code.shape}, expected ({model.config.code_dim},)")
+    moved = [k for k, v in model.state_dict().items() if not torch.equal(v, before[k])]
+    if moved:
+        return _report(False, f"the decoder changed ({moved[0]} and {len(moved) - 1} more): optimise the code only")
+    held_points, held_inside = held_out
+    start_loss, loss = _occupancy_bce(model, start, *held_out), _occupancy_bce(model, code, *held_out)
+    if not loss < 0.8 * start_loss:
+        return _report(False, f"held-out occupancy loss {loss:.3f} against {start_loss:.3f} at the start: the fit "
+                              "should lower it (is the code a leaf tensor with requires_grad, in the optimiser?)")
+    mine, library = (occupancy_iou(model, c, held_points, held_inside) for c in (code, library_code))
+    if mine < library - 0.1:
+        return _report(False, f"held-out IoU {mine:.2f} against the library fit's {library:.2f}: more steps?")
+    return _report(True, "your fit lowers the held-out occupancy loss by more than 20%, leaves the decoder as it "
+                         "was, and its IoU is within 0.1 of the library's.")
+
+
+def check_part_loss(my_part_loss) -> None:
+    """Exercise (03): the part loss, cross-entropy over the labelled points only (label -1: none)."""
+    import torch
+
+    from zpt_lib.parts import K
+
+    gen = torch.Generator().manual_seed(3)
+    logits = torch.randn(50, K, generator=gen)
+    parts = torch.randint(0, K, (50,), generator=gen)
+    parts[::3] = -1  # a third of the points unlabelled (surface points of a stylized character)
+    labelled = parts >= 0
+    try:
+        got = float(my_part_loss(logits, parts))
+        uniform = float(my_part_loss(torch.zeros(50, K), parts))
+        right = torch.full((50, K), -10.0)
+        right[labelled, parts[labelled]] = 10.0
+        confident = float(my_part_loss(right, parts))
+        noisy = logits.clone()
+        noisy[~labelled] = 100 * torch.randn(int((~labelled).sum()), K, generator=gen)
+        ignored = float(my_part_loss(noisy, parts))
+    except NotImplementedError:
+        return _report(False, "my_part_loss still raises NotImplementedError; fill it in.")
+    except IndexError:
+        return _report(False, "an index error: the label -1 marks an unlabelled point; leave those points out")
+    if abs(uniform - np.log(K)) > 1e-4:
+        return _report(False, f"equal logits for all {K} parts should give log {K} = {np.log(K):.4f}, got {uniform:.4f}")
+    if confident > 1e-3:
+        return _report(False, f"logits confident in the right part should give about 0, got {confident:.4f}")
+    if abs(ignored - got) > 1e-5:
+        return _report(False, "changing the logits of unlabelled points changed the loss: leave them out")
+    want = float(torch.nn.functional.cross_entropy(logits[labelled], parts[labelled]))
+    if abs(got - want) > 1e-4:
+        hint = " (a mean over the labelled points, not a sum?)" if abs(got - want * int(labelled.sum())) < 1e-3 else ""
+        return _report(False, f"on random logits you get {got:.4f}, expected {want:.4f}{hint}")
+    return _report(True, "log K for no preference, 0 for confident right answers, unlabelled points ignored.")
+
+
+def _rotation(rng) -> np.ndarray:
+    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
+    q *= np.sign(np.diag(r))
+    return q * np.sign(np.linalg.det(q))
+
+
+def check_volume_loss(my_volume_loss) -> None:
+    """Exercise (05): Eq. 5, the mean squared change of the distance within same-part point pairs.
+    It must be 0 at rest and under any rigid motion, and grow with a stretch."""
+    rng = np.random.default_rng(5)
+    rest = rng.normal(size=(40, 3))
+    i, j = rng.integers(0, 40, 60), rng.integers(0, 40, 60)
+    moved = rest @ _rotation(rng).T + [0.3, -1.0, 2.0]
+    small, big = rest * [1.1, 1.0, 1.0], rest * [1.3, 1.0, 1.0]
+    try:
+        at = {name: float(my_volume_loss(rest, posed, i, j))
+              for name, posed in {"rest": rest, "rigid": moved, "small": small, "big": big}.items()}
+    except NotImplementedError:
+        return _report(False, "my_volume_loss still raises NotImplementedError; fill it in.")
+    if abs(at["rest"]) > 1e-9:
+        return _report(False, f"the rest pose itself gives {at['rest']:.4g}: nothing moved, so it must be 0")
+    if abs(at["rigid"]) > 1e-9:
+        return _report(False, f"a rotation and a translation give {at['rigid']:.4g}: a rigid motion keeps every "
+                              "distance, so Eq. 5 must be 0 (compare distances, not positions)")
+    if not 0 < at["small"] < at["big"]:
+        return _report(False, f"a 10% stretch gives {at['small']:.4g} and a 30% one {at['big']:.4g}: the loss must "
+                              "grow with the stretch")
+    want = float(np.mean((np.linalg.norm(rest[i] - rest[j], axis=1) - np.linalg.norm(big[i] - big[j], axis=1)) ** 2))
+    if abs(at["big"] - want) > 1e-6:
+        return _report(False, f"on a 30% stretch you get {at['big']:.5f}, expected {want:.5f} (the mean over pairs "
+                              "of the squared change in distance)")
+    return _report(True, "0 at rest and under a rigid motion, growing with a stretch: your volume loss is Eq. 5.")
+
+
+def check_driving_loss(my_driving_loss) -> None:
+    """Exercise (05): the driving loss, the mean over the body's points of the squared distance
+    between M's offsets and the body's own (GT) offsets."""
+    rng = np.random.default_rng(6)
+    target = rng.normal(size=(30, 3))
+    error = rng.normal(size=(30, 3))
+    try:
+        same = float(my_driving_loss(target, target))
+        one, two = float(my_driving_loss(target + error, target)), float(my_driving_loss(target + 2 * error, target))
+    except NotImplementedError:
+        return _report(False, "my_driving_loss still raises NotImplementedError; fill it in.")
+    want = float((error ** 2).sum(1).mean())
+    if abs(same) > 1e-9:
+        return _report(False, f"offsets equal to the targets give {same:.4g}; expected 0")
+    if abs(two - 4 * one) > 1e-6 * max(1.0, abs(one)):
+        return _report(False, "doubling the error should quadruple a squared loss")
+    if abs(one - want) > 1e-6:
+        hint = " (sum over x, y, z, then the mean over points)" if abs(one - want / 3) < 1e-6 else ""
+        return _report(False, f"you get {one:.5f}, expected {want:.5f}{hint}")
+    return _report(True, "0 when M's offsets are the body's, and squared in the error: your driving loss is L_dr.")
+
+
+def check_ttt_loop(my_fine_tune, field, character, body, codes) -> None:
+    """Exercise (05): a TTT loop. The learner's heads must lower the TTT objective on the pair,
+    leave M's own weights alone, and do about as well as the library's loop (within 10%)."""
+    import torch
+
+    from zpt_lib import ttt as T
+
+    cfg = T.TTTConfig()
+    before = {k: v.clone() for k, v in field.state_dict().items()}
+    try:
+        params = my_fine_tune(field, character, body, codes, cfg)
+    except NotImplementedError:
+        return _report(False, "my_fine_tune still raises NotImplementedError; fill it in.")
+    reference = T.head_copies(field, len(codes), cfg.heads, cfg.layers)
+    if not isinstance(params, dict) or params.keys() != reference.keys() or \
+            any(params[k].shape != reference[k].shape for k in reference):
+        return _report(False, "return the tuned copies, a dict shaped like T.head_copies(field, len(codes), ...)")
+    moved = [k for k, v in field.state_dict().items() if not torch.equal(v, before[k])]
+    if moved:
+        return _report(False, f"M's own weights changed ({moved[0]}): tune the copies only")
+    pair = T.tuning_pair(field, character, body, codes, cfg)
+    library, _ = T.fine_tune(field, character, body, codes, cfg)
+    with torch.no_grad():
+        start = float(T.objective(T.ttt_losses(field, pair, reference), cfg).sum())
+        mine = float(T.objective(T.ttt_losses(field, pair, {k: v.detach() for k, v in params.items()}), cfg).sum())
+        theirs = float(T.objective(T.ttt_losses(field, pair, library), cfg).sum())
+    if not mine < start:
+        return _report(False, f"the objective went from {start:.4f} to {mine:.4f}: it should fall (zero_grad, "
+                              "backward, step, in that order?)")
+    if mine > theirs + 0.1 * (start - theirs):
+        return _report(False, f"objective {mine:.4f} against the library loop's {theirs:.4f} (start {start:.4f}): "
+                              f"{cfg.steps} steps of Adam at lr {cfg.lr} get further")
+    # no number in the message: it varies by CPU, and nbval compares this line
+    return _report(True, "your loop lowers the TTT objective about as far as the library's does, and M itself is "
+                         "untouched.")

@@ -65,3 +65,49 @@ def check_near(value, recorded, kind: str | None = None, *, rel: float = 0.0, to
     if not (math.isfinite(value) and abs(value - recorded) <= allowed):
         raise AssertionError(f"{what} is {value:.4g}, expected {recorded:.4g} +- {allowed:.2g} "
                              "(the tolerance covers machine-to-machine differences; this is more)")
+
+
+# ---------------------------------------------------------------------------------------------
+# The student edition: the course notebooks without their solutions
+# ---------------------------------------------------------------------------------------------
+
+#: Cell tags of an exercise (nbformat ``metadata.tags``): the stub the learner fills in, the cell
+#: that checks it, and the solution cells (collapsed, in a Solutions section at the end).
+EXERCISE_TAG, CHECK_TAG, SOLUTION_TAG = "exercise", "check", "solution"
+
+
+def has_tag(cell: dict, tag: str) -> bool:
+    return tag in cell.get("metadata", {}).get("tags", [])
+
+
+def student_edition(notebook: dict) -> dict:
+    """The student's copy of a course notebook (nbformat JSON as a dict): every cell tagged
+    ``solution`` removed, and every output and execution count cleared, so that the learner runs
+    it and fills in each stub (tagged ``exercise``) until its check cell says "Correct!"."""
+    import copy
+
+    student = copy.deepcopy(notebook)
+    student["cells"] = [cell for cell in student["cells"] if not has_tag(cell, SOLUTION_TAG)]
+    for cell in student["cells"]:
+        if cell["cell_type"] == "code":
+            cell["outputs"], cell["execution_count"] = [], None
+    return student
+
+
+def write_student_edition(notebooks_dir, out_dir) -> list:
+    """The student edition of every ``*.ipynb`` in ``notebooks_dir``, written to ``out_dir``
+    (each file whole or not at all). Returns the paths written."""
+    import json
+    from pathlib import Path
+
+    from zpt_lib.io import atomic_path
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    for path in sorted(Path(notebooks_dir).glob("*.ipynb")):
+        student = student_edition(json.loads(path.read_text(encoding="utf-8")))
+        with atomic_path(out_dir / path.name) as tmp:
+            Path(tmp).write_text(json.dumps(student, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
+        written.append(out_dir / path.name)
+    return written

@@ -215,6 +215,14 @@ class _Pair:
         return skinned - x + field.head("R", r_in, params, start=self.starts["R"])
 
 
+def tuning_pair(field, character: Subject, body: Subject, pose_codes, cfg: TTTConfig = TTTConfig()) -> _Pair:
+    """What one TTT run looks at, drawn and computed once: the character's sampled faces and
+    volume pairs, the driving body's points and their targets in each pose (B, latent), and the
+    frozen layers' output. :func:`ttt_losses` then scores any copy of the tuned heads on it."""
+    pose_codes = np.asarray(pose_codes, np.float32).reshape(-1, field.prior.config.latent_dim)
+    return _Pair(field, character, body, pose_codes, _draw(character, body, cfg), cfg)
+
+
 def ttt_losses(field, pair: _Pair, params) -> dict:
     """The three TTT terms, one value per pose (B,), unweighted."""
     import torch
@@ -252,7 +260,7 @@ def fine_tune(field, character: Subject, body: Subject, pose_codes, cfg: TTTConf
 
     pose_codes = np.asarray(pose_codes, np.float32).reshape(-1, field.prior.config.latent_dim)
     B = len(pose_codes)
-    pair = _Pair(field, character, body, pose_codes, _draw(character, body, cfg), cfg)
+    pair = tuning_pair(field, character, body, pose_codes, cfg)
     params = head_copies(field, 1 if shared else B, cfg.heads, cfg.layers)
     best = {k: v.detach().clone() for k, v in params.items()}
     best_objective = torch.full((1 if shared else B,), float("inf"))

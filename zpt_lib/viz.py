@@ -71,11 +71,9 @@ def gallery(items, path=None, spacing: float = 1.1, titles=None, columns: int | 
         row, col = divmod(i, columns)
         offset = (col * spacing, -row * 1.25, 0.0)
         add_character(plotter, vertices, faces, parts, offset=offset)
-        if titles:
-            plotter.add_point_labels([np.array(offset) + (0, 1.08, 0)], [titles[i]], font_size=14,
-                                     shape=None, show_points=False, text_color="black",
-                                     justification_horizontal="center")
-    _frame_front(plotter, columns, rows, spacing, tile)
+    if titles:
+        add_titles(plotter, titles, spacing, columns)
+    frame_front(plotter, columns, rows, spacing, tile)
     if path is not None:
         from zpt_lib.io import atomic_path
 
@@ -84,7 +82,17 @@ def gallery(items, path=None, spacing: float = 1.1, titles=None, columns: int | 
     return plotter
 
 
-def _frame_front(plotter, columns, rows, spacing, tile):
+def add_titles(plotter, titles, spacing: float = 1.1, columns: int | None = None) -> None:
+    """A title over each character of a grid laid out as :func:`gallery` lays it out (height 1,
+    ``spacing`` apart, ``columns`` per row), so that no caption covers a body."""
+    columns = columns or len(titles)
+    for i, title in enumerate(titles):
+        row, col = divmod(i, columns)
+        plotter.add_point_labels([np.array((col * spacing, -row * 1.25 + 1.08, 0.0))], [title], font_size=14,
+                                 shape=None, show_points=False, text_color="black", justification_horizontal="center")
+
+
+def frame_front(plotter, columns, rows, spacing, tile):
     """Orthographic front view that fills the window with the grid of characters."""
     x0, x1 = -0.6, (columns - 1) * spacing + 0.6
     y0, y1 = -(rows - 1) * 1.25 - 0.05, 1.15

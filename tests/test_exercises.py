@@ -1,0 +1,130 @@
+"""The core-method exercises' checks: a right answer passes, the usual wrong answers are told why."""
+
+import numpy as np
+import pytest
+import torch
+import torch.nn.functional as Fn
+
+from zpt_lib import exercises as E
+from zpt_lib import ttt as T
+from zpt_lib.config import REPO_ROOT
+
+
+def _said(capsys) -> str:
+    return capsys.readouterr().out
+
+
+def _fit(model, points, inside, start, steps=60, lr=3e-2, frozen_check=True):
+    x = torch.as_tensor(points, dtype=torch.float32)[None]
+    y = torch.as_tensor(inside, dtype=torch.float32)[None]
+    code = torch.tensor(np.asarray(start), dtype=torch.float32)[None].requires_grad_(True)
+    opt = torch.optim.Adam([code], lr=lr)
+    for _ in range(steps):
+        loss = Fn.binary_cross_entropy_with_logits(model(x, code)["occupancy"], y)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    return code.detach()[0]
+
+
+@pytest.fixture(scope="module")
+def shape_case(bodies):
+    from zpt_lib import shape as S
+    from zpt_lib.geometry import sample_occupancy
+
+    model, codes, _ = S.load_shape(REPO_ROOT / "checkpoints" / "shape_human.pt")
+    body = bodies[3]  # a validation body: not a training code
+    points, inside = sample_occupancy(body.vertices, body.faces, 3000, np.random.default_rng(0))
+    held = sample_occupancy(body.vertices, body.faces, 2000, np.random.default_rng(1))
+    library, _ = S.fit_code(model, points, inside, S.FitSchedule(n_points=3000), init=codes)
+    return model, points, inside, held, library.numpy(), codes.mean(0).numpy()
+
+
+def test_the_fit_loop_check(shape_case, capsys):
+    model, points, inside, held, library, start = shape_case
+    E.check_fit_loop(_fit, model, points, inside, start, held, library)
+    assert _said(capsys).startswith("Correct!")
+    E.check_fit_loop(lambda m, p, i, s: s, model, points, inside, start, held, library)  # no fit at all
+    assert "should lower it" in _said(capsys)
+
+    def fits_the_decoder_too(m, p, i, s):
+        opt = torch.optim.SGD(m.parameters(), lr=1e-3)
+        loss = Fn.binary_cross_entropy_with_logits(m(torch.as_tensor(p[None], dtype=torch.float32),
+                                                     torch.as_tensor(s)[None])["occupancy"], torch.as_tensor(i[None]).float())
+        loss.backward()
+        opt.step()
+        return _fit(m, p, i, s)
+
+    state = {k: v.clone() for k, v in model.state_dict().items()}
+    E.check_fit_loop(fits_the_decoder_too, model, points, inside, start, held, library)
+    assert "the decoder changed" in _said(capsys)
+    model.load_state_dict(state)
+
+
+def test_the_part_loss_check(capsys):
+    E.check_part_loss(lambda logits, parts: Fn.cross_entropy(logits, parts, ignore_index=-1))
+    assert _said(capsys).startswith("Correct!")
+    E.check_part_loss(lambda logits, parts: Fn.cross_entropy(logits, parts.clamp(min=0)))  # -1 read as part 0
+    assert _said(capsys).startswith("Not yet")
+    E.check_part_loss(lambda logits, parts: Fn.cross_entropy(logits, parts, ignore_index=-1, reduction="sum"))
+    assert _said(capsys).startswith("Not yet")
+
+
+def test_the_volume_and_driving_loss_checks(capsys):
+    def volume(rest, posed, i, j):
+        return np.mean((np.linalg.norm(rest[i] - rest[j], axis=1) - np.linalg.norm(posed[i] - posed[j], axis=1)) ** 2)
+
+    E.check_volume_loss(volume)
+    assert _said(capsys).startswith("Correct!")
+    E.check_volume_loss(lambda rest, posed, i, j: np.mean((posed - rest) ** 2))  # positions, not distances
+    assert "rigid motion" in _said(capsys)
+    E.check_driving_loss(lambda pred, target: ((pred - target) ** 2).sum(-1).mean())
+    assert _said(capsys).startswith("Correct!")
+    E.check_driving_loss(lambda pred, target: ((pred - target) ** 2).mean())
+    assert "sum over x, y, z" in _said(capsys)
+    E.check_driving_loss(lambda pred, target: np.abs(pred - target).sum(-1).mean())
+    assert "quadruple" in _said(capsys)
+
+
+@pytest.fixture(scope="module")
+def ttt_case(bodies):
+    from zpt_lib.pose import PoseFieldConfig, build_pose_field
+    from zpt_lib.prior import load_prior
+    from zpt_lib.shape import ShapeConfig, build_model
+
+    torch.manual_seed(0)
+    prior, _ = load_prior(REPO_ROOT / "checkpoints" / "pose_prior_human.pt")
+    shape_model = build_model(ShapeConfig(code_dim=8, hidden=32, embed_dim=16, layers=2, n_frequencies=2))
+    field = build_pose_field(PoseFieldConfig(prior=prior.config.to_dict(), shape=shape_model.config.to_dict(), hidden=32,
+                                             weight_layers=2, residual_layers=2, joint_hidden=16), prior, shape_model)
+    with torch.no_grad():
+        field.R[-1].weight.normal_(0, 0.05)
+    rng = np.random.default_rng(0)
+    b, c = bodies[0], bodies[3]
+    body = T.make_subject(field, b.vertices, b.faces, rng.normal(0, 0.1, 8), parts=b.parts,
+                          skin_weights=b.skin_weights, rig_joints=b.joints, rig_parents=b.joint_parents)
+    character = T.make_subject(field, c.vertices, c.faces, rng.normal(0, 0.1, 8), parts=c.parts)
+    return field, character, body, rng.normal(0, 0.7, (2, 32)).astype(np.float32)
+
+
+def _tune(field, character, body, codes, cfg, steps=None):
+    pair = T.tuning_pair(field, character, body, codes, cfg)
+    params = T.head_copies(field, len(codes), cfg.heads, cfg.layers)
+    opt = torch.optim.Adam(params.values(), lr=cfg.lr)
+    for _ in range(cfg.steps if steps is None else steps):
+        loss = T.objective(T.ttt_losses(field, pair, params), cfg).sum()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    return params
+
+
+def test_the_ttt_loop_check(ttt_case, capsys):
+    field, character, body, codes = ttt_case
+    E.check_ttt_loop(_tune, field, character, body, codes)
+    assert _said(capsys).startswith("Correct!")
+    E.check_ttt_loop(lambda f, c, b, m, cfg: T.head_copies(f, len(m), cfg.heads, cfg.layers), field, character, body,
+                     codes)  # returns the trained heads untouched
+    assert "it should fall" in _said(capsys)
+    E.check_ttt_loop(lambda f, c, b, m, cfg: _tune(f, c, b, m, cfg, steps=1), field, character, body, codes)
+    assert "get further" in _said(capsys)
