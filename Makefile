@@ -19,12 +19,16 @@ export ANNY_CACHE_DIR ?= $(CURDIR)/.cache/anny
 
 .PHONY: demo test unit notebooks test-portability lab student data bench eval train clean tools
 
-$(VENV)/.installed: pyproject.toml
+$(VENV)/.installed: pyproject.toml tools/jupyterlab/overrides.json
 	$(PYTHON) -m venv $(VENV)
 	$(PIP) install --upgrade pip
 	# torch first, pinned to the CPU build that lies on disk here, so no multi-GB CUDA download
 	$(PIP) install "torch==2.13.0"
 	$(PIP) install -e ".[dev]"
+	# JupyterLab defaults the venv reads: widget callbacks on the kernel's main thread (a subshell thread
+	# renders off the thread that owns the 3D view's OpenGL context: VTK errors, a view of noise)
+	mkdir -p $(VENV)/share/jupyter/lab/settings
+	cp tools/jupyterlab/overrides.json $(VENV)/share/jupyter/lab/settings/overrides.json
 	touch $@
 
 $(VENV)/.bench: $(VENV)/.installed

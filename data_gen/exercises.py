@@ -83,7 +83,7 @@ def check_rigid_weights(rigid_weights, character) -> None:
 
 
 def check_smooth_min(smooth_min) -> None:
-    """Exercise (07): the log-sum-exp smooth minimum over the last axis with blend width ``k``.
+    """Exercise (07a): the log-sum-exp smooth minimum over the last axis with blend width ``k``.
     Checked by its properties: never above the minimum, at most ``k log n`` below it, equal to
     ``min - k log 2`` for two equal values, the plain minimum for values far apart."""
     rng = np.random.default_rng(0)

@@ -128,3 +128,17 @@ def test_the_ttt_loop_check(ttt_case, capsys):
     assert "it should fall" in _said(capsys)
     E.check_ttt_loop(lambda f, c, b, m, cfg: _tune(f, c, b, m, cfg, steps=1), field, character, body, codes)
     assert "get further" in _said(capsys)
+
+
+def test_the_per_part_accuracy_check(capsys):
+    def per_part(predicted, truth, n_parts):
+        return np.array([np.mean(predicted[truth == k] == k) if (truth == k).any() else np.nan for k in range(n_parts)])
+
+    E.check_per_part_accuracy(per_part)
+    assert _said(capsys).startswith("Correct!")
+    E.check_per_part_accuracy(lambda p, t, n: np.array([np.mean(p[t == k] == k) if (t == k).any() else 0.0
+                                                         for k in range(n)]))
+    assert "NaN" in _said(capsys)
+    E.check_per_part_accuracy(lambda p, t, n: np.array([np.sum(p[t == k] == k) / len(t) if (t == k).any() else np.nan
+                                                         for k in range(n)]))
+    assert _said(capsys).startswith("Not yet")

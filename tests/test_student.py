@@ -75,7 +75,7 @@ def test_the_student_edition_runs_up_to_its_first_exercise(path, monkeypatch):
     student = student_edition(_load(path))
     first = next(i for i, c in enumerate(student["cells"]) if has_tag(c, EXERCISE_TAG))
     student["cells"] = student["cells"][:first + 2]  # up to the stub and its check
-    notebook = nbformat.from_dict(student)
+    notebook = nbformat.reads(json.dumps(student), as_version=4)  # as read from a file: sources as strings
     NotebookClient(notebook, timeout=1200, kernel_name="python3",
                    resources={"metadata": {"path": str(REPO_ROOT / "notebooks")}}).execute()
     said = "".join(o.get("text", "") for o in notebook.cells[-1].outputs)

@@ -295,3 +295,37 @@ def check_ttt_loop(my_fine_tune, field, character, body, codes) -> None:
     # no number in the message: it varies by CPU, and nbval compares this line
     return _report(True, "your loop lowers the TTT objective about as far as the library's does, and M itself is "
                          "untouched.")
+
+
+def check_per_part_accuracy(my_per_part_accuracy) -> None:
+    """Exercise (07b): for each GT part, the share of its vertices predicted in it (NaN for a part
+    with no vertex). Its count-weighted mean must be the overall part accuracy."""
+    from zpt_lib.metrics import part_accuracy
+
+    rng = np.random.default_rng(7)
+    truth = rng.integers(0, 5, 200)
+    truth[truth == 3] = 4  # part 3 has no vertex
+    predicted = np.where(rng.random(200) < 0.7, truth, rng.integers(0, 6, 200))
+    try:
+        got = np.asarray(my_per_part_accuracy(predicted, truth, 6), float)
+        perfect = np.asarray(my_per_part_accuracy(truth, truth, 6), float)
+        order = rng.permutation(200)
+        shuffled = np.asarray(my_per_part_accuracy(predicted[order], truth[order], 6), float)
+    except NotImplementedError:
+        return _report(False, "my_per_part_accuracy still raises NotImplementedError; fill it in.")
+    if got.shape != (6,):
+        return _report(False, f"one value per part: expected shape (6,), got {got.shape}")
+    present = np.isin(np.arange(6), truth)
+    if not (np.isnan(got[~present]).all() and np.isnan(perfect[~present]).all()):
+        return _report(False, "a part with no vertex in the truth has no accuracy: give it NaN, not 0 or 1")
+    if not np.allclose(perfect[present], 1.0):
+        return _report(False, "a perfect prediction must score 1 on every part it has")
+    if not np.allclose(got[present], shuffled[present]):
+        return _report(False, "shuffling the vertices (both arrays alike) changed your answer")
+    counts = np.bincount(truth, minlength=6)
+    overall, want = float(np.nansum(got * counts) / counts.sum()), part_accuracy(predicted, truth) / 100
+    if abs(overall - want) > 1e-9:
+        return _report(False, f"weighted by each part's vertex count your values average to {overall:.4f}, but the "
+                              f"overall accuracy is {want:.4f}: divide by the part's own count")
+    return _report(True, "NaN where a part is absent, 1 for a perfect answer, and weighted by the parts' sizes your "
+                         "values give the overall accuracy back.")
