@@ -14,7 +14,7 @@ def _said(capsys) -> str:
     return capsys.readouterr().out
 
 
-def _fit(model, points, inside, start, steps=60, lr=3e-2, frozen_check=True):
+def _fit(model, points, inside, start, steps=60, lr=3e-2):
     x = torch.as_tensor(points, dtype=torch.float32)[None]
     y = torch.as_tensor(inside, dtype=torch.float32)[None]
     code = torch.tensor(np.asarray(start), dtype=torch.float32)[None].requires_grad_(True)
@@ -86,25 +86,10 @@ def test_the_volume_and_driving_loss_checks(capsys):
     assert "quadruple" in _said(capsys)
 
 
-@pytest.fixture(scope="module")
-def ttt_case(bodies):
-    from zpt_lib.pose import PoseFieldConfig, build_pose_field
-    from zpt_lib.prior import load_prior
-    from zpt_lib.shape import ShapeConfig, build_model
-
-    torch.manual_seed(0)
-    prior, _ = load_prior(REPO_ROOT / "checkpoints" / "pose_prior_human.pt")
-    shape_model = build_model(ShapeConfig(code_dim=8, hidden=32, embed_dim=16, layers=2, n_frequencies=2))
-    field = build_pose_field(PoseFieldConfig(prior=prior.config.to_dict(), shape=shape_model.config.to_dict(), hidden=32,
-                                             weight_layers=2, residual_layers=2, joint_hidden=16), prior, shape_model)
-    with torch.no_grad():
-        field.R[-1].weight.normal_(0, 0.05)
-    rng = np.random.default_rng(0)
-    b, c = bodies[0], bodies[3]
-    body = T.make_subject(field, b.vertices, b.faces, rng.normal(0, 0.1, 8), parts=b.parts,
-                          skin_weights=b.skin_weights, rig_joints=b.joints, rig_parents=b.joint_parents)
-    character = T.make_subject(field, c.vertices, c.faces, rng.normal(0, 0.1, 8), parts=c.parts)
-    return field, character, body, rng.normal(0, 0.7, (2, 32)).astype(np.float32)
+@pytest.fixture
+def ttt_case(tiny_ttt):
+    field, body, character, codes = tiny_ttt
+    return field, character, body, codes[:2]
 
 
 def _tune(field, character, body, codes, cfg, steps=None):

@@ -7,30 +7,11 @@ import pytest
 import torch
 
 from zpt_lib import ttt as T
-from zpt_lib.config import REPO_ROOT
 
 
-@pytest.fixture(scope="module")
-def setup(bodies):
-    from zpt_lib.pose import PoseFieldConfig, build_pose_field
-    from zpt_lib.prior import load_prior
-    from zpt_lib.shape import ShapeConfig, build_model
-
-    torch.manual_seed(0)
-    prior, _ = load_prior(REPO_ROOT / "checkpoints" / "pose_prior_human.pt")
-    shape_model = build_model(ShapeConfig(code_dim=8, hidden=32, embed_dim=16, layers=2, n_frequencies=2))
-    config = PoseFieldConfig(prior=prior.config.to_dict(), shape=shape_model.config.to_dict(), hidden=32,
-                             weight_layers=2, residual_layers=2, joint_hidden=16)
-    field = build_pose_field(config, prior, shape_model)
-    with torch.no_grad():  # a residual head that does something, as after training
-        field.R[-1].weight.normal_(0, 0.05)
-    rng = np.random.default_rng(0)
-    b, c = bodies[0], bodies[3]
-    body = T.make_subject(field, b.vertices, b.faces, rng.normal(0, 0.1, 8), parts=b.parts,
-                          skin_weights=b.skin_weights, rig_joints=b.joints, rig_parents=b.joint_parents)
-    character = T.make_subject(field, c.vertices, c.faces, rng.normal(0, 0.1, 8), parts=c.parts)
-    codes = rng.normal(0, 0.7, (3, 32)).astype(np.float32)
-    return field, body, character, codes
+@pytest.fixture
+def setup(tiny_ttt):
+    return tiny_ttt
 
 
 def test_ttt_lowers_its_objective(setup):

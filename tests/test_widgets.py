@@ -68,28 +68,13 @@ def test_the_clip_player_shows_the_frame_it_is_set_to(bodies, prior):
     plotter.close()
 
 
-def test_the_ttt_panel_retunes_when_a_weight_or_the_step_count_moves(bodies):
+def test_the_ttt_panel_retunes_when_a_weight_or_the_step_count_moves(tiny_ttt, bodies):
     import ipywidgets as widgets
-    import torch
 
     from zpt_lib import ttt as T
-    from zpt_lib.pose import PoseFieldConfig, build_pose_field
-    from zpt_lib.prior import load_prior
-    from zpt_lib.shape import ShapeConfig, build_model
 
-    torch.manual_seed(0)
-    prior, _ = load_prior(REPO_ROOT / "checkpoints" / "pose_prior_human.pt")
-    shape_model = build_model(ShapeConfig(code_dim=8, hidden=32, embed_dim=16, layers=2, n_frequencies=2))
-    field = build_pose_field(PoseFieldConfig(prior=prior.config.to_dict(), shape=shape_model.config.to_dict(), hidden=32,
-                                             weight_layers=2, residual_layers=2, joint_hidden=16), prior, shape_model)
-    with torch.no_grad():
-        field.R[-1].weight.normal_(0, 0.05)
-    rng = np.random.default_rng(0)
-    b, c = bodies[0], bodies[3]
-    body = T.make_subject(field, b.vertices, b.faces, rng.normal(0, 0.1, 8), parts=b.parts,
-                          skin_weights=b.skin_weights, rig_joints=b.joints, rig_parents=b.joint_parents)
-    character = T.make_subject(field, c.vertices, c.faces, rng.normal(0, 0.1, 8), parts=c.parts)
-    code = rng.normal(0, 0.7, (1, 32)).astype(np.float32)
+    field, body, character, codes = tiny_ttt
+    code, c = codes[:1], bodies[3]
     panel, plotter = W.ttt_panel(field, character, body, code, c.vertices, c.faces, T.TTTConfig(steps=3))
     readout, = _find(panel, widgets.HTML)
     first, text = np.array(plotter.meshes[0].points), readout.value

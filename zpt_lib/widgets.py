@@ -17,10 +17,14 @@ import numpy as np
 from zpt_lib import viz
 
 
-def _plotter(columns: int = 1, tile=(380, 440)):
+#: The size in pixels of one character's tile in a panel's view.
+TILE = (380, 440)
+
+
+def _plotter(columns: int = 1):
     import pyvista as pv
 
-    plotter = pv.Plotter(window_size=(tile[0] * columns, tile[1]))
+    plotter = pv.Plotter(window_size=(TILE[0] * columns, TILE[1]))
     plotter.set_background("white")
     return plotter
 
@@ -44,7 +48,7 @@ def latent_explorer(prior, character, seed: int = 0):
     code = np.zeros((1, prior.config.latent_dim), np.float32)
     plotter = _plotter()
     mesh = viz.add_character(plotter, character.vertices, character.faces, parts=character.parts)
-    viz.frame_front(plotter, 1, 1, 1.1, (380, 440))
+    viz.frame_front(plotter, 1, 1, 1.1, TILE)
     sliders = [_slider(f"z{i}", 0.0, -2.5, 2.5, 0.1) for i in range(len(code[0]))]
     button = widgets.Button(description="sample a pose", icon="random")
     state = {"busy": False, "draws": seed}
@@ -86,7 +90,7 @@ def clip_player(clips: dict, faces, parts=None, turn: float = -50.0, fps: int = 
     meshes = [viz.add_character(plotter, viz.turned(clips[t][0], turn), faces, parts=parts, offset=(1.1 * i, 0, 0))
               for i, t in enumerate(titles)]
     viz.add_titles(plotter, titles, spacing=1.1)
-    viz.frame_front(plotter, len(titles), 1, 1.1, (380, 440))
+    viz.frame_front(plotter, len(titles), 1, 1.1, TILE)
     play = widgets.Play(value=0, min=0, max=frames - 1, step=1, interval=int(1000 / fps), description="play")
     slider = widgets.IntSlider(value=0, min=0, max=frames - 1, description="frame", continuous_update=True)
     widgets.jslink((play, "value"), (slider, "value"))
@@ -124,7 +128,7 @@ def ttt_panel(field, character, body, code, truth, faces, base=None):
     mesh = viz.add_character(plotter, posed, faces, scalars=vertex_distances(posed, truth), cmap="magma_r", clim=(0, 10),
                              scalar_bar_args={"title": "distance to GT (cm)", "vertical": True,
                                                                      "position_x": 0.84, "position_y": 0.1})
-    viz.frame_front(plotter, 1, 1, 1.1, (380, 440))
+    viz.frame_front(plotter, 1, 1, 1.1, TILE)
 
     def update(_=None):
         cfg = replace(base, **{name: control.value for name, control in controls.items()})
@@ -159,5 +163,5 @@ def character_picker(characters: dict):
     picker = widgets.Dropdown(options=names, value=names[0], description="character")
     picker.observe(lambda change: show(change["new"]), names="value")
     show(names[0])
-    viz.frame_front(plotter, 1, 1, 1.1, (380, 440))
+    viz.frame_front(plotter, 1, 1, 1.1, TILE)
     return picker, plotter
