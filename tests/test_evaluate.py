@@ -46,13 +46,15 @@ def test_every_method_runs_on_one_pair(ctx):
     rotations = E.evaluation_poses(1, salt=0)
     methods = tuple(dict.fromkeys(E.MAIN_METHODS + E.SUITE_METHODS["ablation"]))
     posed = E.posed_by_methods(ctx, E.without_rig(character), encode(ctx.models.prior, rotations), methods)
-    expected = set(methods) - (set() if ctx.no_inverse else {"ours_no_inverse"})
+    expected = set(methods) - (set() if ctx.no_inverse else {"ours_no_inverse"}) \
+        - (set() if ctx.paper_field is not None else {"paper_mlp_field"})
     assert set(posed) == expected
     for name, p in posed.items():
         assert p.shape == (1, character.n_vertices, 3) and np.isfinite(p).all(), name
     assert not np.allclose(posed["ours"], posed["ours_no_ttt"])
     assert not np.allclose(posed["ours"], posed["ours_no_volume"])
     assert not np.allclose(posed["skinning_transfer"], posed["do_nothing"])
+    assert not np.allclose(posed["paper_mlp_field"], posed["ours_no_ttt"])
 
 
 def test_heading_turn():
@@ -123,6 +125,8 @@ def test_zpt_eval_quick(tmp_path):
     rows = record["metrics"]["per_character"]["real-quadruped"]
     assert {r["character"] for r in rows} == {"Husky <- Wolf", "Wolf <- Husky", "Fox"}
     assert any(g["goal"].startswith("hippo PMD <= 8.28") for g in record["metrics"]["goals"])
+    # the paper's plain MLP field beside ours without TTT, per character
+    assert record["metrics"]["field_comparisons"]["stylized"]["pmd"]["lower_share"] is not None
     report = (tmp_path / "eval.md").read_text()
     assert "## goals" in report and "| ours |" in report
     assert (tmp_path / "eval.png").stat().st_size > 10_000

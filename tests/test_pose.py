@@ -223,6 +223,61 @@ def test_pose_field_starts_as_skinning_with_zero_residual(prior, bodies):
     assert trainable and not any(n.startswith(("prior.", "shape.")) for n in trainable)
 
 
+def test_paper_field_is_one_mlp_on_x_s_m(prior):
+    from zpt_lib.pose import PaperFieldConfig, build_pose_field, paper_field_loss
+
+    torch.manual_seed(0)
+    field = build_pose_field(PaperFieldConfig(code_dim=8, latent_dim=32, hidden=16, layers=3))
+    x, s, m = torch.rand(2, 5, 3), torch.rand(2, 8), torch.rand(2, 32)
+    # its split first layer is one linear layer on the concatenation [x, s, m]
+    first = torch.nn.Linear(3 + 8 + 32, 16)
+    with torch.no_grad():
+        first.weight.copy_(torch.cat([field.first_x.weight, field.first_codes.weight], 1))
+        first.bias.copy_(field.first_x.bias)
+    joined = torch.cat([x, s[:, None].expand(-1, 5, -1), m[:, None].expand(-1, 5, -1)], -1)
+    assert torch.allclose(field(x, s, m)["offsets"], field.rest(first(joined)), atol=1e-6)
+    # Eq. 4 sums over the points: twice the points with the same error, twice the loss
+    out = {"offsets": torch.ones(2, 10, 3)}
+    assert paper_field_loss(out, torch.zeros(2, 10, 3))["total"] == pytest.approx(30.0)
+    assert paper_field_loss({"offsets": torch.ones(2, 20, 3)}, torch.zeros(2, 20, 3))["total"] == pytest.approx(60.0)
+
+
+def test_paper_field_trains_on_the_same_pairs_and_loads_back(prior, bodies, tmp_path):
+    from dataclasses import replace
+
+    from zpt_lib.pose import PaperFieldConfig, deform, load_pose_field
+    from zpt_lib.train import train_pose
+
+    data, shape_model, _, cfg = _tiny_pose_setup(prior, bodies)
+    config = PaperFieldConfig(code_dim=8, latent_dim=32, hidden=32, layers=3)
+    out = tmp_path / "paper.pt"
+    record = train_pose(data, prior, shape_model, config, replace(cfg, steps=60, log_every=5, lr=3e-3), out=out,
+                        progress=False)
+    assert record["losses"][-1]["offsets"] < 0.5 * record["losses"][0]["offsets"]
+    assert set(record["losses"][0]) == {"offsets", "total"}  # no skinning weights or joints to learn from
+    field, info = load_pose_field(out)
+    assert info["kind"] == "paper_mlp_field" and isinstance(field.config, PaperFieldConfig)
+    rest, codes = bodies[0].vertices[:100], np.random.default_rng(0).normal(size=(2, 32))
+    posed = deform(field, rest, data.shape_codes[0], codes)
+    offsets = field(torch.as_tensor(rest[None]).expand(2, -1, -1), torch.as_tensor(data.shape_codes[:1]).expand(2, -1),
+                    torch.as_tensor(codes, dtype=torch.float32))["offsets"].detach().numpy()
+    assert np.allclose(posed, rest + offsets, atol=1e-5)
+    assert np.allclose(posed, deform(record["field"], rest, data.shape_codes[0], codes))
+
+
+def test_the_shipped_paper_field_is_the_papers_and_ours_is_not():
+    from zpt_lib.nets import PaperPoseField, PoseField
+    from zpt_lib.pose import load_pose_field
+
+    paper, info = load_pose_field(REPO_ROOT / "checkpoints" / "pose_paper_mlp_human.pt")
+    ours, ours_info = load_pose_field(REPO_ROOT / "checkpoints" / "pose_human.pt")
+    assert isinstance(paper, PaperPoseField) and isinstance(ours, PoseField)
+    # trained on the same bodies, for the same steps, pairs and points; only the learning rate is the paper's
+    assert info["data"]["bodies"] == ours_info["data"]["bodies"]
+    differs = {k for k in info["train_config"] if info["train_config"][k] != ours_info["train_config"][k]}
+    assert differs == {"lr"} and info["train_config"]["lr"] == 3e-4
+
+
 def test_ddp_two_cpu_processes_end_with_identical_weights(prior, bodies, tmp_path):
     data, shape_model, field_config, cfg = _tiny_pose_setup(prior, bodies)
     with open(tmp_path / "data.pkl", "wb") as fh:

@@ -431,7 +431,8 @@ def _train_pose(args) -> int:
     data_dir = Path(args.data or default_data_dir(name))
     category = dataset_category(data_dir)
     shape_path = args.shape or f"checkpoints/shape_{category}.pt"
-    out = args.out or f"checkpoints/pose_{category}.pt"
+    paper = args.field == "paper-mlp"
+    out = args.out or f"checkpoints/pose_{'paper_mlp_' if paper else ''}{category}.pt"
     try:
         prior, _ = load_prior(args.prior or f"checkpoints/pose_prior_{category}.pt")
         shape_model, _, _ = load_shape(shape_path)
@@ -442,19 +443,25 @@ def _train_pose(args) -> int:
     cfg = QUICK_POSE_TRAIN if name == "quick" else PoseTrainConfig()
     if args.steps:
         cfg = replace(cfg, steps=args.steps)
+    field_config = None
+    if paper:  # the same pairs, steps and schedule; the paper's learning rate
+        from zpt_lib.pose import PAPER_FIELD_LR, paper_field_config
+
+        field_config, cfg = paper_field_config(prior, shape_model), replace(cfg, lr=PAPER_FIELD_LR)
     # the learning curve: PMD on a few held-out bodies and clip frames (the benchmark uses them all)
     eval_set = pose_eval_set(data_dir, shape_model, prior, n_bodies=3, frame_stride=40, n_vertices=2000)
-    print(f"training the pose field ({category}s) on {len(data.bodies)} bodies and {len(data.library_codes)} "
+    print(f"training {'the paper MLP' if paper else 'the'} pose field ({category}s) on {len(data.bodies)} bodies and {len(data.library_codes)} "
           f"library poses (plus prior samples) for {cfg.steps} steps")
-    record = train_pose(data, prior, shape_model, cfg=cfg, out=out, eval_set=eval_set)
+    record = train_pose(data, prior, shape_model, field_config, cfg=cfg, out=out, eval_set=eval_set)
     import torch.distributed as dist
 
     if dist.is_initialized() and dist.get_rank() != 0:
         return 0  # under torchrun, rank 0 writes and reports
     from zpt_lib.ttt import save_driving_body
 
-    driving = Path(out).with_name(f"driving_body_{category}.npz")
-    save_driving_body(driving, data.bodies[0], data.shape_codes[0])  # the source body of test-time training
+    if not paper:  # the paper's field is not tuned here: it needs no driving body
+        driving = Path(out).with_name(f"driving_body_{category}.npz")
+        save_driving_body(driving, data.bodies[0], data.shape_codes[0])  # the source body of test-time training
     if record["curve"]["pmd"]:
         print(f"wrote {out} ({record['seconds']:.0f} s): held-out PMD {record['curve']['pmd'][-1]:.2f} "
               f"(do nothing: {eval_set.do_nothing_pmd():.2f})")
@@ -587,7 +594,11 @@ def main(argv=None) -> int:
     pose.add_argument("--shape", default=None,
                       help="shape checkpoint (bodies' codes; default: checkpoints/shape_<category of the data>.pt)")
     pose.add_argument("--prior", default=None, help="pose prior checkpoint (default: checkpoints/pose_prior_<category>.pt)")
-    pose.add_argument("--out", default=None, help="checkpoint to write (default: checkpoints/pose_<category>.pt)")
+    pose.add_argument("--out", default=None, help="checkpoint to write (default: checkpoints/pose_<category>.pt, "
+                      "or pose_paper_mlp_<category>.pt with --field paper-mlp)")
+    pose.add_argument("--field", choices=["ours", "paper-mlp"], default="ours",
+                      help="ours (skinning weights, joints and a residual from the shape features) or the paper's "
+                           "plain MLP [x, s, m] -> dx, trained on the same pairs for comparison")
     pose.add_argument("--steps", type=int, default=None, help="training steps (default: the profile's)")
     pose.add_argument("--threads", type=int, default=None, help="torch CPU threads per process")
     pose.set_defaults(func=_train_pose)

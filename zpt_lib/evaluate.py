@@ -29,7 +29,10 @@ module trained without the inverse constraint, and a pose field trained on its f
 ``skinning_transfer`` (:mod:`zpt_lib.baselines`), and ``rig_export``: the rig ``zpt rig`` hands over
 (:mod:`zpt_lib.rig_export`: M's joints, its weights tuned by TTT over the pair's poses, 4 per vertex,
 rigid pieces) posed by the pose's decoded rotations with plain linear blend skinning, as a game
-engine plays it. Every method gets the same pose code.
+engine plays it; ``paper_mlp_field``: the paper's M as written, a plain MLP ``[x, s, m] -> dx``
+trained on the same pairs for the same steps as ours (:class:`zpt_lib.pose.PaperFieldConfig`), given
+our fitted shape code, without test-time training (compare it with ``ours_no_ttt``: the two fields
+alone; ``field_comparisons`` in the report). Every method gets the same pose code.
 """
 
 from __future__ import annotations
@@ -60,7 +63,7 @@ REAL_QUADRUPEDS = {"quaternius/Husky.glb": "quaternius/Wolf.glb", "quaternius/Wo
 
 TTT_CHANGES = {"ours": {}, "ours_no_volume": {"w_volume": 0.0}, "ours_no_edge": {"w_edge": 0.0},
                "ours_no_driving": {"w_driving": 0.0}, "ours_no_inverse": {}}
-MAIN_METHODS = ("do_nothing", "ours", "ours_no_ttt", "skinning_transfer", "rig_export")
+MAIN_METHODS = ("do_nothing", "ours", "ours_no_ttt", "skinning_transfer", "rig_export", "paper_mlp_field")
 SUITE_METHODS = {
     "stylized": MAIN_METHODS,
     "clothed": MAIN_METHODS,
@@ -107,22 +110,27 @@ PROFILES = {"quick": EvalProfile(stylized=2, clothed=1, poses=2, real_clips=1, r
 @dataclass
 class Context:
     """What every pair is evaluated with: the shipped models, the no-inverse models (or None when
-    they are not there) and the skinning-transfer baseline built on the shipped driving body."""
+    they are not there), the skinning-transfer baseline built on the shipped driving body and the
+    paper's plain MLP field (or None when its checkpoint is not there)."""
 
     models: object
     no_inverse: object
     baseline: object
+    paper_field: object = None
 
     @classmethod
     def load(cls, folder=None, category: str = "human") -> "Context":
         from zpt_lib.baselines import SkinningTransfer
         from zpt_lib.pipeline import DEFAULT_CHECKPOINTS, load_models
+        from zpt_lib.pose import load_pose_field
 
         models = load_models(folder or DEFAULT_CHECKPOINTS, category=category)
         no_inverse = None
         if category == "human" and (NO_INVERSE["folder"] / "pose_human.pt").is_file() and NO_INVERSE["shape"].is_file():
             no_inverse = load_models(NO_INVERSE["folder"], shape=NO_INVERSE["shape"])
-        return cls(models, no_inverse, SkinningTransfer.from_subject(models.driving_body))
+        paper_path = Path(folder or DEFAULT_CHECKPOINTS) / f"pose_paper_mlp_{category}.pt"
+        paper_field = load_pose_field(paper_path)[0] if paper_path.is_file() else None
+        return cls(models, no_inverse, SkinningTransfer.from_subject(models.driving_body), paper_field)
 
 
 def prepare_for(ctx: Context, character) -> dict:
@@ -137,7 +145,7 @@ def prepare_for(ctx: Context, character) -> dict:
 def posed_by_methods(ctx: Context, character, codes, methods, prepared: dict | None = None) -> dict:
     """Every method's posed vertices (B, N, 3) of ``character`` (its rest mesh; no rig is read)
     for the pose codes (B, latent). ``prepared``: :func:`prepare_for`'s result, when already made.
-    ``ours_no_inverse`` is left out when its models are missing."""
+    ``ours_no_inverse`` and ``paper_mlp_field`` are left out when their models are missing."""
     import torch
 
     from zpt_lib.ttt import TTTConfig, deform_with, fine_tune
@@ -148,6 +156,11 @@ def posed_by_methods(ctx: Context, character, codes, methods, prepared: dict | N
     for name in methods:
         if name == "do_nothing":
             posed[name] = np.broadcast_to(character.vertices, (len(codes), *character.vertices.shape))
+        elif name == "paper_mlp_field":
+            if ctx.paper_field is not None:
+                from zpt_lib.pose import deform
+
+                posed[name] = deform(ctx.paper_field, character.vertices, prepared["ours"].code, codes)
         elif name in ("skinning_transfer", "rig_export"):
             with torch.no_grad():
                 rotations = ctx.models.prior.decode(torch.as_tensor(codes)).numpy()
@@ -447,6 +460,9 @@ def summarise(rows: dict, profile_name: str, ctx: Context) -> dict:
                 versus[method] = {k: paired(rows[suite], "ours", method, k) for k in ("pmd", "els")}
         metrics["suites"][suite] = table
         metrics["comparisons"][suite] = versus
+        if {"ours_no_ttt", "paper_mlp_field"} <= set(table):  # the two fields alone, per character
+            metrics.setdefault("field_comparisons", {})[suite] = {
+                k: paired(rows[suite], "ours_no_ttt", "paper_mlp_field", k) for k in ("pmd", "els")}
     parts = {}
     for suite in ("stylized", "clothed", "real", *QUADRUPED_SUITES):
         hits = [r for r in rows["parts"] if r["suite"] == suite]
@@ -561,6 +577,11 @@ def markdown(metrics: dict, record: dict) -> str:
             lines.append(f"| {method} | {row['pmd']:.2f} [{row['pmd_interval'][0]:.2f}, {row['pmd_interval'][1]:.2f}] | "
                          f"{row['els']:.3f} [{row['els_interval'][0]:.3f}, {row['els_interval'][1]:.3f}] | {row['pairs']} | "
                          f"{row['characters']} | {versus[0]} | {versus[1]} | {p.get('pmd', '')} | {p.get('els', '')} |")
+        fields = metrics.get("field_comparisons", {}).get(suite, {}).get("pmd")
+        if fields:
+            lines.append(f"\nThe fields alone, ours_no_ttt - paper_mlp_field, PMD: {fields['mean']:+.2f} "
+                         f"[{fields['interval'][0]:+.2f}, {fields['interval'][1]:+.2f}], ours lower on "
+                         f"{100 * fields['lower_share']:.0f}% of the characters.")
         if suite in ("stylized", "clothed", "hippo"):
             others = ", ".join(f"{k} {v['pmd']} / {v['els']}" for k, v in ref.items() if k != "ours")
             where = {"stylized": "Mixamo", "clothed": "MGN", "hippo": "SMAL hippo"}[suite]

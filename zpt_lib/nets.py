@@ -12,7 +12,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from zpt_lib.pose import PoseFieldConfig
+from zpt_lib.pose import PaperFieldConfig, PoseFieldConfig
 from zpt_lib.prior import PriorConfig, rotmat_from_6d, rotmat_to_6d
 from zpt_lib.shape import ShapeConfig, positional_encoding
 from zpt_lib.skeleton import forward_kinematics
@@ -182,6 +182,24 @@ class PoseField(nn.Module):
         residual = self.residual(feats, m, params)
         return {"offsets": skinned - x + residual, "weights": weights, "joints": joints,
                 "rotations": rotations, "residual": residual}
+
+
+class PaperPoseField(nn.Module):
+    """The paper's M (:class:`zpt_lib.pose.PaperFieldConfig`): a plain MLP on ``[x, s, m]``. Its
+    first layer is split into a point part and a code part (the same linear map as one layer on
+    the concatenation, without repeating the codes for every point)."""
+
+    def __init__(self, cfg: PaperFieldConfig):
+        super().__init__()
+        self.config = cfg
+        self.first_x = nn.Linear(3, cfg.hidden)
+        self.first_codes = nn.Linear(cfg.code_dim + cfg.latent_dim, cfg.hidden, bias=False)
+        self.rest = mlp([cfg.hidden] * cfg.layers + [3], first_activation=True)
+
+    def forward(self, x, s, m):
+        """x (B, N, 3) rest points, s (B, code), m (B, latent) -> ``{"offsets": (B, N, 3)}``."""
+        h = self.first_x(x) + self.first_codes(torch.cat([s, m], dim=-1))[:, None, :]
+        return {"offsets": self.rest(h)}
 
 
 class ShapeCheckpoint(nn.Module):

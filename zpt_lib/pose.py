@@ -49,13 +49,51 @@ class PoseFieldConfig:
         return asdict(self)
 
 
-def build_pose_field(config: PoseFieldConfig, prior=None, shape_model=None):
-    """M as a torch module (:class:`zpt_lib.nets.PoseField`). ``prior`` and ``shape_model``: trained
-    modules whose weights are copied in (frozen); without them they are left untrained (to be
-    loaded from a checkpoint)."""
-    from zpt_lib.nets import PoseField
+@dataclass
+class PaperFieldConfig:
+    """The paper's M as written (Sec. 3.2, Fig. 3): one plain MLP from ``[x, s, m]`` to ``dx``,
+    trained with Eq. 4 alone (the squared offset error *summed* over the points; no skinning
+    weights, joints or residual). The paper gives no widths: 5 hidden layers of 256 (SiLU), about
+    the cost per step of our M on 2 cores. Shipped as ``checkpoints/pose_paper_mlp_<category>.pt``
+    to be compared with ours (notebook 04, the ``paper_mlp_field`` row of ``zpt eval``)."""
 
+    code_dim: int  # the shape code's size (the shape module's)
+    latent_dim: int  # the pose code's size (the prior's)
+    hidden: int = 256
+    layers: int = 5
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+#: The paper's learning rate for M (Sec. 4.2; ours: 1e-3). The rest of the schedule is ours.
+PAPER_FIELD_LR = 3e-4
+
+
+def paper_field_config(prior, shape_model) -> PaperFieldConfig:
+    return PaperFieldConfig(code_dim=shape_model.config.code_dim, latent_dim=prior.config.latent_dim)
+
+
+def build_pose_field(config, prior=None, shape_model=None):
+    """M as a torch module: :class:`zpt_lib.nets.PoseField` for a :class:`PoseFieldConfig`, whose
+    ``prior`` and ``shape_model`` (trained modules) are copied in, frozen (without them left
+    untrained, to be loaded from a checkpoint); :class:`zpt_lib.nets.PaperPoseField` for a
+    :class:`PaperFieldConfig` (which needs neither)."""
+    from zpt_lib.nets import PaperPoseField, PoseField
+
+    if isinstance(config, PaperFieldConfig):
+        return PaperPoseField(config)
     return PoseField(config, prior, shape_model)
+
+
+def is_paper_field(field) -> bool:
+    return isinstance(field.config, PaperFieldConfig)
+
+
+def paper_field_loss(out: dict, offsets) -> dict:
+    """Eq. 4: ``sum_x ||dx_hat - dx||^2`` over each pair's points, averaged over the pairs."""
+    offsets_term = ((out["offsets"] - offsets) ** 2).sum(-1).sum(-1).mean()
+    return {"offsets": offsets_term, "total": offsets_term}
 
 
 def pose_field_loss(out: dict, offsets, weights=None, joints=None, config: PoseFieldConfig | None = None) -> dict:
@@ -86,6 +124,8 @@ def deform(field, vertices, shape_code, pose_codes, chunk: int = 20000) -> np.nd
     """Posed vertices (B, N, 3) of rest ``vertices`` (N, 3) for each pose code (B, latent)."""
     import torch
 
+    if is_paper_field(field):
+        return deform_plain(field, vertices, shape_code, pose_codes, chunk)
     pose_codes = np.asarray(pose_codes, np.float32).reshape(-1, field.prior.config.latent_dim)
     joints = character_joints(field, vertices, shape_code, chunk)
     x = torch.as_tensor(np.asarray(vertices, np.float32))
@@ -105,17 +145,42 @@ def deform(field, vertices, shape_code, pose_codes, chunk: int = 20000) -> np.nd
     return out
 
 
+def deform_plain(field, vertices, shape_code, pose_codes, chunk: int = 20000) -> np.ndarray:
+    """:func:`deform` for the paper's plain MLP field: each vertex plus ``M([x, s, m])``."""
+    import torch
+
+    pose_codes = np.asarray(pose_codes, np.float32).reshape(-1, field.config.latent_dim)
+    B = len(pose_codes)
+    x = torch.as_tensor(np.asarray(vertices, np.float32))
+    s = torch.as_tensor(np.asarray(shape_code, np.float32)).reshape(1, -1).expand(B, -1)
+    m = torch.as_tensor(pose_codes)
+    out = np.empty((B, len(x), 3), np.float32)
+    with torch.no_grad():
+        for a in range(0, len(x), chunk):
+            x1 = x[a:a + chunk][None].expand(B, -1, -1)
+            out[:, a:a + chunk] = (x1 + field(x1, s, m)["offsets"]).numpy()
+    return out
+
+
+#: the checkpoint ``kind`` of each field
+FIELD_KINDS = {PoseFieldConfig: "pose_field", PaperFieldConfig: "paper_mlp_field"}
+
+
 def save_pose_field(path, field, info: dict):
     from zpt_lib.checkpoints import save_checkpoint
 
-    return save_checkpoint(path, field.state_dict(), {"kind": "pose_field", "config": field.config.to_dict(), **info})
+    kind = FIELD_KINDS[type(field.config)]
+    return save_checkpoint(path, field.state_dict(), {"kind": kind, "config": field.config.to_dict(), **info})
 
 
 def load_pose_field(path):
-    """Load a pose-field checkpoint (its prior decoder included): returns ``(field, info)``."""
-    from zpt_lib.checkpoints import load_state, read_config
+    """Load a pose-field checkpoint, ours (its prior decoder included) or the paper's plain MLP
+    (by the ``kind`` in its JSON): returns ``(field, info)``."""
+    from zpt_lib.checkpoints import load_state, read_config, read_info
 
-    config, info = read_config(path, PoseFieldConfig, "a pose field")
+    paper = read_info(path).get("kind") == FIELD_KINDS[PaperFieldConfig]
+    config, info = read_config(path, PaperFieldConfig if paper else PoseFieldConfig,
+                               "the paper's MLP pose field" if paper else "a pose field")
     field = build_pose_field(config)
     load_state(field, path)
     field.eval()

@@ -598,20 +598,22 @@ def _distributed():
 
 def train_pose(data: PoseTrainData, prior, shape_model, field_config=None, cfg: PoseTrainConfig = PoseTrainConfig(),
                out=None, eval_set: PoseEvalSet | None = None, progress: bool = True, resume: bool = True) -> dict:
-    """Train M (with the frozen ``prior`` and ``shape_model`` inside) on pairs made on the fly; resumable from ``out + '.state'`` (written every
+    """Train M (with the frozen ``prior`` and ``shape_model`` inside) on pairs made on the fly, or, when
+    ``field_config`` is a :class:`zpt_lib.pose.PaperFieldConfig`, the paper's plain MLP on the same pairs; resumable from ``out + '.state'`` (written every
     ``checkpoint_every`` steps). Under ``torchrun`` every process draws its own pairs and
     DistributedDataParallel averages the gradients, so all processes hold the same weights; only
     rank 0 evaluates and writes. The record has the loss curve and PMD against training time."""
     import torch
 
     from zpt_lib.io import atomic_path
-    from zpt_lib.pose import PoseFieldConfig, build_pose_field, pose_field_loss
+    from zpt_lib.pose import PoseFieldConfig, build_pose_field, is_paper_field, paper_field_loss, pose_field_loss
     from zpt_lib.training import new_record, train_loop
 
     rank, world, device = _distributed()
     field_config = field_config or PoseFieldConfig(prior=prior.config.to_dict(), shape=shape_model.config.to_dict())
     torch.manual_seed(cfg.seed)  # the same initial weights in every process
     field = build_pose_field(field_config, prior, shape_model).to(device)
+    plain = is_paper_field(field)
     model = field
     if world > 1:
         model = torch.nn.parallel.DistributedDataParallel(field, device_ids=[device.index] if device.type == "cuda" else None)
@@ -633,6 +635,8 @@ def train_pose(data: PoseTrainData, prior, shape_model, field_config=None, cfg: 
     def loss_at(step):
         batch = {k: v.to(device) for k, v in sampler.sample().items()}
         out_ = model(batch["x"], batch["s"], batch["m"])
+        if plain:  # the paper's M: its offsets alone (the bodies' weights and joints are not its targets)
+            return paper_field_loss(out_, batch["offsets"])
         return pose_field_loss(out_, batch["offsets"], batch["weights"], batch["joints"], field_config)
 
     def evaluate(step, seconds):
