@@ -92,3 +92,17 @@ def test_the_character_picker_swaps_the_character_shown(bodies):
     panel.value = "b1"
     assert len(plotter.meshes) == 1 and np.allclose(np.array(plotter.meshes[0].points), bodies[1].vertices)
     plotter.close()
+
+
+def test_the_character_picker_shows_several_meshes_side_by_side(bodies):
+    a, b = bodies[0], bodies[1]
+    panel, plotter = W.character_picker({"a": [(a.vertices, a.faces, a.parts), (a.vertices + 0.1, a.faces, None)],
+                                         "b": [(b.vertices, b.faces, b.parts), (b.vertices + 0.2, b.faces, None)]},
+                                        titles=["first", "second"])
+    panel.value = "b"
+    meshes = [np.array(m.points) for m in plotter.meshes]
+    assert len(meshes) == 2  # replaced, not added
+    shift = meshes[1] - (b.vertices + 0.2)  # the second mesh is moved right, as a whole, clear of the first
+    assert np.allclose(meshes[0], b.vertices) and np.allclose(shift, shift[0], atol=1e-5)
+    assert shift[0][0] >= max(1.1, np.ptp(a.vertices[:, 0])) and np.allclose(shift[0][1:], 0, atol=1e-6)
+    plotter.close()

@@ -33,6 +33,18 @@ def setup(threads: int = NOTEBOOK_THREADS, seed: int = 0) -> None:
     random.seed(seed)
     np.random.seed(seed)
     torch.manual_seed(seed)
+    keep_3d_views_offline()
+
+
+def keep_3d_views_offline() -> None:
+    """Keep pyvista's trame views (``make lab``) from reaching for the internet. The views render on
+    the kernel's side and stream pictures; trame-pyvista also starts, when it is installed, the
+    browser-side VTK.wasm renderer, whose first use downloads a WebAssembly bundle from Kitware's
+    servers: offline, the kernel's first 3D view printed a 70-line traceback. The course never uses
+    that renderer, so its module is made unimportable, which trame-pyvista treats as not installed."""
+    import sys
+
+    sys.modules.setdefault("trame.widgets.vtklocal", None)  # None: "import" raises ImportError
 
 
 #: How far a machine-dependent number may move from the recorded one, per kind: (relative, absolute).

@@ -54,6 +54,10 @@ def turned(vertices, degrees: float) -> np.ndarray:
     return ((v - centre) @ turn_about_y(np.radians(degrees)).T + centre).astype(np.float32)
 
 
+#: A colour bar under the characters (with ``frame_front(..., legend_room=0.25)``), never over a body.
+LEGEND_UNDER = {"position_x": 0.3, "position_y": 0.03, "width": 0.4, "height": 0.08, "color": "black"}
+
+
 def gallery(items, path=None, spacing: float = 1.1, titles=None, columns: int | None = None,
             tile=(300, 420)):
     """Lay meshes out in a grid, front view, and save a PNG to ``path`` if given.
@@ -92,10 +96,12 @@ def add_titles(plotter, titles, spacing: float = 1.1, columns: int | None = None
                                  shape=None, show_points=False, text_color="black", justification_horizontal="center")
 
 
-def frame_front(plotter, columns, rows, spacing, tile):
-    """Orthographic front view that fills the window with the grid of characters."""
-    x0, x1 = -0.6, (columns - 1) * spacing + 0.6
-    y0, y1 = -(rows - 1) * 1.25 - 0.05, 1.15
+def frame_front(plotter, columns, rows, spacing, tile, legend_room: float = 0.0):
+    """Orthographic front view that fills the window with the grid of characters; ``legend_room``:
+    extra height (in character heights) left free under the grid for a colour bar."""
+    half = max(0.6, spacing / 2)  # characters wider than 1.2 are laid out further apart
+    x0, x1 = -half, (columns - 1) * spacing + half
+    y0, y1 = -(rows - 1) * 1.25 - 0.05 - legend_room, 1.15
     centre = ((x0 + x1) / 2, (y0 + y1) / 2, 0.0)
     plotter.enable_parallel_projection()
     plotter.camera.focal_point = centre

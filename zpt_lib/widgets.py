@@ -147,21 +147,27 @@ def ttt_panel(field, character, body, code, truth, faces, base=None):
                          readout]), plotter
 
 
-def character_picker(characters: dict):
-    """Pick a character to look at: ``characters`` is {name: (vertices, faces, parts)}; the view shows
-    the chosen one, coloured by its parts."""
+def character_picker(characters: dict, titles=None):
+    """Pick a character to look at: ``characters`` is {name: (vertices, faces, parts)}, or {name: a list
+    of them} shown side by side (the same character posed by several methods, say, under ``titles``);
+    the view shows the chosen one, coloured by its parts."""
     import ipywidgets as widgets
 
-    names = list(characters)
-    plotter = _plotter()
+    shown = {name: meshes if isinstance(meshes, list) else [meshes] for name, meshes in characters.items()}
+    names, columns = list(shown), max(len(meshes) for meshes in shown.values())
+    # side by side without overlap: as far apart as the widest mesh of any character is wide
+    spacing = max(1.1, 1.05 * max(float(np.ptp(np.asarray(m[0])[:, 0])) for ms in shown.values() for m in ms))
+    plotter = _plotter(columns)
 
     def show(name):
-        vertices, faces, parts = characters[name]
-        viz.add_character(plotter, vertices, faces, parts=parts, name="picked")  # replaces the one shown
+        for k, (vertices, faces, parts) in enumerate(shown[name]):  # each replaces the one shown in its place
+            viz.add_character(plotter, vertices, faces, parts=parts, offset=(spacing * k, 0, 0), name=f"picked {k}")
         plotter.render()
 
     picker = widgets.Dropdown(options=names, value=names[0], description="character")
     picker.observe(lambda change: show(change["new"]), names="value")
     show(names[0])
-    viz.frame_front(plotter, 1, 1, 1.1, TILE)
+    if titles:
+        viz.add_titles(plotter, titles, spacing, columns)
+    viz.frame_front(plotter, columns, 1, spacing, TILE)
     return picker, plotter
