@@ -3,7 +3,8 @@
 #   make test   the test command (unit tests, then every notebook under nbval); .ci/run calls it
 # Other targets: make lab (JupyterLab with the course), make student (the course without its solutions),
 #   make data, make bench, make eval, make train, make clean,
-#   make test-portability (the notebooks under other thread counts and CPU kernels), make tools (the glTF validator).
+#   make test-portability (the notebooks under other thread counts and CPU kernels), make tools (the glTF validator),
+#   make test-browser (the live 3D in Debian's chromium: notebook 04's panel in JupyterLab, the demo's scene.html).
 
 PYTHON ?= python3
 VENV   := .venv
@@ -17,7 +18,7 @@ export PYVISTA_JUPYTER_BACKEND ?= static
 export VTK_DEFAULT_OPENGL_WINDOW ?= vtkEGLRenderWindow
 export ANNY_CACHE_DIR ?= $(CURDIR)/.cache/anny
 
-.PHONY: demo test unit notebooks test-portability lab student data bench eval train clean tools
+.PHONY: demo test unit notebooks test-portability test-browser lab student data bench eval train clean tools
 
 $(VENV)/.installed: pyproject.toml tools/jupyterlab/overrides.json
 	$(PYTHON) -m venv $(VENV)
@@ -72,6 +73,20 @@ test-portability: data/quick/manifest.json
 
 lab: data/$(PROFILE)/manifest.json $(if $(STUDENT),student)
 	PYVISTA_OFF_SCREEN=false PYVISTA_JUPYTER_BACKEND=trame $(VENV)/bin/jupyter lab $(if $(STUDENT),student,notebooks)
+
+# The live 3D in a real browser, outside make test (README, "The course in a browser"): JupyterLab started as
+# make lab starts it, notebook 04's slider panel moved, the page reloaded, the demo's scene.html rendered;
+# pictures and result.json in out/browser/. Needs Debian's chromium; playwright drives it (downloads nothing).
+test-browser: $(VENV)/.browser out/demo/scene.html
+	PYVISTA_OFF_SCREEN=false PYVISTA_JUPYTER_BACKEND=trame $(PY) scripts/browser_check.py
+
+$(VENV)/.browser: $(VENV)/.installed
+	@command -v chromium > /dev/null || { echo "make test-browser needs Debian's chromium: apt-get install chromium"; exit 2; }
+	$(PIP) install "playwright>=1.40"
+	touch $@
+
+out/demo/scene.html: $(VENV)/.installed
+	$(PY) scripts/demo.py --out out/demo
 
 # The student edition: the notebooks without their solutions, in student/ (make lab STUDENT=1 opens it)
 student: $(VENV)/.installed

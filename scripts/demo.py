@@ -107,7 +107,6 @@ def _pictures(out, character, gt, posed, frame):
     import pyvista as pv
 
     from zpt_lib import viz
-    from zpt_lib.io import atomic_path
 
     turn = lambda v: viz.turned(v, STRIP_TURN_DEGREES)  # noqa: E731
     faces = character.faces
@@ -119,10 +118,8 @@ def _pictures(out, character, gt, posed, frame):
     for offset, vertices, color in ((-1.2, character.vertices, "#d9c3a5"), (0.0, posed["ours"][frame], "#d9c3a5"),
                                     (1.2, gt, "#99aabb")):
         viz.add_character(plotter, turn(vertices), faces, offset=(offset, 0, 0), color=color)
-    plotter.add_text("rest | ours | GT, its own rig (evaluation only)", font_size=10)
     plotter.camera_position = "xy"
-    with atomic_path(out / "scene.html") as tmp:
-        plotter.trame.export_html(str(tmp))  # a standalone page (REFERENCE.md)
+    viz.export_scene(plotter, out / "scene.html", ["at rest (given)", "ours (with TTT)", "GT: its own rig"])
     plotter.close()
 
 

@@ -34,6 +34,8 @@ def setup(threads: int = NOTEBOOK_THREADS, seed: int = 0) -> None:
     np.random.seed(seed)
     torch.manual_seed(seed)
     keep_3d_views_offline()
+    keep_pictures_of_live_views()
+    fold_view_toolbars()
 
 
 def keep_3d_views_offline() -> None:
@@ -45,6 +47,51 @@ def keep_3d_views_offline() -> None:
     import sys
 
     sys.modules.setdefault("trame.widgets.vtklocal", None)  # None: "import" raises ImportError
+
+
+def keep_pictures_of_live_views() -> None:
+    """A live 3D view (``make lab``) is a widget, and a widget lives only as long as its kernel: a
+    saved notebook opened again showed its views as text (``<trame_pyvista.jupyter.Widget object>``)
+    where nbval's recording has pictures. So each live view also carries a PNG of its first picture
+    in its output, which JupyterLab shows wherever the widget itself cannot be shown."""
+    try:
+        from trame_pyvista.jupyter import Widget
+    except ImportError:  # no live views here (nbval, the tests: the static backend)
+        return
+    if getattr(Widget._repr_mimebundle_, "adds_a_picture", False):
+        return
+    widget_only = Widget._repr_mimebundle_
+
+    def with_picture(self, **kwargs):
+        bundle = widget_only(self, **kwargs)  # the data, or (data, metadata)
+        data = bundle[0] if isinstance(bundle, tuple) else bundle
+        data["image/png"] = png_of(self.viewer.plotter)
+        return bundle
+
+    with_picture.adds_a_picture = True
+    Widget._repr_mimebundle_ = with_picture
+
+
+def fold_view_toolbars() -> None:
+    """A live 3D view's toolbar, open, covered the titles over the characters (``viz.add_titles``):
+    start it folded into one button (trame-pyvista's ``collapse_menu``) in every view."""
+    try:
+        from trame_pyvista.jupyter import show_trame
+    except ImportError:
+        return
+    show_trame.__kwdefaults__["collapse_menu"] = True
+
+
+def png_of(plotter) -> str:
+    """The plotter's current picture as base64 PNG text (a notebook output's ``image/png``)."""
+    import base64
+    import io
+
+    from PIL import Image
+
+    buffer = io.BytesIO()
+    Image.fromarray(plotter.screenshot(return_img=True)).save(buffer, format="PNG")
+    return base64.b64encode(buffer.getvalue()).decode("ascii")
 
 
 #: How far a machine-dependent number may move from the recorded one, per kind: (relative, absolute).

@@ -7,6 +7,8 @@ environment before Python starts; the Makefile and CI do.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from zpt_lib.parts import K
@@ -109,3 +111,28 @@ def frame_front(plotter, columns, rows, spacing, tile, legend_room: float = 0.0)
     plotter.camera.up = (0.0, 1.0, 0.0)
     aspect = (tile[0] * columns) / (tile[1] * rows)
     plotter.camera.parallel_scale = 0.52 * max(y1 - y0, (x1 - x0) / aspect)
+
+
+def export_scene(plotter, path, captions) -> Path:
+    """Write ``plotter``'s scene as one standalone HTML page (pyvista's trame export: rotate and zoom
+    it in any browser, offline), with ``captions`` (one per character, left to right) over the view.
+    The export keeps meshes, not text actors, so the captions are put into the page as HTML: added
+    to the document itself once the page has loaded, since the viewer replaces the page's body."""
+    import html
+    import json
+
+    from zpt_lib.io import atomic_path
+
+    cells = "".join(f'<span style="flex:1;text-align:center">{html.escape(c)}</span>' for c in captions)
+    script = ("<script>window.addEventListener('load', function () {\n"
+              "  var bar = document.createElement('div');\n  bar.id = 'zpt-captions';\n"
+              "  bar.style.cssText = 'position:fixed;top:0;left:0;right:0;z-index:10;display:flex;padding:8px 0;"
+              "font:15px sans-serif;background:rgba(255,255,255,0.8)';\n"
+              f"  bar.innerHTML = {json.dumps(cells)};\n  document.documentElement.appendChild(bar);\n}});</script>\n")
+    with atomic_path(path) as tmp:
+        plotter.trame.export_html(str(tmp))
+        page = Path(tmp).read_text(encoding="utf-8")
+        if page.count("</head>") != 1:
+            raise ValueError(f"{path}: pyvista's HTML export has changed (no single </head>); cannot add captions")
+        Path(tmp).write_text(page.replace("</head>", script + "</head>", 1), encoding="utf-8")
+    return Path(path)
