@@ -18,7 +18,7 @@ def test_the_demo_poses_a_real_character_and_scores_it(tmp_path, realdata):
     for name in ("posed.obj", "scene.html", "strip.png", "clip/KnightCharacter.glb", "clip/frame_0001.obj"):
         assert (out / name).is_file() and (out / name).stat().st_size > 1000, name
     page = (out / "scene.html").read_text()  # the captions survive the HTML export
-    assert 'id="zpt-captions"' in page and "ours (with TTT)" in page and "GT: its own rig" in page
+    assert "bar.id = 'zpt-captions'" in page and "ours (with TTT)" in page and "GT: its own rig" in page
 
 
 def test_the_demo_names_a_missing_clip(tmp_path):

@@ -265,12 +265,13 @@ def test_paper_field_trains_on_the_same_pairs_and_loads_back(prior, bodies, tmp_
     assert np.allclose(posed, deform(record["field"], rest, data.shape_codes[0], codes))
 
 
-def test_the_shipped_paper_field_is_the_papers_and_ours_is_not():
+@pytest.mark.parametrize("category", ["human", "quadruped"])
+def test_the_shipped_paper_field_is_the_papers_and_ours_is_not(category):
     from zpt_lib.nets import PaperPoseField, PoseField
     from zpt_lib.pose import load_pose_field
 
-    paper, info = load_pose_field(REPO_ROOT / "checkpoints" / "pose_paper_mlp_human.pt")
-    ours, ours_info = load_pose_field(REPO_ROOT / "checkpoints" / "pose_human.pt")
+    paper, info = load_pose_field(REPO_ROOT / "checkpoints" / f"pose_paper_mlp_{category}.pt")
+    ours, ours_info = load_pose_field(REPO_ROOT / "checkpoints" / f"pose_{category}.pt")
     assert isinstance(paper, PaperPoseField) and isinstance(ours, PoseField)
     # trained on the same bodies, for the same steps, pairs and points; only the learning rate is the paper's
     assert info["data"]["bodies"] == ours_info["data"]["bodies"]
