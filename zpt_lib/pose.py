@@ -4,10 +4,11 @@ For a surface point ``x`` of a character in rest pose, its shape code ``s`` (fro
 module) and a pose code ``m`` (from the pose prior), M returns the offset that moves ``x`` to its
 place in pose ``m``. Trained on body pairs made on the fly with ``||dx_hat - dx||^2``.
 
-The paper leaves M's inside open (an MLP). A plain MLP on [x, s, m] learns slowly on two CPU cores
-(measured here: PMD 11.9 after 8 minutes, far from the 2.0 we aim at), and an MLP on
-the raw shape code generalises poorly to stylized characters, whose codes lie far from any
-body's. So our M keeps the paper's inputs and output but is built from pieces that learn fast and
+The paper leaves M's inside open (an MLP). A plain MLP on [x, s, m] (:class:`PaperFieldConfig`, kept
+for comparison) learns slowly on two CPU cores and, reading the raw shape code, generalises poorly
+to stylized characters, whose codes lie far from any body's: trained on the same pairs for the same
+steps as ours, its PMD without test-time training is 3.91 against our 2.27 on the stylized suite
+(``zpt eval``'s ``paper_mlp_field`` row). So our M keeps the paper's inputs and output but is built from pieces that learn fast and
 read the character through the shape module's point features (the embedding ``e = F([x, s])``
 and the part probabilities ``P(e)``, which were trained to carry over to unlabelled stylized
 characters, notebook 03):
