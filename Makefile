@@ -74,11 +74,11 @@ test-portability: data/quick/manifest.json
 lab: data/$(PROFILE)/manifest.json $(if $(STUDENT),student)
 	PYVISTA_OFF_SCREEN=false PYVISTA_JUPYTER_BACKEND=trame $(VENV)/bin/jupyter lab $(if $(STUDENT),student,notebooks)
 
-# The live 3D in a real browser, outside make test (README, "The course in a browser"): JupyterLab started as
+# The live 3D in a real browser, outside make test (README, The course: "In a real browser"): JupyterLab started as
 # make lab starts it, notebook 04's slider panel moved, the page reloaded, the demo's scene.html rendered;
 # pictures and result.json in out/browser/. Needs Debian's chromium; playwright drives it (downloads nothing).
 test-browser: $(VENV)/.browser out/demo/scene.html
-	PYVISTA_OFF_SCREEN=false PYVISTA_JUPYTER_BACKEND=trame $(PY) scripts/browser_check.py
+	$(PY) scripts/browser_check.py  # it starts JupyterLab with make lab's settings (browser_check.LAB_ENV)
 
 $(VENV)/.browser: $(VENV)/.installed
 	@command -v chromium > /dev/null || { echo "make test-browser needs Debian's chromium: apt-get install chromium"; exit 2; }

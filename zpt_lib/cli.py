@@ -450,8 +450,8 @@ def _train_pose(args) -> int:
         field_config, cfg = paper_field_config(prior, shape_model), replace(cfg, lr=PAPER_FIELD_LR)
     # the learning curve: PMD on a few held-out bodies and clip frames (the benchmark uses them all)
     eval_set = pose_eval_set(data_dir, shape_model, prior, n_bodies=3, frame_stride=40, n_vertices=2000)
-    print(f"training {'the paper MLP' if paper else 'the'} pose field ({category}s) on {len(data.bodies)} bodies and {len(data.library_codes)} "
-          f"library poses (plus prior samples) for {cfg.steps} steps")
+    print(f"training {'the paper MLP' if paper else 'the'} pose field ({category}s) on {len(data.bodies)} bodies "
+          f"and {len(data.library_codes)} library poses (plus prior samples) for {cfg.steps} steps")
     record = train_pose(data, prior, shape_model, field_config, cfg=cfg, out=out, eval_set=eval_set)
     import torch.distributed as dist
 

@@ -8,8 +8,8 @@ The paper leaves M's inside open (an MLP). A plain MLP on [x, s, m] (:class:`Pap
 for comparison) learns slowly on two CPU cores and, reading the raw shape code, generalises poorly
 to stylized characters, whose codes lie far from any body's: trained on the same pairs for the same
 steps as ours, its PMD without test-time training is 3.91 against our 2.27 on the stylized suite
-(``zpt eval``'s ``paper_mlp_field`` row). So our M keeps the paper's inputs and output but is built from pieces that learn fast and
-read the character through the shape module's point features (the embedding ``e = F([x, s])``
+(``zpt eval``'s ``paper_mlp_field`` row). So our M keeps the paper's inputs and output but is built
+from pieces that learn fast and read the character through the shape module's point features (the embedding ``e = F([x, s])``
 and the part probabilities ``P(e)``, which were trained to carry over to unlabelled stylized
 characters, notebook 03):
 

@@ -599,8 +599,8 @@ def _distributed():
 def train_pose(data: PoseTrainData, prior, shape_model, field_config=None, cfg: PoseTrainConfig = PoseTrainConfig(),
                out=None, eval_set: PoseEvalSet | None = None, progress: bool = True, resume: bool = True) -> dict:
     """Train M (with the frozen ``prior`` and ``shape_model`` inside) on pairs made on the fly, or, when
-    ``field_config`` is a :class:`zpt_lib.pose.PaperFieldConfig`, the paper's plain MLP on the same pairs; resumable from ``out + '.state'`` (written every
-    ``checkpoint_every`` steps). Under ``torchrun`` every process draws its own pairs and
+    ``field_config`` is a :class:`zpt_lib.pose.PaperFieldConfig`, the paper's plain MLP on the same
+    pairs; resumable from ``out + '.state'`` (written every ``checkpoint_every`` steps). Under ``torchrun`` every process draws its own pairs and
     DistributedDataParallel averages the gradients, so all processes hold the same weights; only
     rank 0 evaluates and writes. The record has the loss curve and PMD against training time."""
     import torch
