@@ -34,3 +34,16 @@ def test_scaled_backward_keeps_what_plain_backward_loses_to_underflow():
     _mean_bce_of_a_small_mlp(exact, saturated=True).backward()
     error = lambda grad: float(((grad.double() - exact.grad).abs() / exact.grad.abs()).max())  # noqa: E731
     assert error(scaled.grad) < 1e-4 and error(scaled.grad) < error(plain.grad)
+
+
+def test_scaled_backward_spares_a_cold_start_the_sympy_import():
+    """A backward pass given an incoming gradient runs torch's shape check, which imports sympy
+    (about 0.3 s of a 4 s cold ``zpt transfer``); the scaled loss gives the same gradient without it."""
+    import subprocess
+    import sys
+
+    script = ("import sys, torch\nfrom zpt_lib.gradients import scaled_backward\n"
+              "x = torch.ones(3, requires_grad=True)\nscaled_backward((x ** 2).sum(), [x])\n"
+              "assert x.grad.tolist() == [2.0, 2.0, 2.0]\nprint('sympy' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"

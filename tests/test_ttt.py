@@ -94,6 +94,20 @@ def test_an_overshooting_run_keeps_its_best_step(setup):
         assert torch.allclose(params[k], shorter[k], atol=1e-6), k
 
 
+def test_volume_pairs_are_drawn_as_a_loop_over_labels_would_draw_them():
+    """The vectorised draw of one member per chosen part takes the same random numbers in the same
+    order as ``rng.choice`` of each part's members, one after another: the same pairs, so the
+    same tuning, only without 6,000 Python calls."""
+    rng = np.random.default_rng(3)
+    for seed in range(5):
+        parts = rng.integers(0, 9, int(rng.integers(30, 3000)))
+        chosen = rng.choice(np.unique(parts), 500)
+        looped = np.random.default_rng(seed)
+        expected = [looped.choice(np.flatnonzero(parts == c)) for c in chosen]
+        drawn = T._member_of(parts, chosen, np.random.default_rng(seed))
+        assert drawn.tolist() == expected and (parts[drawn] == chosen).all()
+
+
 def test_key_poses_go_where_the_clip_moves():
     """Sixty frames standing still and a kick of eight different frames: after the first key (the
     frame nearest the mean, a standing one) every key lands in the kick, none is repeated, and a clip

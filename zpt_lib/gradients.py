@@ -21,9 +21,9 @@ SCALE = 2.0 ** 24
 def scaled_backward(loss, tensors) -> None:
     """``loss.backward()``, computed at ``SCALE`` times the loss and divided back, for the
     leaf ``tensors`` whose ``.grad`` the caller reads (their gradients must be zero before)."""
-    import torch
-
-    loss.backward(torch.full_like(loss, SCALE))
+    # The loss scaled, not an incoming gradient given: the gradient reaching ``loss`` is SCALE
+    # either way, exactly, but given one, torch's shape check imports sympy (0.3 s of a cold start).
+    (loss * SCALE).backward()
     for tensor in tensors:
         if tensor.grad is not None:
             tensor.grad.mul_(1.0 / SCALE)
