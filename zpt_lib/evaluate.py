@@ -63,12 +63,19 @@ REAL_QUADRUPEDS = {"quaternius/Husky.glb": "quaternius/Wolf.glb", "quaternius/Wo
 
 TTT_CHANGES = {"ours": {}, "ours_no_volume": {"w_volume": 0.0}, "ours_no_edge": {"w_edge": 0.0},
                "ours_no_driving": {"w_driving": 0.0}, "ours_no_inverse": {}}
+#: The real suites' references made from the character's own rig (what no method is given): the GT
+#: rig posed by the decoded pose, with its rest taken as our T-pose (what M assumes), or with its
+#: rest pose known (each bone turned from where the rig rests to where the decoded pose puts it).
+RIG_REFERENCES = ("gt_rig_by_code", "gt_rig_by_code_rest_known")
+#: ... and ours given the pose relative to the rig's rest (the rest read off the GT rig, which no
+#: method is given: how much a rest-pose estimate could bring).
+REAL_REFERENCES = (*RIG_REFERENCES, "ours_rest_known")
 MAIN_METHODS = ("do_nothing", "ours", "ours_no_ttt", "skinning_transfer", "rig_export", "paper_mlp_field")
 SUITE_METHODS = {
     "stylized": MAIN_METHODS,
     "clothed": MAIN_METHODS,
     "ablation": ("ours", "ours_no_ttt", "ours_no_inverse", "ours_no_volume", "ours_no_edge", "ours_no_driving"),
-    "real": MAIN_METHODS,
+    "real": MAIN_METHODS + REAL_REFERENCES,
     "hippo": MAIN_METHODS,
     "stylized-hippo": MAIN_METHODS,
     "real-quadruped": MAIN_METHODS,
@@ -305,6 +312,105 @@ def real_frames(character, clip: str, times, prior, source=None):
     return np.stack(truths).astype(np.float32), codes
 
 
+def real_bone_targets(character, clip: str, times, prior, source=None):
+    """The bone directions the codes of :func:`real_frames` are fitted to (a human character): a
+    :class:`zpt_lib.retarget.BoneTargets` whose first frame is the rig's rest skeleton and the
+    others the frames at ``times`` of ``clip`` (``source``'s clip, copied by joint name, when given)."""
+    from zpt_lib.retarget import bone_targets, map_source_joints, motion_from_gltf, skeleton_for
+
+    rig = character.meta["rig"]
+    mapping = map_source_joints(motion_from_gltf(rig, clip, np.asarray(times[:1])),
+                                skeleton_for(prior.config.joint_names)).mapping
+    joints = [rig.rest_joint_positions()] + [rig.joint_positions(clip, t, source) for t in times]
+    return bone_targets(prior, np.stack(joints), mapping=mapping)
+
+
+def pose_code_error_degrees(prior, codes, targets) -> np.ndarray:
+    """Per frame (T,), the mean angle between the bones of the decoded codes (T, latent) and the
+    bone directions they were fitted to (``targets``, as :func:`real_bone_targets`, rest first):
+    the pose code's own loss, before any character is posed."""
+    from zpt_lib.retarget import direction_error_degrees
+
+    return direction_error_degrees(prior, codes, targets.bones, targets.directions[1:]).mean(1)
+
+
+def gt_rig_by_code(character, codes, prior, targets, rest_known: bool = False) -> np.ndarray:
+    """The character's own rig (joints and skin weights) posed by the codes' decoded rotations
+    (T, N, 3, the normalised frame, as :func:`real_frames`' GT): the best a method that is handed
+    the pose code could do, its joints and weights perfect. The rig's bones are read onto our
+    skeleton (``targets.mapping``; a bone our skeleton lacks moves with its nearest mapped
+    ancestor). ``rest_known=False`` takes the rig's rest as our T-pose, as the pose field does;
+    ``True`` turns each bone from the rig's rest direction instead (twist as decoded), so the gap
+    between the two is what a rest pose that is not a T-pose costs."""
+    import torch
+
+    from zpt_lib.skeleton import lbs, rotation_between
+
+    rig, names, parents = character.meta["rig"], prior.config.joint_names, prior.config.parents
+    index = {n: i for i, n in enumerate(names)}
+    to_ours = targets.frames[0]  # the file frame -> ours (x left, y up, z forward), as at rest
+    rig_joints = rig.rest_joint_positions() @ to_ours.T
+    owner = {r: index[j] for j, r in targets.mapping.items()}
+    weights = np.zeros((character.n_vertices, len(names)))
+    for r in range(len(rig.joint_names)):
+        up = r
+        while up not in owner and rig.joint_parents[up] >= 0:
+            up = rig.joint_parents[up]
+        weights[:, owner.get(up, 0)] += character.skin_weights[:, r]
+    joints = np.zeros((len(names), 3))
+    for j, n in enumerate(names):  # parents first: a joint the rig lacks sits on its parent
+        joints[j] = rig_joints[targets.mapping[n]] if n in targets.mapping else joints[max(parents[j], 0)]
+    with torch.no_grad():
+        rotations = prior.decode(torch.as_tensor(np.asarray(codes, np.float32))).double()
+    if rest_known:
+        rotations = _from_rig_rest(rotations, prior, targets, rotation_between)
+    rest = character.vertices_in_file_frame().astype(np.float64) @ to_ours.T
+    posed, _ = lbs(rest, weights, rotations, joints, parents)
+    return np.stack([character.transform.to_normalised(v @ to_ours) for v in posed.numpy()])
+
+
+def rest_relative_codes(prior, codes, targets) -> np.ndarray:
+    """Codes (T, latent) of the codes' poses taken relative to the rig's rest (``targets``, as
+    :func:`real_bone_targets`): each bone's rotation from where the rig rests, not from our T-pose,
+    so that a field which moves the rest mesh as if it were a T-pose puts the bones where the
+    codes do. Encoded by the prior's encoder."""
+    import torch
+
+    from zpt_lib.prior import encode
+    from zpt_lib.skeleton import rotation_between
+
+    with torch.no_grad():
+        rotations = prior.decode(torch.as_tensor(np.asarray(codes, np.float32))).double()
+    return encode(prior, _from_rig_rest(rotations, prior, targets, rotation_between).float().numpy())
+
+
+def _from_rig_rest(rotations, prior, targets, rotation_between):
+    """Local rotations (T, J, 3, 3) that put every bone where ``rotations`` put it from our T-pose,
+    starting from the rig's rest (``targets.directions[0]``): world rotation W_j Q_j^T, where Q_j
+    turns our rest bone onto the rig's (a joint without a bone turns as its parent)."""
+    import torch
+
+    from zpt_lib.retarget import bone_directions
+
+    names, parents = prior.config.joint_names, prior.config.parents
+    canonical = bone_directions(prior, torch.eye(3, dtype=torch.float64).expand(1, len(names), 3, 3).float(),
+                                targets.bones)[0].double().numpy()
+    turn = {names.index(b): rotation_between(canonical[k], targets.directions[0, k])
+            for k, (b, _) in enumerate(targets.bones)}
+    rest_world = []
+    for j, p in enumerate(parents):
+        rest_world.append(turn.get(j, rest_world[p] if p >= 0 else np.eye(3)))
+    Q = torch.as_tensor(np.stack(rest_world))
+    world = [None] * len(parents)
+    local = torch.empty_like(rotations)
+    for j, p in enumerate(parents):  # parents first
+        world[j] = rotations[:, j] if p < 0 else world[p] @ rotations[:, j]
+    new_world = [w @ Q[j].T for j, w in enumerate(world)]
+    for j, p in enumerate(parents):
+        local[:, j] = new_world[j] if p < 0 else new_world[p].transpose(-1, -2) @ new_world[j]
+    return local
+
+
 def without_rig(character):
     """The same mesh as a new, unrigged character (what the method is given)."""
     from zpt_lib.character import Character
@@ -345,6 +451,33 @@ def _real_cases(prof: EvalProfile, ctx: Context, quad: Context | None) -> list:
     return cases
 
 
+def real_clip_row(suite: str, character, ctx: Context, clip: str, source, frames: int, prepared: dict,
+                  methods=None) -> dict:
+    """One row of a real suite: ``frames`` frames inside ``clip`` (``source``'s clip when given),
+    every method of the suite (or ``methods``) scored against the file's own skinning. On the
+    humanoids, also where the error comes from: the pose code's own error in degrees, and the
+    references made with the character's own rig (:data:`RIG_REFERENCES`, and ``ours_rest_known``:
+    ours given the pose relative to the rig's rest, :func:`rest_relative_codes`)."""
+    prior = ctx.models.prior
+    bare = without_rig(character)
+    duration = (source or character.meta["rig"]).clip_duration(clip)
+    times = np.linspace(0, duration, frames + 2)[1:-1]  # inside the clip
+    truth, codes = real_frames(character, clip, times, prior, source)
+    methods = SUITE_METHODS[suite] if methods is None else methods
+    posed = posed_by_methods(ctx, bare, codes, [m for m in methods if m not in REAL_REFERENCES], prepared)
+    row = {}
+    if suite == "real":
+        targets = real_bone_targets(character, clip, times, prior, source)
+        row["pose_code_error_degrees"] = float(pose_code_error_degrees(prior, codes, targets).mean())
+        posed.update({m: gt_rig_by_code(character, codes, prior, targets, m.endswith("rest_known"))
+                      for m in RIG_REFERENCES if m in methods})
+        if "ours_rest_known" in methods:
+            relative = rest_relative_codes(prior, codes, targets)
+            posed["ours_rest_known"] = posed_by_methods(ctx, bare, relative, ("ours",), prepared)["ours"]
+    name = character.name + (f" <- {Path(source.path).stem}" if source is not None else "")
+    return {"character": name, "clip": clip, "pairs": len(codes), **score(posed, truth, character.faces), **row}
+
+
 def evaluate(profile_name: str = "quick", folder=None, progress: bool = True) -> dict:
     """Run every suite of the profile; returns the report's metrics (see :func:`write_report`).
     The quadruped suites run when the quadruped checkpoints are in ``folder``."""
@@ -383,13 +516,7 @@ def evaluate(profile_name: str = "quick", folder=None, progress: bool = True) ->
             bare = without_rig(character)
             prepared = prepare_for(c, bare)
             for clip in clips:
-                duration = (source or character.meta["rig"]).clip_duration(clip)
-                times = np.linspace(0, duration, prof.real_frames + 2)[1:-1]  # inside the clip
-                truth, codes = real_frames(character, clip, times, c.models.prior, source)
-                posed = posed_by_methods(c, bare, codes, SUITE_METHODS[suite], prepared)
-                name = character.name + (f" <- {Path(source.path).stem}" if source is not None else "")
-                rows[suite].append({"character": name, "clip": clip, "pairs": len(codes),
-                                    **score(posed, truth, character.faces)})
+                rows[suite].append(real_clip_row(suite, character, c, clip, source, prof.real_frames, prepared))
                 bar.update()
             if character.parts is not None:
                 rows["parts"].append({"suite": suite, "character": character.name,
@@ -463,6 +590,14 @@ def summarise(rows: dict, profile_name: str, ctx: Context) -> dict:
         if {"ours_no_ttt", "paper_mlp_field"} <= set(table):  # the two fields alone, per character
             metrics.setdefault("field_comparisons", {})[suite] = {
                 k: paired(rows[suite], "ours_no_ttt", "paper_mlp_field", k) for k in ("pmd", "els")}
+    for suite in SUITE_METHODS:
+        errors = [r for r in rows[suite] if "pose_code_error_degrees" in r]
+        if errors:
+            as_method = [{**r, "code": {"error": r["pose_code_error_degrees"]}} for r in errors]  # per_character's shape
+            means = per_character(as_method, "code", "error")
+            metrics.setdefault("pose_code_error_degrees", {})[suite] = {
+                "mean": float(np.mean(list(means.values()))), "interval": list(bootstrap_interval(list(means.values()))),
+                "per_character": means}
     parts = {}
     for suite in ("stylized", "clothed", "real", *QUADRUPED_SUITES):
         hits = [r for r in rows["parts"] if r["suite"] == suite]
@@ -582,6 +717,13 @@ def markdown(metrics: dict, record: dict) -> str:
             lines.append(f"\nThe fields alone, ours_no_ttt - paper_mlp_field, PMD: {fields['mean']:+.2f} "
                          f"[{fields['interval'][0]:+.2f}, {fields['interval'][1]:+.2f}], ours lower on "
                          f"{100 * fields['lower_share']:.0f}% of the characters.")
+        code = metrics.get("pose_code_error_degrees", {}).get(suite)
+        if code:
+            lines.append(f"\nThe pose code's own error: its decoded bones {code['mean']:.1f} degrees "
+                         f"[{code['interval'][0]:.1f}, {code['interval'][1]:.1f}] from the clip's, on average over a "
+                         "character's bones and frames. gt_rig_by_code: the character's own rig posed by the decoded "
+                         "pose, its rest taken as our T-pose; gt_rig_by_code_rest_known: each bone turned from the "
+                         "rig's rest instead (references, not methods: both read the GT rig).")
         if suite in ("stylized", "clothed", "hippo"):
             others = ", ".join(f"{k} {v['pmd']} / {v['els']}" for k, v in ref.items() if k != "ours")
             where = {"stylized": "Mixamo", "clothed": "MGN", "hippo": "SMAL hippo"}[suite]

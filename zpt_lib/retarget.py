@@ -587,7 +587,25 @@ def code_from_rotations(prior, rotations, refine_steps: int = 0) -> np.ndarray:
 def code_from_joint_positions(prior, positions, names=None, steps: int = 300, w_prior: float | None = None,
                               mapping: dict | None = None) -> np.ndarray:
     """(b) Codes (B, latent) from joint positions (B, S, 3) alone, fitted through the decoder and
-    forward kinematics (bone directions: scale-free, so any body size works).
+    forward kinematics to the bone directions :func:`bone_targets` reads off them (scale-free, so
+    any body size works). ``names`` and ``mapping``: as :func:`bone_targets` takes them."""
+    targets = bone_targets(prior, positions, names, mapping)
+    return fit_pose_code(prior, targets.directions.astype(np.float32), targets.bones, steps=steps,
+                         **({} if w_prior is None else {"w_prior": w_prior}))
+
+
+@dataclass
+class BoneTargets:
+    """What a pose code is fitted to when a pose comes as joint positions."""
+
+    bones: list  # (our joint, our end joint) pairs with a source counterpart
+    directions: np.ndarray  # (B, bones, 3) unit directions, in our frame (x left, y up, z forward)
+    frames: np.ndarray  # (B, 3, 3) per frame, the rotation from the source's frame to ours (heading removed)
+    mapping: dict  # {our joint: source index}
+
+
+def bone_targets(prior, positions, names=None, mapping: dict | None = None) -> BoneTargets:
+    """The bone directions of joint positions (B, S, 3), in our frame.
 
     ``names=None`` and no ``mapping``: the positions are our joints, in our order and frame (y up,
     facing +z). Otherwise they are a source skeleton's joints, in any frame, mapped onto ours by
@@ -599,6 +617,7 @@ def code_from_joint_positions(prior, positions, names=None, steps: int = 300, w_
     positions = positions[None] if positions.ndim == 2 else positions
     ours = prior.config.joint_names
     skeleton = skeleton_for(ours)
+    frames = np.broadcast_to(np.eye(3), (len(positions), 3, 3))
     if names is None and mapping is None:
         mapping, pos = {n: i for i, n in enumerate(ours)}, positions
     else:
@@ -613,13 +632,13 @@ def code_from_joint_positions(prior, positions, names=None, steps: int = 300, w_
         turn = np.zeros((len(pos), 3, 3))
         turn[:, 0, 0], turn[:, 0, 2], turn[:, 1, 1], turn[:, 2, 0], turn[:, 2, 2] = c, -s, 1, s, c
         pos = np.einsum("tab,tnb->tna", turn, pos)
+        frames = turn @ A
     size = np.ptp(pos[0], 0).max()
     bones = [(j, e) for j in ours if j in mapping and (e := _bone_end(mapping, j, skeleton)) is not None
              and np.linalg.norm(pos[0, mapping[e]] - pos[0, mapping[j]]) > 1e-6 * size]
     dirs = np.stack([pos[:, mapping[e]] - pos[:, mapping[b]] for b, e in bones], 1)
     dirs /= np.linalg.norm(dirs, axis=-1, keepdims=True) + 1e-12
-    return fit_pose_code(prior, dirs.astype(np.float32), bones, steps=steps,
-                         **({} if w_prior is None else {"w_prior": w_prior}))
+    return BoneTargets(bones, dirs, np.asarray(frames), dict(mapping))
 
 
 def code_from_motion(prior, motion: SourceMotion, refine_steps: int = 100,
