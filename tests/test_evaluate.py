@@ -127,8 +127,11 @@ def test_zpt_eval_quick(tmp_path):
     assert any(g["goal"].startswith("hippo PMD <= 8.28") for g in record["metrics"]["goals"])
     # the paper's plain MLP field beside ours without TTT, per character
     assert record["metrics"]["field_comparisons"]["stylized"]["pmd"]["lower_share"] is not None
+    # where the real error comes from: the code's own error and the references from the GT rig
+    assert set(E.REAL_REFERENCES) <= set(suites["real"])
+    assert 0 < record["metrics"]["pose_code_error_degrees"]["real"]["mean"] < 90
     report = (tmp_path / "eval.md").read_text()
-    assert "## goals" in report and "| ours |" in report
+    assert "## goals" in report and "| ours |" in report and "The pose code's own error" in report
     assert (tmp_path / "eval.png").stat().st_size > 10_000
 
 
@@ -140,3 +143,85 @@ def test_the_report_has_a_row_per_real_character():
     lines = E.real_character_tables({"per_character": rows})
     assert "| Knight | 2 | 8.00 / 0.900 | 6.00 / 0.940 | 6.4 |" in lines
     assert "| Mech | 1 | 8.00 / 0.900 | 9.00 / 0.900 | no GT parts |" in lines
+
+
+def _knight_at_rest(prior):
+    """The Knight (an A-pose rest: arms about 80 degrees below horizontal), its rest skeleton as the
+    bone targets of one frame, and the code fitted to it."""
+    from zpt_lib.retarget import bone_targets, fit_pose_code, map_source_joints, motion_at_rest, skeleton_for
+
+    knight = E.real_characters(["quaternius/KnightCharacter.glb"])[0]
+    rig = knight.meta["rig"]
+    mapping = map_source_joints(motion_at_rest(rig), skeleton_for(prior.config.joint_names)).mapping
+    rest = rig.rest_joint_positions()
+    targets = bone_targets(prior, np.stack([rest, rest]), mapping=mapping)
+    codes = fit_pose_code(prior, targets.directions.astype(np.float32), targets.bones, steps=300)[1:]
+    return knight, targets, codes
+
+
+def test_the_gt_rig_posed_by_its_own_rest_stays_at_rest_only_when_its_rest_is_known(ctx):
+    """Our skeleton's rotations that put every bone where the Knight's rig rests: posed from the rig's
+    rest they give the rest mesh back (frames and skinning right); the same rotations applied as if the
+    rig rested in a T-pose swing the arms away. No rotation at all leaves either at rest."""
+    import torch
+
+    from zpt_lib.metrics import pmd
+    from zpt_lib.skeleton import rotation_between
+
+    prior = ctx.models.prior
+    knight, targets, _ = _knight_at_rest(prior)
+    rest = knight.vertices[None]
+    still = torch.eye(3, dtype=torch.float64).expand(1, prior.n_joints, 3, 3)
+    assert pmd(E.gt_rig_posed(knight, still, prior, targets), rest) < 1e-3
+    # the rotations whose world rotations turn our T-pose's bones onto the rig's rest: the inverse of
+    # what _from_rig_rest makes of no rotation (each bone turned from the rig's rest back to our T-pose)
+    resting = _inverse_chain(E._from_rig_rest(still, prior, targets, rotation_between), prior.config.parents)
+    assert pmd(E.gt_rig_posed(knight, resting, prior, targets, rest_known=True), rest) < 0.05
+    assert pmd(E.gt_rig_posed(knight, resting, prior, targets), rest) > 3.0
+
+
+def _inverse_chain(relative, parents):
+    """The local rotations whose world rotations undo those of ``relative`` (B, J, 3, 3)."""
+    import torch
+
+    world, out = [None] * len(parents), torch.empty_like(relative)
+    for j, p in enumerate(parents):
+        world[j] = relative[:, j] if p < 0 else world[p] @ relative[:, j]
+    inverse = [w.transpose(-1, -2) for w in world]
+    for j, p in enumerate(parents):
+        out[:, j] = inverse[j] if p < 0 else inverse[p].transpose(-1, -2) @ inverse[j]
+    return out
+
+
+def test_the_pose_code_of_a_rest_and_the_rig_it_poses(ctx):
+    """The code fitted to the Knight's own rest skeleton: its bones within 20 degrees of the rest's on
+    average (the shoulders are the worst: the prior hardly moves them), and the rig posed by it from its
+    known rest much nearer the rest mesh than the same code applied as if the rest were a T-pose."""
+    from zpt_lib.metrics import pmd
+
+    prior = ctx.models.prior
+    knight, targets, codes = _knight_at_rest(prior)
+    assert E.pose_code_error_degrees(prior, codes, targets)[0] < 20.0
+    rest = knight.vertices[None]
+    known = E.gt_rig_by_code(knight, codes, prior, targets, rest_known=True)
+    assert known.shape == rest.shape
+    assert 2 * pmd(known, rest) < pmd(E.gt_rig_by_code(knight, codes, prior, targets), rest)
+
+
+def test_a_pose_relative_to_a_t_pose_rest_is_the_pose_itself(ctx):
+    """Bone targets whose rest directions are our own T-pose's: the rest-relative rotations are the
+    rotations as they were."""
+    import torch
+
+    from zpt_lib.retarget import BoneTargets, bone_directions
+    from zpt_lib.skeleton import rotation_between
+
+    prior = ctx.models.prior
+    _, targets, _ = _knight_at_rest(prior)
+    identity = torch.eye(3).expand(1, prior.n_joints, 3, 3)
+    canonical = bone_directions(prior, identity, targets.bones).double().numpy()
+    t_pose = BoneTargets(targets.bones, canonical, targets.frames[:1], targets.mapping)
+    rotations = prior.decode(torch.as_tensor(np.random.default_rng(0).normal(0, 1, (3, prior.config.latent_dim)),
+                                             dtype=torch.float32)).double()
+    relative = E._from_rig_rest(rotations, prior, t_pose, rotation_between)
+    assert torch.allclose(relative, rotations, atol=1e-5)

@@ -337,11 +337,22 @@ def pose_code_error_degrees(prior, codes, targets) -> np.ndarray:
 def gt_rig_by_code(character, codes, prior, targets, rest_known: bool = False) -> np.ndarray:
     """The character's own rig (joints and skin weights) posed by the codes' decoded rotations
     (T, N, 3, the normalised frame, as :func:`real_frames`' GT): the best a method that is handed
-    the pose code could do, its joints and weights perfect. The rig's bones are read onto our
-    skeleton (``targets.mapping``; a bone our skeleton lacks moves with its nearest mapped
-    ancestor). ``rest_known=False`` takes the rig's rest as our T-pose, as the pose field does;
-    ``True`` turns each bone from the rig's rest direction instead (twist as decoded), so the gap
-    between the two is what a rest pose that is not a T-pose costs."""
+    the pose code could do, its joints and weights perfect. ``rest_known=False`` takes the rig's
+    rest as our T-pose, as the pose field does; ``True`` turns each bone from the rig's rest
+    direction instead (twist as decoded), so the gap between the two is what a rest pose that is
+    not a T-pose costs. See :func:`gt_rig_posed`."""
+    import torch
+
+    with torch.no_grad():
+        rotations = prior.decode(torch.as_tensor(np.asarray(codes, np.float32))).double()
+    return gt_rig_posed(character, rotations, prior, targets, rest_known)
+
+
+def gt_rig_posed(character, rotations, prior, targets, rest_known: bool = False) -> np.ndarray:
+    """The character's own rig posed by our skeleton's local rotations (T, J, 3, 3), in the frame
+    of ``targets`` (:func:`real_bone_targets`). The rig's bones are read onto our skeleton
+    (``targets.mapping``; a bone our skeleton lacks moves with its nearest mapped ancestor, a joint
+    the rig lacks sits on its parent); linear blend skinning with the rig's own weights."""
     import torch
 
     from zpt_lib.skeleton import lbs, rotation_between
@@ -358,10 +369,9 @@ def gt_rig_by_code(character, codes, prior, targets, rest_known: bool = False) -
             up = rig.joint_parents[up]
         weights[:, owner.get(up, 0)] += character.skin_weights[:, r]
     joints = np.zeros((len(names), 3))
-    for j, n in enumerate(names):  # parents first: a joint the rig lacks sits on its parent
+    for j, n in enumerate(names):  # parents first
         joints[j] = rig_joints[targets.mapping[n]] if n in targets.mapping else joints[max(parents[j], 0)]
-    with torch.no_grad():
-        rotations = prior.decode(torch.as_tensor(np.asarray(codes, np.float32))).double()
+    rotations = torch.as_tensor(rotations, dtype=torch.float64)
     if rest_known:
         rotations = _from_rig_rest(rotations, prior, targets, rotation_between)
     rest = character.vertices_in_file_frame().astype(np.float64) @ to_ours.T

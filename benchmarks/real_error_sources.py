@@ -1,0 +1,98 @@
+"""Where the error on real characters comes from: the pose code, the rest pose, or the field.
+
+The `real` suite of ``zpt eval --profile full`` (every rigged humanoid of the developer set with
+clips, every clip, 4 frames inside each; GT the file's own skinning), and per pair, in this one
+run, beside ours, ours without TTT, skinning transfer and doing nothing:
+
+* **the pose code's own error**: the angle (degrees) between the decoded code's bones and the
+  clip frame's, averaged over the bones and frames (``evaluate.pose_code_error_degrees``);
+* ``gt_rig_by_code``: the character's *own* rig (its joints and skin weights, what no method is
+  given) posed by the decoded pose, its rest taken as our T-pose, as the pose field takes it;
+* ``gt_rig_by_code_rest_known``: the same rig, each bone turned from where the rig rests instead;
+* ``ours_rest_known``: ours, given the pose relative to the rig's rest (the rest read off the GT
+  rig: an upper bound for a method that estimates the rest pose and undoes it).
+
+So ``gt_rig_by_code_rest_known`` is the best any method given this code could do (pose code and
+rest as they are), the gap to ``gt_rig_by_code`` what an A-pose rest costs a T-pose method, and the
+gap from ours to them what the field's own joints and weights cost. Intervals: 95% bootstrap over
+characters; paired differences per character.
+
+    python benchmarks/real_error_sources.py [--profile full]   # -> benchmarks/results/real_error_sources.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+import numpy as np  # noqa: E402
+
+from benchmarks._record import record  # noqa: E402
+
+METHODS = ("do_nothing", "ours", "ours_no_ttt", "skinning_transfer", "gt_rig_by_code", "gt_rig_by_code_rest_known",
+           "ours_rest_known")
+#: The differences the report is about: (a, b) is a - b per character.
+GAPS = (("ours", "do_nothing"), ("ours", "gt_rig_by_code_rest_known"), ("gt_rig_by_code", "gt_rig_by_code_rest_known"),
+        ("ours_rest_known", "ours"), ("gt_rig_by_code_rest_known", "do_nothing"))
+
+
+def summary(rows: list) -> dict:
+    """Per method the pair-weighted PMD / ELS with intervals over characters, the code error, the gaps."""
+    from zpt_lib.evaluate import paired, pairs_per_character, per_character
+    from zpt_lib.metrics import bootstrap_interval
+
+    weights = pairs_per_character(rows)
+    out = {"methods": {}, "gaps": {}}
+    for method in METHODS:
+        out["methods"][method] = {}
+        for key in ("pmd", "els"):
+            means = per_character(rows, method, key)
+            w = [weights[n] for n in means]
+            out["methods"][method][key] = float(np.average(list(means.values()), weights=w))
+            out["methods"][method][f"{key}_interval"] = list(bootstrap_interval(list(means.values()), weights=w))
+    code = per_character([{**r, "code": {"error": r["pose_code_error_degrees"]}} for r in rows], "code", "error")
+    out["pose_code_error_degrees"] = {"mean": float(np.mean(list(code.values()))),
+                                      "interval": list(bootstrap_interval(list(code.values()))), "per_character": code}
+    for a, b in GAPS:
+        out["gaps"][f"{a} - {b}"] = paired(rows, a, b, "pmd")
+    out["per_character"] = {name: {m: per_character(rows, m, "pmd")[name] for m in METHODS} for name in weights}
+    return out
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--profile", default="full", choices=["quick", "full"])
+    args = parser.parse_args(argv)
+    from tqdm.auto import tqdm
+
+    from zpt_lib import evaluate as E
+
+    prof = E.PROFILES[args.profile]
+    ctx = E.Context.load()
+    cases = [case for case in E._real_cases(prof, ctx, None) if case[0] == "real"]
+    rows = []
+    with tqdm(total=sum(len(clips) for *_, clips, _ in cases), desc="real clips", unit="clip") as bar:
+        for suite, character, c, clips, source in cases:
+            prepared = E.prepare_for(c, E.without_rig(character))
+            for clip in clips:
+                rows.append(E.real_clip_row(suite, character, c, clip, source, prof.real_frames, prepared, METHODS))
+                bar.update()
+    result = summary(rows)
+    print(f"{'method':28s} {'PMD':>6s} {'95% interval':>16s} {'ELS':>6s}")
+    for method, m in result["methods"].items():
+        print(f"{method:28s} {m['pmd']:6.2f} [{m['pmd_interval'][0]:6.2f}, {m['pmd_interval'][1]:6.2f}] {m['els']:6.3f}")
+    code = result["pose_code_error_degrees"]
+    print(f"pose code's own error: {code['mean']:.1f} degrees [{code['interval'][0]:.1f}, {code['interval'][1]:.1f}]")
+    for name, d in result["gaps"].items():
+        print(f"{name:50s} {d['mean']:+6.2f} [{d['interval'][0]:+.2f}, {d['interval'][1]:+.2f}], "
+              f"lower on {100 * d['lower_share']:.0f}% of {d['characters']}")
+    print("wrote", record("real_error_sources", {"profile": args.profile, "pairs": int(sum(r["pairs"] for r in rows)),
+                                                 **result, "rows": rows}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
