@@ -103,6 +103,8 @@ TOLERANCES = {
     "pmd_ttt": (0.15, 0.0),    # PMD after test-time training, which amplifies rounding: up to 7%
     "els": (0.0, 0.02),        # ELS: up to 0.010
     "percent": (0.0, 1.5),     # part accuracy and other shares, in points: up to 0.4 (1 point once rounded)
+    "recall": (0.0, 3.0),      # the share of one small part's vertices found (a head's few hundred): 81.2 on
+                               # an AMD EPYC where an Intel Xeon recorded 82.9
     "count": (0.03, 1.0),      # vertices of a reconstruction, Adam steps: up to 0.9%
     "evaluations": (0.1, 2.0),  # loss evaluations of an L-BFGS fit (its line search's choices): 75 on an AMD
                                 # EPYC where an Intel Xeon recorded 78 (3.8%)
