@@ -41,7 +41,7 @@ GAPS = (("ours", "do_nothing"), ("ours", "gt_rig_by_code_rest_known"), ("gt_rig_
 
 def summary(rows: list) -> dict:
     """Per method the pair-weighted PMD / ELS with intervals over characters, the code error, the gaps."""
-    from zpt_lib.evaluate import paired, pairs_per_character, per_character
+    from zpt_lib.evaluate import paired, pairs_per_character, per_character, pose_code_error_summary
     from zpt_lib.metrics import bootstrap_interval
 
     weights = pairs_per_character(rows)
@@ -53,9 +53,7 @@ def summary(rows: list) -> dict:
             w = [weights[n] for n in means]
             out["methods"][method][key] = float(np.average(list(means.values()), weights=w))
             out["methods"][method][f"{key}_interval"] = list(bootstrap_interval(list(means.values()), weights=w))
-    code = per_character([{**r, "code": {"error": r["pose_code_error_degrees"]}} for r in rows], "code", "error")
-    out["pose_code_error_degrees"] = {"mean": float(np.mean(list(code.values()))),
-                                      "interval": list(bootstrap_interval(list(code.values()))), "per_character": code}
+    out["pose_code_error_degrees"] = pose_code_error_summary(rows)
     for a, b in GAPS:
         out["gaps"][f"{a} - {b}"] = paired(rows, a, b, "pmd")
     out["per_character"] = {name: {m: per_character(rows, m, "pmd")[name] for m in METHODS} for name in weights}
@@ -89,8 +87,8 @@ def main(argv=None) -> int:
     for name, d in result["gaps"].items():
         print(f"{name:50s} {d['mean']:+6.2f} [{d['interval'][0]:+.2f}, {d['interval'][1]:+.2f}], "
               f"lower on {100 * d['lower_share']:.0f}% of {d['characters']}")
-    print("wrote", record("real_error_sources", {"profile": args.profile, "pairs": int(sum(r["pairs"] for r in rows)),
-                                                 **result, "rows": rows}))
+    pairs = int(sum(r["pairs"] for r in rows))
+    print("wrote", record("real_error_sources", {"profile": args.profile, "pairs": pairs, **result, "rows": rows}))
     return 0
 
 

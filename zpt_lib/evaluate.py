@@ -570,6 +570,17 @@ def paired(rows: list, method: str, other: str, key: str, factor: float = 1.0) -
     return out
 
 
+def pose_code_error_summary(rows: list) -> dict:
+    """The pose code's own error (degrees) of a real suite's rows: the mean over characters (each the
+    pair-weighted mean of its rows), its 95% bootstrap interval, and per character."""
+    from zpt_lib.metrics import bootstrap_interval
+
+    errors = [{**r, "code": {"error": r["pose_code_error_degrees"]}} for r in rows if "pose_code_error_degrees" in r]
+    means = per_character(errors, "code", "error")  # the error as per_character reads a method's value
+    values = list(means.values())
+    return {"mean": float(np.mean(values)), "interval": list(bootstrap_interval(values)), "per_character": means}
+
+
 def summarise(rows: dict, profile_name: str, ctx: Context) -> dict:
     """Per suite and method: PMD, ELS and pairs (pair-weighted means over the rows), each with a 95%
     bootstrap interval over characters; per suite, ours against every other method per character
@@ -601,13 +612,8 @@ def summarise(rows: dict, profile_name: str, ctx: Context) -> dict:
             metrics.setdefault("field_comparisons", {})[suite] = {
                 k: paired(rows[suite], "ours_no_ttt", "paper_mlp_field", k) for k in ("pmd", "els")}
     for suite in SUITE_METHODS:
-        errors = [r for r in rows[suite] if "pose_code_error_degrees" in r]
-        if errors:
-            as_method = [{**r, "code": {"error": r["pose_code_error_degrees"]}} for r in errors]  # per_character's shape
-            means = per_character(as_method, "code", "error")
-            metrics.setdefault("pose_code_error_degrees", {})[suite] = {
-                "mean": float(np.mean(list(means.values()))), "interval": list(bootstrap_interval(list(means.values()))),
-                "per_character": means}
+        if any("pose_code_error_degrees" in r for r in rows[suite]):
+            metrics.setdefault("pose_code_error_degrees", {})[suite] = pose_code_error_summary(rows[suite])
     parts = {}
     for suite in ("stylized", "clothed", "real", *QUADRUPED_SUITES):
         hits = [r for r in rows["parts"] if r["suite"] == suite]
@@ -730,10 +736,11 @@ def markdown(metrics: dict, record: dict) -> str:
         code = metrics.get("pose_code_error_degrees", {}).get(suite)
         if code:
             lines.append(f"\nThe pose code's own error: its decoded bones {code['mean']:.1f} degrees "
-                         f"[{code['interval'][0]:.1f}, {code['interval'][1]:.1f}] from the clip's, on average over a "
-                         "character's bones and frames. gt_rig_by_code: the character's own rig posed by the decoded "
-                         "pose, its rest taken as our T-pose; gt_rig_by_code_rest_known: each bone turned from the "
-                         "rig's rest instead (references, not methods: both read the GT rig).")
+                         f"[{code['interval'][0]:.1f}, {code['interval'][1]:.1f}] from the clip's, on average over "
+                         "a character's bones and frames. gt_rig_by_code: the character's own rig posed by the "
+                         "decoded pose, its rest taken as our T-pose; gt_rig_by_code_rest_known: each bone turned "
+                         "from the rig's rest instead; ours_rest_known: ours given the pose relative to the rig's "
+                         "rest (references, not methods: all three read the GT rig).")
         if suite in ("stylized", "clothed", "hippo"):
             others = ", ".join(f"{k} {v['pmd']} / {v['els']}" for k, v in ref.items() if k != "ours")
             where = {"stylized": "Mixamo", "clothed": "MGN", "hippo": "SMAL hippo"}[suite]
