@@ -17,7 +17,11 @@ rest as they are), the gap to ``gt_rig_by_code`` what an A-pose rest costs a T-p
 gap from ours to them what the field's own joints and weights cost. Intervals: 95% bootstrap over
 characters; paired differences per character.
 
-    python benchmarks/real_error_sources.py [--profile full]   # -> benchmarks/results/real_error_sources.json
+    python benchmarks/real_error_sources.py                            # -> results/real_error_sources.json
+    python benchmarks/real_error_sources.py --suites real-quadruped    # -> results/real_error_sources_quadruped.json
+
+The animals' codes are their source's retargeted rotations, each bone's turn from the source's own
+rest, so ``gt_rig_by_code`` already poses the animal from its rest (no rest-known variant there).
 """
 
 from __future__ import annotations
@@ -32,21 +36,26 @@ import numpy as np  # noqa: E402
 
 from benchmarks._record import record  # noqa: E402
 
-METHODS = ("do_nothing", "ours", "ours_no_ttt", "skinning_transfer", "gt_rig_by_code", "gt_rig_by_code_rest_known",
-           "ours_rest_known")
+#: Per suite, the methods and references run (the animals' codes are already relative to the source's
+#: rest, so there is no rest to undo: ``evaluate.SUITE_METHODS``).
+METHODS = {"real": ("do_nothing", "ours", "ours_no_ttt", "skinning_transfer", "gt_rig_by_code",
+                    "gt_rig_by_code_rest_known", "ours_rest_known"),
+           "real-quadruped": ("do_nothing", "ours", "ours_no_ttt", "skinning_transfer", "gt_rig_by_code")}
 #: The differences the report is about: (a, b) is a - b per character.
-GAPS = (("ours", "do_nothing"), ("ours", "gt_rig_by_code_rest_known"), ("gt_rig_by_code", "gt_rig_by_code_rest_known"),
-        ("ours_rest_known", "ours"), ("gt_rig_by_code_rest_known", "do_nothing"))
+GAPS = {"real": (("ours", "do_nothing"), ("ours", "gt_rig_by_code_rest_known"),
+                 ("gt_rig_by_code", "gt_rig_by_code_rest_known"), ("ours_rest_known", "ours"),
+                 ("gt_rig_by_code_rest_known", "do_nothing")),
+        "real-quadruped": (("ours", "do_nothing"), ("ours", "gt_rig_by_code"), ("gt_rig_by_code", "do_nothing"))}
 
 
-def summary(rows: list) -> dict:
+def summary(rows: list, suite: str = "real") -> dict:
     """Per method the pair-weighted PMD / ELS with intervals over characters, the code error, the gaps."""
     from zpt_lib.evaluate import paired, pairs_per_character, per_character, pose_code_error_summary
     from zpt_lib.metrics import bootstrap_interval
 
     weights = pairs_per_character(rows)
     out = {"methods": {}, "gaps": {}}
-    for method in METHODS:
+    for method in METHODS[suite]:
         out["methods"][method] = {}
         for key in ("pmd", "els"):
             means = per_character(rows, method, key)
@@ -54,15 +63,17 @@ def summary(rows: list) -> dict:
             out["methods"][method][key] = float(np.average(list(means.values()), weights=w))
             out["methods"][method][f"{key}_interval"] = list(bootstrap_interval(list(means.values()), weights=w))
     out["pose_code_error_degrees"] = pose_code_error_summary(rows)
-    for a, b in GAPS:
+    for a, b in GAPS[suite]:
         out["gaps"][f"{a} - {b}"] = paired(rows, a, b, "pmd")
-    out["per_character"] = {name: {m: per_character(rows, m, "pmd")[name] for m in METHODS} for name in weights}
+    out["per_character"] = {name: {m: per_character(rows, m, "pmd")[name] for m in METHODS[suite]} for name in weights}
     return out
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--profile", default="full", choices=["quick", "full"])
+    parser.add_argument("--suites", nargs="+", default=["real"], choices=["real", "real-quadruped"],
+                        help="the real suites to run (default: the humanoids)")
     args = parser.parse_args(argv)
     from tqdm.auto import tqdm
 
@@ -70,25 +81,28 @@ def main(argv=None) -> int:
 
     prof = E.PROFILES[args.profile]
     ctx = E.Context.load()
-    cases = [case for case in E._real_cases(prof, ctx, None) if case[0] == "real"]
-    rows = []
+    cases = [case for case in E._real_cases(prof, ctx, E.quadruped_context()) if case[0] in args.suites]
+    rows = {suite: [] for suite in args.suites}
     with tqdm(total=sum(len(clips) for *_, clips, _ in cases), desc="real clips", unit="clip") as bar:
         for suite, character, c, clips, source in cases:
             prepared = E.prepare_for(c, E.without_rig(character))
             for clip in clips:
-                rows.append(E.real_clip_row(suite, character, c, clip, source, prof.real_frames, prepared, METHODS))
+                rows[suite].append(E.real_clip_row(suite, character, c, clip, source, prof.real_frames, prepared,
+                                                   METHODS[suite]))
                 bar.update()
-    result = summary(rows)
-    print(f"{'method':28s} {'PMD':>6s} {'95% interval':>16s} {'ELS':>6s}")
-    for method, m in result["methods"].items():
-        print(f"{method:28s} {m['pmd']:6.2f} [{m['pmd_interval'][0]:6.2f}, {m['pmd_interval'][1]:6.2f}] {m['els']:6.3f}")
-    code = result["pose_code_error_degrees"]
-    print(f"pose code's own error: {code['mean']:.1f} degrees [{code['interval'][0]:.1f}, {code['interval'][1]:.1f}]")
-    for name, d in result["gaps"].items():
-        print(f"{name:50s} {d['mean']:+6.2f} [{d['interval'][0]:+.2f}, {d['interval'][1]:+.2f}], "
-              f"lower on {100 * d['lower_share']:.0f}% of {d['characters']}")
-    pairs = int(sum(r["pairs"] for r in rows))
-    print("wrote", record("real_error_sources", {"profile": args.profile, "pairs": pairs, **result, "rows": rows}))
+    results = {suite: {**summary(rows[suite], suite), "pairs": int(sum(r["pairs"] for r in rows[suite])),
+                       "rows": rows[suite]} for suite in args.suites}
+    for suite, result in results.items():
+        print(f"\n{suite} ({result['pairs']} pairs)\n{'method':28s} {'PMD':>6s} {'95% interval':>16s} {'ELS':>6s}")
+        for method, m in result["methods"].items():
+            print(f"{method:28s} {m['pmd']:6.2f} [{m['pmd_interval'][0]:6.2f}, {m['pmd_interval'][1]:6.2f}] {m['els']:6.3f}")
+        code = result["pose_code_error_degrees"]
+        print(f"pose code's own error: {code['mean']:.1f} degrees [{code['interval'][0]:.1f}, {code['interval'][1]:.1f}]")
+        for name, d in result["gaps"].items():
+            print(f"{name:50s} {d['mean']:+6.2f} [{d['interval'][0]:+.2f}, {d['interval'][1]:+.2f}], "
+                  f"lower on {100 * d['lower_share']:.0f}% of {d['characters']}")
+        name = "real_error_sources" + ("" if suite == "real" else "_quadruped")
+        print("wrote", record(name, {"profile": args.profile, "suite": suite, **result}))
     return 0
 
 

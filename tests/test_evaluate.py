@@ -130,6 +130,7 @@ def test_zpt_eval_quick(tmp_path):
     # where the real error comes from: the code's own error and the references from the GT rig
     assert set(E.REAL_REFERENCES) <= set(suites["real"])
     assert 0 < record["metrics"]["pose_code_error_degrees"]["real"]["mean"] < 90
+    assert "gt_rig_by_code" in suites["real-quadruped"] and "real-quadruped" in record["metrics"]["pose_code_error_degrees"]
     report = (tmp_path / "eval.md").read_text()
     assert "## goals" in report and "| ours |" in report and "The pose code's own error" in report
     assert (tmp_path / "eval.png").stat().st_size > 10_000
@@ -201,7 +202,7 @@ def test_the_pose_code_of_a_rest_and_the_rig_it_poses(ctx):
 
     prior = ctx.models.prior
     knight, targets, codes = _knight_at_rest(prior)
-    assert E.pose_code_error_degrees(prior, codes, targets)[0] < 20.0
+    assert E.pose_code_error_degrees(prior, codes, targets.bones, targets.directions[1:])[0] < 20.0
     rest = knight.vertices[None]
     known = E.gt_rig_by_code(knight, codes, prior, targets, rest_known=True)
     assert known.shape == rest.shape

@@ -78,7 +78,8 @@ SUITE_METHODS = {
     "real": MAIN_METHODS + REAL_REFERENCES,
     "hippo": MAIN_METHODS,
     "stylized-hippo": MAIN_METHODS,
-    "real-quadruped": MAIN_METHODS,
+    # the animals' codes are already relative to the source's rest (retargeted rotations): no rest to undo
+    "real-quadruped": MAIN_METHODS + ("gt_rig_by_code",),
 }
 #: the suites run with the quadruped models
 QUADRUPED_SUITES = ("hippo", "stylized-hippo", "real-quadruped")
@@ -325,13 +326,34 @@ def real_bone_targets(character, clip: str, times, prior, source=None):
     return bone_targets(prior, np.stack(joints), mapping=mapping)
 
 
-def pose_code_error_degrees(prior, codes, targets) -> np.ndarray:
+def pose_code_error_degrees(prior, codes, bones, directions) -> np.ndarray:
     """Per frame (T,), the mean angle between the bones of the decoded codes (T, latent) and the
-    bone directions they were fitted to (``targets``, as :func:`real_bone_targets`, rest first):
-    the pose code's own loss, before any character is posed."""
+    bone directions (T, bones, 3) they were fitted to: the pose code's own loss, before any
+    character is posed."""
     from zpt_lib.retarget import direction_error_degrees
 
-    return direction_error_degrees(prior, codes, targets.bones, targets.directions[1:]).mean(1)
+    return direction_error_degrees(prior, codes, bones, directions).mean(1)
+
+
+def real_reference_targets(suite: str, character, clip: str, times, prior, source=None):
+    """For a real pair: the :class:`zpt_lib.retarget.BoneTargets` of the character's own rig (its rest
+    first, what :func:`gt_rig_posed` and :func:`rest_relative_codes` read), and the ``(bones,
+    directions (T, bones, 3))`` the pair's codes were fitted to. Humans: the clip frames' joint
+    positions (:func:`real_bone_targets`), absolute bone directions, so the rig's rest matters; animals:
+    the retargeted motion (as :func:`real_frames`), each bone's turn from the source's own rest, so
+    :func:`gt_rig_by_code` already poses the rig from its rest."""
+    if suite == "real":
+        targets = real_bone_targets(character, clip, times, prior, source)
+        return targets, (targets.bones, targets.directions[1:])
+    from zpt_lib.retarget import bone_targets, map_source_joints, motion_at_rest, motion_from_gltf, retarget_rotations, \
+        skeleton_for
+
+    rig, cfg = character.meta["rig"], prior.config
+    mapping = map_source_joints(motion_at_rest(rig), skeleton_for(cfg.joint_names)).mapping
+    rest = bone_targets(prior, rig.rest_joint_positions()[None], mapping=mapping)
+    fitted = retarget_rotations(motion_from_gltf(source or rig, clip, np.asarray(times)), cfg.joint_names, cfg.parents,
+                                np.asarray(cfg.mean_rest_joints))
+    return rest, (fitted.bones, fitted.directions)
 
 
 def gt_rig_by_code(character, codes, prior, targets, rest_known: bool = False) -> np.ndarray:
@@ -464,10 +486,10 @@ def _real_cases(prof: EvalProfile, ctx: Context, quad: Context | None) -> list:
 def real_clip_row(suite: str, character, ctx: Context, clip: str, source, frames: int, prepared: dict,
                   methods=None) -> dict:
     """One row of a real suite: ``frames`` frames inside ``clip`` (``source``'s clip when given),
-    every method of the suite (or ``methods``) scored against the file's own skinning. On the
-    humanoids, also where the error comes from: the pose code's own error in degrees, and the
-    references made with the character's own rig (:data:`RIG_REFERENCES`, and ``ours_rest_known``:
-    ours given the pose relative to the rig's rest, :func:`rest_relative_codes`)."""
+    every method of the suite (or ``methods``) scored against the file's own skinning; and where
+    the error comes from: the pose code's own error in degrees, and the references made with the
+    character's own rig (:data:`RIG_REFERENCES`, and ``ours_rest_known``: ours given the pose
+    relative to the rig's rest, :func:`rest_relative_codes`)."""
     prior = ctx.models.prior
     bare = without_rig(character)
     duration = (source or character.meta["rig"]).clip_duration(clip)
@@ -476,9 +498,9 @@ def real_clip_row(suite: str, character, ctx: Context, clip: str, source, frames
     methods = SUITE_METHODS[suite] if methods is None else methods
     posed = posed_by_methods(ctx, bare, codes, [m for m in methods if m not in REAL_REFERENCES], prepared)
     row = {}
-    if suite == "real":
-        targets = real_bone_targets(character, clip, times, prior, source)
-        row["pose_code_error_degrees"] = float(pose_code_error_degrees(prior, codes, targets).mean())
+    if suite in ("real", "real-quadruped"):
+        targets, fitted = real_reference_targets(suite, character, clip, times, prior, source)
+        row["pose_code_error_degrees"] = float(pose_code_error_degrees(prior, codes, *fitted).mean())
         posed.update({m: gt_rig_by_code(character, codes, prior, targets, m.endswith("rest_known"))
                       for m in RIG_REFERENCES if m in methods})
         if "ours_rest_known" in methods:
