@@ -167,7 +167,6 @@ def test_the_gt_rig_posed_by_its_own_rest_stays_at_rest_only_when_its_rest_is_kn
     import torch
 
     from zpt_lib.metrics import pmd
-    from zpt_lib.skeleton import rotation_between
 
     prior = ctx.models.prior
     knight, targets, _ = _knight_at_rest(prior)
@@ -176,7 +175,7 @@ def test_the_gt_rig_posed_by_its_own_rest_stays_at_rest_only_when_its_rest_is_kn
     assert pmd(E.gt_rig_posed(knight, still, prior, targets), rest) < 1e-3
     # the rotations whose world rotations turn our T-pose's bones onto the rig's rest: the inverse of
     # what _from_rig_rest makes of no rotation (each bone turned from the rig's rest back to our T-pose)
-    resting = _inverse_chain(E._from_rig_rest(still, prior, targets, rotation_between), prior.config.parents)
+    resting = _inverse_chain(E._from_rig_rest(still, prior, targets), prior.config.parents)
     assert pmd(E.gt_rig_posed(knight, resting, prior, targets, rest_known=True), rest) < 0.05
     assert pmd(E.gt_rig_posed(knight, resting, prior, targets), rest) > 3.0
 
@@ -215,7 +214,6 @@ def test_a_pose_relative_to_a_t_pose_rest_is_the_pose_itself(ctx):
     import torch
 
     from zpt_lib.retarget import BoneTargets, bone_directions
-    from zpt_lib.skeleton import rotation_between
 
     prior = ctx.models.prior
     _, targets, _ = _knight_at_rest(prior)
@@ -224,5 +222,5 @@ def test_a_pose_relative_to_a_t_pose_rest_is_the_pose_itself(ctx):
     t_pose = BoneTargets(targets.bones, canonical, targets.frames[:1], targets.mapping)
     rotations = prior.decode(torch.as_tensor(np.random.default_rng(0).normal(0, 1, (3, prior.config.latent_dim)),
                                              dtype=torch.float32)).double()
-    relative = E._from_rig_rest(rotations, prior, t_pose, rotation_between)
+    relative = E._from_rig_rest(rotations, prior, t_pose)
     assert torch.allclose(relative, rotations, atol=1e-5)

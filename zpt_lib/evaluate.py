@@ -377,7 +377,7 @@ def gt_rig_posed(character, rotations, prior, targets, rest_known: bool = False)
     the rig lacks sits on its parent); linear blend skinning with the rig's own weights."""
     import torch
 
-    from zpt_lib.skeleton import lbs, rotation_between
+    from zpt_lib.skeleton import lbs
 
     rig, names, parents = character.meta["rig"], prior.config.joint_names, prior.config.parents
     index = {n: i for i, n in enumerate(names)}
@@ -395,7 +395,7 @@ def gt_rig_posed(character, rotations, prior, targets, rest_known: bool = False)
         joints[j] = rig_joints[targets.mapping[n]] if n in targets.mapping else joints[max(parents[j], 0)]
     rotations = torch.as_tensor(rotations, dtype=torch.float64)
     if rest_known:
-        rotations = _from_rig_rest(rotations, prior, targets, rotation_between)
+        rotations = _from_rig_rest(rotations, prior, targets)
     rest = character.vertices_in_file_frame().astype(np.float64) @ to_ours.T
     posed, _ = lbs(rest, weights, rotations, joints, parents)
     return np.stack([character.transform.to_normalised(v @ to_ours) for v in posed.numpy()])
@@ -409,24 +409,23 @@ def rest_relative_codes(prior, codes, targets) -> np.ndarray:
     import torch
 
     from zpt_lib.prior import encode
-    from zpt_lib.skeleton import rotation_between
 
     with torch.no_grad():
         rotations = prior.decode(torch.as_tensor(np.asarray(codes, np.float32))).double()
-    return encode(prior, _from_rig_rest(rotations, prior, targets, rotation_between).float().numpy())
+    return encode(prior, _from_rig_rest(rotations, prior, targets).float().numpy())
 
 
-def _from_rig_rest(rotations, prior, targets, rotation_between):
+def _from_rig_rest(rotations, prior, targets):
     """Local rotations (T, J, 3, 3) that put every bone where ``rotations`` put it from our T-pose,
     starting from the rig's rest (``targets.directions[0]``): world rotation W_j Q_j^T, where Q_j
     turns our rest bone onto the rig's (a joint without a bone turns as its parent)."""
     import torch
 
     from zpt_lib.retarget import bone_directions
+    from zpt_lib.skeleton import rotation_between
 
     names, parents = prior.config.joint_names, prior.config.parents
-    canonical = bone_directions(prior, torch.eye(3, dtype=torch.float64).expand(1, len(names), 3, 3).float(),
-                                targets.bones)[0].double().numpy()
+    canonical = bone_directions(prior, torch.eye(3).expand(1, len(names), 3, 3), targets.bones)[0].double().numpy()
     turn = {names.index(b): rotation_between(canonical[k], targets.directions[0, k])
             for k, (b, _) in enumerate(targets.bones)}
     rest_world = []
@@ -497,15 +496,13 @@ def real_clip_row(suite: str, character, ctx: Context, clip: str, source, frames
     truth, codes = real_frames(character, clip, times, prior, source)
     methods = SUITE_METHODS[suite] if methods is None else methods
     posed = posed_by_methods(ctx, bare, codes, [m for m in methods if m not in REAL_REFERENCES], prepared)
-    row = {}
-    if suite in ("real", "real-quadruped"):
-        targets, fitted = real_reference_targets(suite, character, clip, times, prior, source)
-        row["pose_code_error_degrees"] = float(pose_code_error_degrees(prior, codes, *fitted).mean())
-        posed.update({m: gt_rig_by_code(character, codes, prior, targets, m.endswith("rest_known"))
-                      for m in RIG_REFERENCES if m in methods})
-        if "ours_rest_known" in methods:
-            relative = rest_relative_codes(prior, codes, targets)
-            posed["ours_rest_known"] = posed_by_methods(ctx, bare, relative, ("ours",), prepared)["ours"]
+    targets, fitted = real_reference_targets(suite, character, clip, times, prior, source)
+    row = {"pose_code_error_degrees": float(pose_code_error_degrees(prior, codes, *fitted).mean())}
+    posed.update({m: gt_rig_by_code(character, codes, prior, targets, m.endswith("rest_known"))
+                  for m in RIG_REFERENCES if m in methods})
+    if "ours_rest_known" in methods:
+        relative = rest_relative_codes(prior, codes, targets)
+        posed["ours_rest_known"] = posed_by_methods(ctx, bare, relative, ("ours",), prepared)["ours"]
     name = character.name + (f" <- {Path(source.path).stem}" if source is not None else "")
     return {"character": name, "clip": clip, "pairs": len(codes), **score(posed, truth, character.faces), **row}
 

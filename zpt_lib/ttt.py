@@ -159,8 +159,9 @@ def _member_of(parts, chosen, rng) -> np.ndarray:
     random: the draws ``[rng.choice(np.flatnonzero(parts == c)) for c in chosen]`` would make, in
     one call instead of a Python loop (6,000 of them took about 70 ms of a 0.5 s transfer)."""
     by_label = np.argsort(parts, kind="stable")  # each label's indices together, ascending
-    first = np.searchsorted(parts[by_label], chosen)
-    size = np.searchsorted(parts[by_label], chosen, side="right") - first
+    sorted_parts = parts[by_label]
+    first = np.searchsorted(sorted_parts, chosen)
+    size = np.searchsorted(sorted_parts, chosen, side="right") - first
     return by_label[first + rng.integers(0, size)]
 
 
