@@ -12,15 +12,16 @@ training codes as candidate starts, the disk cache off. Per character and schedu
 * PMD of M without TTT on 4 validation clip frames (what the code is for downstream).
 
 The rule, fixed before the run: a schedule is *as good as* the current one (``BEFORE``, the
-default before rounds 1 and 2; ``FitSchedule()`` is now round 2's choice)
-when the 95% paired bootstrap interval (over characters) of its difference stays within the
+default before rounds 1 and 2; in round 3 ``ROUND_2``, round 2's choice; ``FitSchedule()`` is now
+round 3's choice) when the 95% paired bootstrap interval (over characters) of its difference stays within the
 margins: part accuracy not lower by more than 1 point, IoU by more than 0.005, PMD not higher by
 more than 1% of the current schedule's PMD. The chosen schedule is the fastest one that is as good.
 
-    python benchmarks/shape_fit.py [--characters 16] [--paper]
+    python benchmarks/shape_fit.py [--characters 16] [--paper] [--round 1|2|3]
 
 ``--paper`` adds the paper's schedule (2,000 Adam steps of 2,000 points, one start) as a reference.
-Result: ``benchmarks/results/shape_fit.json``.
+Result: ``benchmarks/results/shape_fit.json`` (rounds 1 and 3: ``shape_fit_round1.json``,
+``shape_fit_round3.json``).
 """
 
 from __future__ import annotations
@@ -43,18 +44,26 @@ MARGINS = {"part_accuracy": -1.0, "iou": -0.005, "pmd_share": 0.01}
 def _before():
     from zpt_lib.shape import FitSchedule
 
-    return FitSchedule(steps=40, race_steps=40, race_batch=2000, lbfgs_steps=50, candidate_points=512)
+    return FitSchedule(steps=40, race_steps=40, race_batch=2000, lbfgs_steps=50, candidate_points=512, polish_points=0)
 
 
 #: The schedule rounds 1 and 2 were measured against (the default before them).
 BEFORE = _before()
+#: Round 2's choice, the reference of round 3.
+ROUND_2 = replace(BEFORE, steps=30, race_steps=30, race_batch=1000, lbfgs_steps=40, candidate_points=128)
 
 
 def candidate_schedules(round_: int = 2) -> dict:
     """The schedules compared: the current one and cheaper ones. Round 1 changed one thing at a
     time (fewer race steps, a shorter polish, fewer samples to compare the candidate starts on, a
     smaller race batch): each alone was as good (``shape_fit_round1.json``). Round 2 stacks them,
-    cheapest first, to find how far they go together."""
+    cheapest first, to find how far they go together. Round 3 polishes on only the samples the
+    code explains worst (``FitSchedule.polish_points``) or not yet well (``polish_below``), against
+    round 2's choice; the script's pick is not the default until it is measured on animals too."""
+    if round_ == 3:
+        hardest = {f"polish on the {n:,} hardest": replace(ROUND_2, polish_points=n) for n in (5000, 3000)}
+        unexplained = {f"polish without the samples below {b:g}": replace(ROUND_2, polish_below=b) for b in (1e-4, 1e-3)}
+        return {"current": ROUND_2, **hardest, **unexplained}
     now = BEFORE
     if round_ == 1:
         return {"current": now,
@@ -125,8 +134,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--characters", type=int, default=16)
     parser.add_argument("--paper", action="store_true", help="add the paper's 2,000-step schedule")
-    parser.add_argument("--round", type=int, default=2, choices=[1, 2],
-                        help="1: one change at a time; 2: the changes stacked (default)")
+    parser.add_argument("--round", type=int, default=2, choices=[1, 2, 3],
+                        help="1: one change at a time; 2: the changes stacked (default); 3: a polish on fewer samples")
     args = parser.parse_args(argv)
     import torch
     from tqdm.auto import tqdm
@@ -156,7 +165,7 @@ def main(argv=None) -> int:
         print(f"{name:24s} {m['seconds']:8.2f} {m['part_accuracy']:8.2f} {m['iou']:7.4f} {m['pmd']:7.3f}   "
               f"{ci('part_accuracy')} {ci('iou')} {ci('pmd')}"
               + ("  <- chosen" if name == chosen else "  as good" if s["as_good"] else ""))
-    print("written", record("shape_fit" if args.round == 2 else "shape_fit_round1", {
+    print("written", record({1: "shape_fit_round1", 2: "shape_fit", 3: "shape_fit_round3"}[args.round], {
         "pool": "stylized validation characters (data_gen.stylized.pool_seeds('validation'))",
         "round": args.round, "characters": args.characters, "torch_threads": torch.get_num_threads(), "margins": MARGINS,
         "schedules": {k: asdict(v) for k, v in schedules.items()}, "summary": summary, "chosen": chosen,

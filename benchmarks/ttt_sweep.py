@@ -12,9 +12,10 @@ current PMD and that of its ELS difference above -0.002. The chosen setting is t
 that is as good. Each setting is a JSON object of TTTConfig fields over the current defaults;
 with none given, the candidates below are run.
 
-    python benchmarks/ttt_sweep.py [--characters 12] ['{"steps": 6}' ...]
+    python benchmarks/ttt_sweep.py [--characters 12] [--record NAME] ['{"steps": 6}' ...]
 
-Result: ``benchmarks/results/ttt_sweep.json`` (the older, test-pool sweeps that set the defaults
+Result: ``benchmarks/results/ttt_sweep.json`` (``--record``: another name; the faces drawn as rings
+were chosen in ``ttt_sweep_rings.json``; the older, test-pool sweeps that set the defaults
 before the validation pool existed are in ``benchmarks/results/ttt_sweep.txt``).
 """
 
@@ -81,6 +82,7 @@ def main(argv=None) -> int:
     parser.add_argument("--characters", type=int, default=12)
     parser.add_argument("--frames", type=int, default=6)
     parser.add_argument("settings", nargs="*", help="JSON objects of TTTConfig fields")
+    parser.add_argument("--record", default="ttt_sweep", help="the record's name under benchmarks/results/")
     args = parser.parse_args(argv)
     import torch
     from tqdm.auto import tqdm
@@ -111,7 +113,7 @@ def main(argv=None) -> int:
                 and diff["els"]["interval"][0] >= MARGINS["els"])
         summary[name] = {"mean": mean, "vs_current": diff, "as_good": bool(good)}
     chosen = min((k for k, s in summary.items() if s["as_good"]), key=lambda k: summary[k]["mean"]["seconds"])
-    written = record("ttt_sweep", {
+    written = record(args.record, {
         "pool": "stylized validation characters x validation clip frames", "characters": args.characters,
         "frames": args.frames, "torch_threads": torch.get_num_threads(), "margins": MARGINS,
         "current": asdict(TTTConfig()), "summary": summary, "chosen": chosen, "per_character": rows})

@@ -108,6 +108,22 @@ def test_volume_pairs_are_drawn_as_a_loop_over_labels_would_draw_them():
         assert drawn.tolist() == expected and (parts[drawn] == chosen).all()
 
 
+def test_faces_drawn_as_rings_are_whole_one_rings_that_share_their_corners(sphere):
+    """Rings: as many distinct usable faces as asked, each vertex's whole ring before the next
+    vertex's (all but the last ring complete), on fewer corners than faces drawn one by one."""
+    _, faces = sphere
+    usable = np.arange(len(faces))[::2]  # a mesh where every other face is unusable
+    drawn = T._face_rings(faces, usable, 300, np.random.default_rng(0))
+    assert len(drawn) == len(set(drawn.tolist())) == 300 and np.isin(drawn, usable).all()
+    one_by_one = np.random.default_rng(0).choice(usable, 300, replace=False)
+    assert len(np.unique(faces[drawn])) < 0.75 * len(np.unique(faces[one_by_one]))
+    around = lambda v: set(usable[(faces[usable] == v).any(1)].tolist())  # noqa: E731
+    counts = np.bincount(faces[drawn].ravel(), minlength=faces.max() + 1)
+    complete = [v for v in np.flatnonzero(counts) if around(v) <= set(drawn.tolist())]
+    assert len(complete) >= 300 / 6 * 0.5  # rings of about 6 faces, overlapping: many whole ones
+    assert (T._face_rings(faces, usable, 300, np.random.default_rng(0)) == drawn).all()
+
+
 def test_key_poses_go_where_the_clip_moves():
     """Sixty frames standing still and a kick of eight different frames: after the first key (the
     frame nearest the mean, a standing one) every key lands in the kick, none is repeated, and a clip

@@ -109,6 +109,13 @@ class FitSchedule:
     samples to compare the candidates on and a race batch of 1,000 was as good alone
     (``shape_fit_round1.json``), and all four together too (``shape_fit.json``): 1.2 s instead of
     1.9 s. A 25-step polish or 5,000 samples lowered IoU measurably.
+
+    Round 3 (``--round 3``, ``shape_fit_round3.json``) polished on fewer samples: leaving out those
+    already explained to a loss below 1e-3 (``polish_below``) or keeping only the 5,000 explained
+    worst (``polish_points``) was as good on the 16 validation humans and 26-35% faster per fit; on
+    3,000 it lost IoU measurably. Neither is the default: the same schedule fits the animals, which
+    have no validation pool to choose it on (the stylized quadrupeds come in train and test pools
+    only), and the 5,000-sample polish moved an animal fit of notebook 07b by 21 points of parts.
     """
 
     steps: int = 30
@@ -120,6 +127,8 @@ class FitSchedule:
     race_batch: int = 1000  # points per start and step during the race
     lbfgs_steps: int = 40
     candidate_points: int = 128  # samples the candidate codes are compared on
+    polish_points: int = 0  # the polish's samples: the ones the code explains worst (0: all)
+    polish_below: float = 0.0  # samples explained to a loss below this are left out of the polish (0: none)
 
 
 PAPER_SCHEDULE = FitSchedule(steps=2000, batch=2000, lr=5e-3, final_lr_share=1.0, n_points=10_000, race_steps=0,
@@ -182,7 +191,8 @@ def fit_code(model, points, inside, schedule: FitSchedule = FitSchedule(), init=
     code = _race_winner(code, race) if len(code) > 1 else code.detach()
     if schedule.lbfgs_steps > 0:
         bar.set_postfix_str("L-BFGS polish")
-        code = _polish(model, point_term, y, code, schedule.lbfgs_steps, history)
+        code = _polish(model, point_term, y, code, schedule.lbfgs_steps, history, schedule.polish_points,
+                       schedule.polish_below)
         bar.update()
     bar.close()
     for p in model.parameters():
@@ -190,32 +200,67 @@ def fit_code(model, points, inside, schedule: FitSchedule = FitSchedule(), init=
     return code[0], history
 
 
-def _occupancy_loss(model, point_term, inside, codes, w_code: float):
-    """Per code (S,): occupancy BCE at the points (whose first-layer term is given) + code penalty."""
+def _occupancy_loss(model, point_term, inside, codes, w_code: float, share: float = 1.0):
+    """Per code (S,): occupancy BCE at the points (whose first-layer term is given) + code penalty.
+    ``share``: the points' share of all samples (their mean BCE counts that much)."""
+    logit = _logits(model, point_term, codes)
+    return share * _bce(logit, inside).mean(1) + w_code * (codes ** 2).sum(1)
+
+
+def _logits(model, point_term, codes):
+    return model.O(model.F(point_term + model.first_s(codes)[:, None, :]))[..., 0]
+
+
+def _bce(logit, inside):
     import torch.nn.functional as Fn
 
-    logit = model.O(model.F(point_term + model.first_s(codes)[:, None, :]))[..., 0]
-    bce = Fn.binary_cross_entropy_with_logits(logit, inside.expand_as(logit), reduction="none").mean(1)
-    return bce + w_code * (codes ** 2).sum(1)
+    return Fn.binary_cross_entropy_with_logits(logit, inside.expand_as(logit), reduction="none")
 
 
-def _polish(model, point_term, inside, code, steps: int, history: list):
-    """``steps`` L-BFGS iterations on one code (1, d) over all samples; appends each loss evaluation."""
+def _polish(model, point_term, inside, code, steps: int, history: list, points: int = 0, below: float = 0.0):
+    """``steps`` L-BFGS iterations on one code (1, d); appends each loss evaluation.
+
+    ``points`` > 0: only the samples whose loss is highest at the start are looked at; ``below`` > 0:
+    only those whose loss is at least that (both: the stricter). Their BCE is weighted by their
+    share of all samples; the loss on every sample is appended at the end, and should the polish
+    have raised it, the code from before the polish is kept. After the Adam steps about half of the
+    samples are already explained to within 1e-4: their terms (and gradients) hardly change in the
+    few steps the polish moves the code, and leaving them out saves a part of its cost."""
     import torch
 
+    every_sample, start = (point_term, inside), code
+    share = 1.0
+    if points > 0 or below > 0:
+        with torch.no_grad():
+            loss = _bce(_logits(model, point_term, code), inside)[0]
+        keep = torch.ones_like(loss, dtype=torch.bool)
+        if below > 0:
+            keep &= loss >= below
+        if 0 < points < int(keep.sum()):
+            keep[:] = False
+            keep[loss.topk(points).indices] = True
+        if not keep.all():
+            share = float(keep.sum()) / len(keep)
+            point_term, inside = point_term[:, keep], inside[keep]
     code = code.clone().requires_grad_(True)
     opt = torch.optim.LBFGS([code], lr=1.0, max_iter=steps, history_size=10, line_search_fn="strong_wolfe",
                             tolerance_grad=1e-9, tolerance_change=1e-12)
 
     def closure():
         opt.zero_grad()
-        loss = _occupancy_loss(model, point_term, inside, code, model.config.w_code).sum()
+        loss = _occupancy_loss(model, point_term, inside, code, model.config.w_code, share).sum()
         scaled_backward(loss, [code])
         history.append(float(loss.detach()))
         return loss
 
     opt.step(closure)
-    return code.detach()
+    if share == 1.0:
+        return code.detach()
+    with torch.no_grad():  # on every sample: the loss reported last; a polish that raised it is undone
+        before, after = (float(_occupancy_loss(model, *every_sample, c, model.config.w_code).sum())
+                         for c in (start, code))
+    history.append(min(before, after))
+    return code.detach() if after <= before else start
 
 
 def _race_winner(codes, losses):

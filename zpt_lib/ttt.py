@@ -54,7 +54,14 @@ class TTTConfig:
 
     ``layers``: how many of each tuned head's last linear layers are tuned (None: all); tuning
     only the last 2 is faster but gains much less (the sweep). The sample counts keep one pair
-    under a second on 2 CPU cores (benchmarks/ttt.py)."""
+    under a second on 2 CPU cores (benchmarks/ttt.py).
+
+    Tried for speed on the validation pool and not taken, none as good by the same rule (records
+    ``ttt_sweep_rings.json``, ``ttt_sweep_steps.json``, ``ttt_sweep_layers.json``): the faces drawn as
+    whole one-rings (``face_rings``: half the points for as many faces, 40% faster, but ELS 0.016
+    lower and PMD 0.18 higher: the tuning fits the patches it sees at the rest's expense, as with
+    too few faces), 4 or 5 steps with a larger step size, tuning the last 3 layers (25% faster, PMD
+    up to +0.07), and 1,200 faces with 2,400 pairs (12% faster, PMD interval reaching +0.037)."""
 
     steps: int = 6
     lr: float = 1e-3
@@ -66,6 +73,7 @@ class TTTConfig:
     volume_pairs: int = 3000
     edge_faces: int = 1500
     driving_points: int = 300
+    face_rings: bool = False
     seed: int = 0
 
 
@@ -141,7 +149,10 @@ def _draw(character: Subject, body: Subject, cfg: TTTConfig) -> _Samples:
     predicted part): every point evaluated serves both terms."""
     rng = np.random.default_rng(cfg.seed)
     usable = _faces_with_edges(character)
-    faces = character.faces[rng.choice(usable, min(cfg.edge_faces, len(usable)), replace=False)]
+    count = min(cfg.edge_faces, len(usable))
+    chosen_faces = _face_rings(character.faces, usable, count, rng) if cfg.face_rings \
+        else rng.choice(usable, count, replace=False)
+    faces = character.faces[chosen_faces]
     points, local_faces = np.unique(faces.ravel(), return_inverse=True)
     parts = character.parts[points]
     labels, counts = np.unique(parts, return_counts=True)
@@ -152,6 +163,21 @@ def _draw(character: Subject, body: Subject, cfg: TTTConfig) -> _Samples:
     rest_edges = np.stack([np.linalg.norm(v[faces[:, (k + 1) % 3]] - v[faces[:, k]], axis=1) for k in range(3)], 1)
     driving = rng.choice(len(body.vertices), min(cfg.driving_points, len(body.vertices)), replace=False)
     return _Samples(points, i, j, local_faces.reshape(-1, 3), np.maximum(rest_edges, 1e-9), driving)
+
+
+def _face_rings(faces, usable, count: int, rng) -> np.ndarray:
+    """``count`` of the ``usable`` faces, drawn as whole one-rings (every usable face around a
+    vertex) of vertices taken in a random order. Faces drawn one by one share few corners (1,500
+    of them touch about 3,300 vertices of a 5k-vertex mesh), and the tuned heads run on every
+    corner at each step; rings share them (about half as many corners for as many faces)."""
+    corners = faces[usable].ravel()  # corner k belongs to face usable[k // 3]
+    by_vertex = np.argsort(corners, kind="stable")
+    rank = np.empty(int(corners.max()) + 1, np.int64)
+    rank[rng.permutation(len(rank))] = np.arange(len(rank))  # the order in which vertices are taken
+    in_order = by_vertex[np.argsort(rank[corners[by_vertex]], kind="stable")]  # corners, ring by ring
+    ring_faces = usable[in_order // 3]
+    _, first = np.unique(ring_faces, return_index=True)  # a face counts in the first ring it is in
+    return ring_faces[np.sort(first)[:count]]
 
 
 def _member_of(parts, chosen, rng) -> np.ndarray:
