@@ -17,11 +17,12 @@ round 3's choice) when the 95% paired bootstrap interval (over characters) of it
 margins: part accuracy not lower by more than 1 point, IoU by more than 0.005, PMD not higher by
 more than 1% of the current schedule's PMD. The chosen schedule is the fastest one that is as good.
 
-    python benchmarks/shape_fit.py [--characters 16] [--paper] [--round 1|2|3]
+    python benchmarks/shape_fit.py [--characters 16] [--paper] [--round 1|2|3] [--category human|quadruped]
 
 ``--paper`` adds the paper's schedule (2,000 Adam steps of 2,000 points, one start) as a reference.
 Result: ``benchmarks/results/shape_fit.json`` (rounds 1 and 3: ``shape_fit_round1.json``,
-``shape_fit_round3.json``).
+``shape_fit_round3.json``; ``--category quadruped``: the same names ending ``_quadruped``, on
+stylized validation hippos with the shipped animal models).
 """
 
 from __future__ import annotations
@@ -44,7 +45,8 @@ MARGINS = {"part_accuracy": -1.0, "iou": -0.005, "pmd_share": 0.01}
 def _before():
     from zpt_lib.shape import FitSchedule
 
-    return FitSchedule(steps=40, race_steps=40, race_batch=2000, lbfgs_steps=50, candidate_points=512, polish_points=0)
+    return FitSchedule(steps=40, race_steps=40, race_batch=2000, lbfgs_steps=50, candidate_points=512, polish_points=0,
+                       polish_below=0.0)
 
 
 #: The schedule rounds 1 and 2 were measured against (the default before them).
@@ -82,15 +84,30 @@ def candidate_schedules(round_: int = 2) -> dict:
             "+ race 30, polish 40": replace(small_race, candidate_points=128, steps=30, race_steps=30, lbfgs_steps=40)}
 
 
-def validation_poses(models, frames: int = 4):
-    """Joint rotations (frames, J, 3, 3) and codes of validation clip frames, of every third motion (walk, wave, kick, dance)."""
-    from data_gen.poses import MOTIONS, clip_seeds, euler_to_rotmat, make_clip
+def validation_poses(models, frames: int = 4, category: str = "human"):
+    """Joint rotations (frames, J, 3, 3) and codes of validation clip frames, of every third motion
+    (humans: walk, wave, kick, dance; animals: walk, sit, head turn)."""
+    from data_gen import poses, quadruped_poses
     from zpt_lib.prior import encode
 
-    seed = clip_seeds("validation", 1)[0]
-    rotations = np.stack([euler_to_rotmat(make_clip(motion, seed).euler[20]).float().numpy()
-                          for motion in list(MOTIONS)[::3][:frames]])
+    generator = poses if category == "human" else quadruped_poses
+    seed = poses.clip_seeds("validation", 1)[0]
+    rotations = np.stack([poses.euler_to_rotmat(generator.make_clip(motion, seed).euler[20]).float().numpy()
+                          for motion in list(generator.MOTIONS)[::3][:frames]])
     return rotations, encode(models.prior, rotations)
+
+
+def validation_characters(count: int, category: str = "human") -> list:
+    """Stylized validation characters: humans, or (``category="quadruped"``) stylized hippos."""
+    if category == "human":
+        from data_gen import stylized
+
+        return [stylized.make_stylized(stylized.sample_recipe(s, "validation"))
+                for s in stylized.pool_seeds("validation", count)]
+    from data_gen import stylized_quadrupeds as SQ
+
+    return [SQ.make_stylized_quadruped(SQ.sample_quadruped_recipe(s, "validation"))
+            for s in SQ.quadruped_recipe_seeds("validation", count)]
 
 
 def measure(character, schedule, models, rotations, codes) -> dict:
@@ -136,18 +153,18 @@ def main(argv=None) -> int:
     parser.add_argument("--paper", action="store_true", help="add the paper's 2,000-step schedule")
     parser.add_argument("--round", type=int, default=2, choices=[1, 2, 3],
                         help="1: one change at a time; 2: the changes stacked (default); 3: a polish on fewer samples")
+    parser.add_argument("--category", default="human", choices=["human", "quadruped"],
+                        help="the validation characters and shipped models: stylized humans (default) or hippos")
     args = parser.parse_args(argv)
     import torch
     from tqdm.auto import tqdm
 
-    from data_gen import stylized
     from zpt_lib.pipeline import load_models
     from zpt_lib.shape import PAPER_SCHEDULE
 
-    models = load_models()
-    rotations, codes = validation_poses(models)
-    characters = [stylized.make_stylized(stylized.sample_recipe(s, "validation"))
-                  for s in stylized.pool_seeds("validation", args.characters)]
+    models = load_models(category=args.category)
+    rotations, codes = validation_poses(models, category=args.category)
+    characters = validation_characters(args.characters, args.category)
     schedules = candidate_schedules(args.round) | ({"paper, 2000 steps": PAPER_SCHEDULE} if args.paper else {})
     measure(characters[0], schedules["current"], models, rotations, codes)  # warm up (first-call costs)
     rows = {name: [] for name in schedules}
@@ -165,8 +182,10 @@ def main(argv=None) -> int:
         print(f"{name:24s} {m['seconds']:8.2f} {m['part_accuracy']:8.2f} {m['iou']:7.4f} {m['pmd']:7.3f}   "
               f"{ci('part_accuracy')} {ci('iou')} {ci('pmd')}"
               + ("  <- chosen" if name == chosen else "  as good" if s["as_good"] else ""))
-    print("written", record({1: "shape_fit_round1", 2: "shape_fit", 3: "shape_fit_round3"}[args.round], {
-        "pool": "stylized validation characters (data_gen.stylized.pool_seeds('validation'))",
+    name = {1: "shape_fit_round1", 2: "shape_fit", 3: "shape_fit_round3"}[args.round]
+    print("written", record(name + ("" if args.category == "human" else f"_{args.category}"), {
+        "pool": "stylized validation characters (data_gen.stylized.pool_seeds('validation'))" if args.category == "human"
+        else "stylized validation hippos (data_gen.stylized_quadrupeds.quadruped_recipe_seeds('validation'))",
         "round": args.round, "characters": args.characters, "torch_threads": torch.get_num_threads(), "margins": MARGINS,
         "schedules": {k: asdict(v) for k, v in schedules.items()}, "summary": summary, "chosen": chosen,
         "per_character": rows}))

@@ -12,7 +12,7 @@ current PMD and that of its ELS difference above -0.002. The chosen setting is t
 that is as good. Each setting is a JSON object of TTTConfig fields over the current defaults;
 with none given, the candidates below are run.
 
-    python benchmarks/ttt_sweep.py [--characters 12] [--record NAME] ['{"steps": 6}' ...]
+    python benchmarks/ttt_sweep.py [--characters 12] [--record NAME] [--category human|quadruped] ['{"steps": 6}' ...]
 
 Result: ``benchmarks/results/ttt_sweep.json`` (``--record``: another name; the faces drawn as rings
 were chosen in ``ttt_sweep_rings.json``; the older, test-pool sweeps that set the defaults
@@ -39,17 +39,16 @@ CANDIDATES = [{}, {"steps": 6}, {"steps": 5}, {"edge_faces": 1000, "volume_pairs
               {"edge_faces": 1000, "volume_pairs": 2000, "steps": 6}]
 
 
-def validation_pairs(characters: int, frames: int):
-    from data_gen import stylized
-    from data_gen.poses import MOTIONS, clip_seeds, euler_to_rotmat, make_clip
+def validation_pairs(characters: int, frames: int, category: str = "human"):
+    from benchmarks.shape_fit import validation_characters
+    from data_gen import poses, quadruped_poses
 
-    chosen = [stylized.make_stylized(stylized.sample_recipe(s, "validation"))
-              for s in stylized.pool_seeds("validation", characters)]
-    seed = clip_seeds("validation", 2)[1]  # not the clip the shape-fit benchmark uses
-    motions = list(MOTIONS)
-    rotations = np.stack([euler_to_rotmat(make_clip(motions[(2 * i + 1) % len(motions)], seed).euler[30]).float().numpy()
-                          for i in range(frames)])
-    return chosen, rotations
+    generator = poses if category == "human" else quadruped_poses
+    seed = poses.clip_seeds("validation", 2)[1]  # not the clip the shape-fit benchmark uses
+    motions = list(generator.MOTIONS)
+    rotations = np.stack([poses.euler_to_rotmat(generator.make_clip(motions[(2 * i + 1) % len(motions)], seed).euler[30])
+                          .float().numpy() for i in range(frames)])
+    return validation_characters(characters, category), rotations
 
 
 def run_setting(change: dict | None, models, prepared, characters, rotations, codes) -> list:
@@ -83,6 +82,8 @@ def main(argv=None) -> int:
     parser.add_argument("--frames", type=int, default=6)
     parser.add_argument("settings", nargs="*", help="JSON objects of TTTConfig fields")
     parser.add_argument("--record", default="ttt_sweep", help="the record's name under benchmarks/results/")
+    parser.add_argument("--category", default="human", choices=["human", "quadruped"],
+                        help="stylized validation humans (default) or hippos, with the shipped models of that kind")
     args = parser.parse_args(argv)
     import torch
     from tqdm.auto import tqdm
@@ -96,8 +97,8 @@ def main(argv=None) -> int:
     settings = [json.loads(s) for s in args.settings] or CANDIDATES
     if {} not in settings:
         settings = [{}] + settings  # the current defaults are the reference
-    models = load_models()
-    characters, rotations = validation_pairs(args.characters, args.frames)
+    models = load_models(category=args.category)
+    characters, rotations = validation_pairs(args.characters, args.frames, args.category)
     codes = encode(models.prior, rotations)
     prepared = [prepare(without_rig(c), models) for c in tqdm(characters, desc="shape fits")]
     run_setting({}, models, prepared[:1], characters[:1], rotations[:1], codes[:1])  # warm up
@@ -114,7 +115,8 @@ def main(argv=None) -> int:
         summary[name] = {"mean": mean, "vs_current": diff, "as_good": bool(good)}
     chosen = min((k for k, s in summary.items() if s["as_good"]), key=lambda k: summary[k]["mean"]["seconds"])
     written = record(args.record, {
-        "pool": "stylized validation characters x validation clip frames", "characters": args.characters,
+        "pool": f"stylized validation {'characters' if args.category == 'human' else 'hippos'} x validation clip frames",
+        "category": args.category, "characters": args.characters,
         "frames": args.frames, "torch_threads": torch.get_num_threads(), "margins": MARGINS,
         "current": asdict(TTTConfig()), "summary": summary, "chosen": chosen, "per_character": rows})
     print(f"{'setting':58s} {'PMD':>6s} {'ELS':>7s} {'s/pair':>7s}   vs current: PMD, ELS")

@@ -24,8 +24,10 @@ from zpt_lib.character import Character
 TRAIN_KINDS = ["horns", "long_ears", "mane", "wings", "hat", "saddle"]
 TEST_ONLY_KINDS = ["antlers"]
 
-#: Seed ranges of the stylized quadruped pools (disjoint from every other pool).
-STYLIZED_QUADRUPED_SEEDS = {"train": 80_000, "test": 90_000}
+#: Seed ranges of the stylized quadruped pools (disjoint from every other pool). Validation animals
+#: are stylized hippos with the training pool's accessory kinds, from seeds of their own: the pool
+#: that settings shared with the animals are chosen on.
+STYLIZED_QUADRUPED_SEEDS = {"train": 80_000, "validation": 85_000, "test": 90_000}
 
 _J = {n: i for i, n in enumerate(Q.QUADRUPED_JOINT_NAMES)}
 
@@ -44,7 +46,7 @@ class QuadrupedRecipe:
 def sample_quadruped_recipe(seed: int, pool: str) -> QuadrupedRecipe:
     """Cartoon proportions and 1-3 accessories (horns and antlers never together)."""
     if pool not in STYLIZED_QUADRUPED_SEEDS:
-        raise ValueError(f"pool must be 'train' or 'test', got {pool!r}")
+        raise ValueError(f"pool must be one of {', '.join(STYLIZED_QUADRUPED_SEEDS)}, got {pool!r}")
     rng = np.random.default_rng([seed, 13])
     p = Q.sample_quadruped_params(seed, pool)
     p = replace(p, head_radius=p.head_radius * rng.uniform(1.1, 1.8), leg_length=p.leg_length * rng.uniform(0.6, 1.15),

@@ -154,6 +154,10 @@ def test_choosing_settings_reads_no_test_data(monkeypatch):
         characters, rotations = ttt_sweep.validation_pairs(1, 2)
         assert characters[0].name.startswith("stylized_validation") and rotations.shape[0] == 2
         assert shape_fit.validation_poses(models)[0].shape[0] == 4
+        hippos, rotations = ttt_sweep.validation_pairs(1, 2, "quadruped")  # the animals' own validation pool
+        assert hippos[0].name.startswith("stylized_quadruped_validation") and rotations.shape[0] == 2
+        assert shape_fit.validation_characters(1, "quadruped")[0].name == hippos[0].name
+        assert shape_fit.validation_poses(load_models(category="quadruped"), category="quadruped")[0].shape[0] == 3
         (character, motion, clip), = clip_tuning.clips(1, frames=3)
         assert character.name.startswith("stylized_validation") and clip.shape[0] == 3
         assert len(pose_code_fit.validation_poses("quadruped", 1, 2)) == 2 * len(sys.modules["data_gen.quadruped_poses"].MOTIONS)

@@ -186,26 +186,30 @@ def test_the_lbfgs_polish_lowers_the_full_batch_loss(sphere):
 
 
 def test_a_polish_on_the_hardest_samples_is_about_as_good_and_never_worse_than_none(bodies):
-    """``polish_points`` on the shipped decoder and a validation body: the polish on the samples the
-    code explains worst lowers the loss on every sample about as far as one on all of them, reports
-    that loss last, and a polish on too few samples is undone rather than kept worse."""
+    """``polish_points`` and ``polish_below`` on the shipped decoder and a validation body: the polish
+    on the samples the code explains worst, or on those not yet explained, lowers the loss on every
+    sample about as far as one on all of them, reports that loss last, and a polish on too few
+    samples is undone rather than kept worse."""
     from zpt_lib.geometry import sample_occupancy
     from zpt_lib.pipeline import load_models
 
     models = load_models()
     body = bodies[3]
     points, inside = sample_occupancy(body.vertices, body.faces, 4000, np.random.default_rng(0))
+    every = {"n_points": 4000, "polish_points": 0, "polish_below": 0.0}
     fit = lambda **change: S.fit_code(models.shape, points, inside,  # noqa: E731
-                                      S.FitSchedule(**{**S.FitSchedule().__dict__, "n_points": 4000, **change}),
+                                      S.FitSchedule(**{**S.FitSchedule().__dict__, **every, **change}),
                                       init=models.shape_codes)
     with torch.no_grad():
         term = models.shape.point_term(torch.as_tensor(points)[None])
         y = torch.as_tensor(inside, dtype=torch.float32)
     loss = lambda c: float(S._occupancy_loss(models.shape, term, y, c[None].detach(),  # noqa: E731
                                              models.shape.config.w_code))
-    (adam, _), (full, _), (half, history), (few, _) = (fit(lbfgs_steps=0), fit(polish_points=0),
-                                                      fit(polish_points=2000), fit(polish_points=20))
+    (adam, _), (full, _), (half, history), (few, _) = (fit(lbfgs_steps=0), fit(), fit(polish_points=2000),
+                                                      fit(polish_points=20))
+    unexplained, _ = fit(polish_below=1e-4)
     assert history[-1] == pytest.approx(loss(half), rel=1e-5)
     assert loss(full) < loss(adam) - 1e-3
-    assert loss(half) - loss(full) < 0.1 * (loss(adam) - loss(full)), (loss(adam), loss(full), loss(half))
+    for polished in (half, unexplained):
+        assert loss(polished) - loss(full) < 0.1 * (loss(adam) - loss(full)), (loss(adam), loss(full), loss(polished))
     assert loss(few) <= loss(adam) + 1e-6

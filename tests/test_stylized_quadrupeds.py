@@ -21,6 +21,13 @@ def test_pools_keep_apart():
     assert {k for r in train for k in r.accessories} == set(SQ.TRAIN_KINDS)
     assert all(r.params.species == "hippo" for r in test) and not any("hippo" in r.params.species for r in train)
     assert SQ.sample_quadruped_recipe(80_001, "train") == SQ.sample_quadruped_recipe(80_001, "train")
+    validation = [SQ.sample_quadruped_recipe(s, "validation") for s in SQ.quadruped_recipe_seeds("validation", 20)]
+    assert all(r.params.species == "hippo" for r in validation)  # the unseen species, as in the test pool
+    assert not any(k in r.accessories for r in validation for k in SQ.TEST_ONLY_KINDS)  # antlers stay zero-shot
+    seeds = {pool: set(SQ.quadruped_recipe_seeds(pool, 5_000)) for pool in SQ.STYLIZED_QUADRUPED_SEEDS}
+    assert not (seeds["train"] & seeds["validation"] or seeds["validation"] & seeds["test"] or seeds["train"] & seeds["test"])
+    with pytest.raises(ValueError, match="validation"):
+        SQ.sample_quadruped_recipe(1, "holdout")
 
 
 def test_accessories_belong_to_the_part_they_sit_on(test_animals):

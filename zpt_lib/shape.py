@@ -110,12 +110,15 @@ class FitSchedule:
     (``shape_fit_round1.json``), and all four together too (``shape_fit.json``): 1.2 s instead of
     1.9 s. A 25-step polish or 5,000 samples lowered IoU measurably.
 
-    Round 3 (``--round 3``, ``shape_fit_round3.json``) polished on fewer samples: leaving out those
-    already explained to a loss below 1e-3 (``polish_below``) or keeping only the 5,000 explained
-    worst (``polish_points``) was as good on the 16 validation humans and 26-35% faster per fit; on
-    3,000 it lost IoU measurably. Neither is the default: the same schedule fits the animals, which
-    have no validation pool to choose it on (the stylized quadrupeds come in train and test pools
-    only), and the 5,000-sample polish moved an animal fit of notebook 07b by 21 points of parts.
+    Round 3 (``--round 3``) polished on fewer samples, on the 16 validation humans
+    (``shape_fit_round3.json``) and, with ``--category quadruped``, 16 validation hippos
+    (``shape_fit_round3_quadruped.json``). Leaving out the samples already explained to a loss below
+    1e-4 (``polish_below``) is as good on both, and 20% faster on the humans (1.56 s a fit instead of
+    1.94 s); below 1e-3, or only the 5,000 samples explained worst (``polish_points``), was as good on
+    the humans and faster still, but not on the hippos (PMD up to +0.08; parts -3.5 points, that
+    polish raising the loss on every sample and being undone). ``polish_below=1e-4`` is not the
+    default yet: with it three notebook checks moved past their tolerances (notebooks 06 and 07b),
+    which then have to be re-recorded on a CPU and checked on another.
     """
 
     steps: int = 30
