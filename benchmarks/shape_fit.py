@@ -12,8 +12,8 @@ training codes as candidate starts, the disk cache off. Per character and schedu
 * PMD of M without TTT on 4 validation clip frames (what the code is for downstream).
 
 The rule, fixed before the run: a schedule is *as good as* the current one (``BEFORE``, the
-default before rounds 1 and 2; in round 3 ``ROUND_2``, round 2's choice; ``FitSchedule()`` is now
-round 3's choice) when the 95% paired bootstrap interval (over characters) of its difference stays within the
+default before rounds 1 and 2; in round 3 ``ROUND_2``, round 2's choice, which ``FitSchedule()``
+still is) when the 95% paired bootstrap interval (over characters) of its difference stays within the
 margins: part accuracy not lower by more than 1 point, IoU by more than 0.005, PMD not higher by
 more than 1% of the current schedule's PMD. The chosen schedule is the fastest one that is as good.
 

@@ -14,8 +14,9 @@ with none given, the candidates below are run.
 
     python benchmarks/ttt_sweep.py [--characters 12] [--record NAME] [--category human|quadruped] ['{"steps": 6}' ...]
 
-Result: ``benchmarks/results/ttt_sweep.json`` (``--record``: another name; the faces drawn as rings
-were chosen in ``ttt_sweep_rings.json``; the older, test-pool sweeps that set the defaults
+Result: ``benchmarks/results/ttt_sweep.json`` (``--record``: another name, as for the speed
+candidates measured and not taken, ``ttt_sweep_rings.json``, ``_steps``, ``_layers``, and the animals'
+first sweep, ``ttt_sweep_quadruped.json``; the older, test-pool sweeps that set the defaults
 before the validation pool existed are in ``benchmarks/results/ttt_sweep.txt``).
 """
 

@@ -171,10 +171,9 @@ def _face_rings(faces, usable, count: int, rng) -> np.ndarray:
     of them touch about 3,300 vertices of a 5k-vertex mesh), and the tuned heads run on every
     corner at each step; rings share them (about half as many corners for as many faces)."""
     corners = faces[usable].ravel()  # corner k belongs to face usable[k // 3]
-    by_vertex = np.argsort(corners, kind="stable")
     rank = np.empty(int(corners.max()) + 1, np.int64)
     rank[rng.permutation(len(rank))] = np.arange(len(rank))  # the order in which vertices are taken
-    in_order = by_vertex[np.argsort(rank[corners[by_vertex]], kind="stable")]  # corners, ring by ring
+    in_order = np.argsort(rank[corners], kind="stable")  # corners grouped by vertex, ring by ring
     ring_faces = usable[in_order // 3]
     _, first = np.unique(ring_faces, return_index=True)  # a face counts in the first ring it is in
     return ring_faces[np.sort(first)[:count]]
