@@ -15,7 +15,7 @@ The error is the mean angle (degrees) between every bone of the decoded pose and
 direction, shown or not. A weaker prior follows the bones more closely; whether that helps the
 posed character is measured downstream, also on the validation pool (**downstream**): four
 generated validation characters (prepared as any new character), one validation frame of each of
-eight motions, the code fitted from the frame's joint positions (the real suite's protocol) and
+eight motions, the code fitted from the frame's joint positions (the real suite's first protocol) and
 from its rotations and bone directions (``--pose-from``), then M without TTT, PMD against the
 character's own rig, per pair. The prior weights whose downstream PMD is not measurably worse
 than the best one's (the 95% bootstrap interval of the paired difference reaches zero) are

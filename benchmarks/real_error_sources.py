@@ -5,10 +5,12 @@ clips, every clip, 4 frames inside each; GT the file's own skinning), and per pa
 run, beside ours, ours without TTT, skinning transfer and doing nothing:
 
 * **the pose code's own error**: the angle (degrees) between the decoded code's bones and the
-  clip frame's, averaged over the bones and frames (``evaluate.pose_code_error_degrees``);
+  retargeted clip frame's they were fitted to, averaged over the bones and frames
+  (``evaluate.pose_code_error_degrees``; the codes are read as ``zpt transfer`` reads a rig);
 * ``gt_rig_by_code``: the character's *own* rig (its joints and skin weights, what no method is
   given) posed by the decoded pose, its rest taken as our T-pose, as the pose field takes it;
-* ``gt_rig_by_code_rest_known``: the same rig, each bone turned from where the rig rests instead;
+* ``gt_rig_by_code_rest_known``: the same rig, each limb turned from where the rig rests instead
+  (the spine, collars, neck, hands and feet are already read as turns from the rig's own rest);
 * ``ours_rest_known``: ours, given the pose relative to the rig's rest (the rest read off the GT
   rig: an upper bound for a method that estimates the rest pose and undoes it).
 
@@ -20,8 +22,9 @@ characters; paired differences per character.
     python benchmarks/real_error_sources.py                            # -> results/real_error_sources.json
     python benchmarks/real_error_sources.py --suites real-quadruped    # -> results/real_error_sources_quadruped.json
 
-The animals' codes are their source's retargeted rotations, each bone's turn from the source's own
-rest, so ``gt_rig_by_code`` already poses the animal from its rest (no rest-known variant there).
+The animals' codes are read the same way, and no animal's rest is a pose convention (its legs' slant
+is anatomy: ``retarget.QUADRUPED_SKELETON``), so ``gt_rig_by_code`` already poses the animal from its
+rest (no rest-known variant there).
 """
 
 from __future__ import annotations

@@ -147,17 +147,13 @@ def test_the_report_has_a_row_per_real_character():
 
 
 def _knight_at_rest(prior):
-    """The Knight (an A-pose rest: arms about 80 degrees below horizontal), its rest skeleton as the
-    bone targets of one frame, and the code fitted to it."""
-    from zpt_lib.retarget import bone_targets, fit_pose_code, map_source_joints, motion_at_rest, skeleton_for
+    """The Knight (an A-pose rest: arms about 80 degrees below horizontal), its rig's rest as bone
+    targets, and its rest read as any pose source is (one frame: code and retargeted bones)."""
+    from zpt_lib.retarget import code_from_motion, motion_at_rest
 
     knight = E.real_characters(["quaternius/KnightCharacter.glb"])[0]
-    rig = knight.meta["rig"]
-    mapping = map_source_joints(motion_at_rest(rig), skeleton_for(prior.config.joint_names)).mapping
-    rest = rig.rest_joint_positions()
-    targets = bone_targets(prior, np.stack([rest, rest]), mapping=mapping)
-    codes = fit_pose_code(prior, targets.directions.astype(np.float32), targets.bones, steps=300)[1:]
-    return knight, targets, codes
+    codes, fitted = code_from_motion(prior, motion_at_rest(knight.meta["rig"]))
+    return knight, E.rig_rest_targets(knight, prior), codes, fitted
 
 
 def test_the_gt_rig_posed_by_its_own_rest_stays_at_rest_only_when_its_rest_is_known(ctx):
@@ -169,7 +165,7 @@ def test_the_gt_rig_posed_by_its_own_rest_stays_at_rest_only_when_its_rest_is_kn
     from zpt_lib.metrics import pmd
 
     prior = ctx.models.prior
-    knight, targets, _ = _knight_at_rest(prior)
+    knight, targets, _, _ = _knight_at_rest(prior)
     rest = knight.vertices[None]
     still = torch.eye(3, dtype=torch.float64).expand(1, prior.n_joints, 3, 3)
     assert pmd(E.gt_rig_posed(knight, still, prior, targets), rest) < 1e-3
@@ -194,17 +190,19 @@ def _inverse_chain(relative, parents):
 
 
 def test_the_pose_code_of_a_rest_and_the_rig_it_poses(ctx):
-    """The code fitted to the Knight's own rest skeleton: its bones within 20 degrees of the rest's on
-    average (the shoulders are the worst: the prior hardly moves them), and the rig posed by it from its
-    known rest much nearer the rest mesh than the same code applied as if the rest were a T-pose."""
+    """The Knight's own rest read as a pose source: its code follows the retargeted bones within 10
+    degrees on average, the arms aimed down as the rig's are; the rig posed by it from its known
+    rest stays near the rest mesh, and much nearer than the same code applied as if the rest were a
+    T-pose (the arms then swing down by another 80 degrees)."""
     from zpt_lib.metrics import pmd
 
     prior = ctx.models.prior
-    knight, targets, codes = _knight_at_rest(prior)
-    assert E.pose_code_error_degrees(prior, codes, targets.bones, targets.directions[1:])[0] < 20.0
+    knight, targets, codes, fitted = _knight_at_rest(prior)
+    assert E.pose_code_error_degrees(prior, codes, fitted.bones, fitted.directions)[0] < 10.0
     rest = knight.vertices[None]
     known = E.gt_rig_by_code(knight, codes, prior, targets, rest_known=True)
     assert known.shape == rest.shape
+    assert pmd(known, rest) < 3.0
     assert 2 * pmd(known, rest) < pmd(E.gt_rig_by_code(knight, codes, prior, targets), rest)
 
 
@@ -216,7 +214,7 @@ def test_a_pose_relative_to_a_t_pose_rest_is_the_pose_itself(ctx):
     from zpt_lib.retarget import BoneTargets, bone_directions
 
     prior = ctx.models.prior
-    _, targets, _ = _knight_at_rest(prior)
+    _, targets, _, _ = _knight_at_rest(prior)
     identity = torch.eye(3).expand(1, prior.n_joints, 3, 3)
     canonical = bone_directions(prior, identity, targets.bones).double().numpy()
     t_pose = BoneTargets(targets.bones, canonical, targets.frames[:1], targets.mapping)

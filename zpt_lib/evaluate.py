@@ -13,8 +13,9 @@ mesh's normalised frame (height 1, bounding box centred):
   characters of the suites above and on every rigged realdata humanoid.
 * ``real``: each rigged realdata glTF with animation clips (Knight, CesiumMan). GT = the file's own
   skinning at a clip frame, with the root's travel and heading taken out (our poses are root-relative
-  and face forward, as every pose code is); the pose = a code fitted to that frame's joint positions
-  (the paper's Mixamo protocol); our transfer starts from the rest mesh with the rig removed.
+  and face forward, as every pose code is); the pose = the clip frame read as ``zpt transfer`` reads
+  any rigged source (:func:`zpt_lib.retarget.code_from_motion`: each bone's turn from the rig's own
+  rest); our transfer starts from the rest mesh with the rig removed.
 * ``hippo`` (Table 3's role, quadruped models): the held-out hippo bodies (heavier and shorter-legged
   than every training animal) x frames of held-out quadruped clips; GT = their own rig.
   ``stylized-hippo``: the stylized hippo test pool (cartoon proportions, antlers, hats...) the same way.
@@ -65,7 +66,7 @@ TTT_CHANGES = {"ours": {}, "ours_no_volume": {"w_volume": 0.0}, "ours_no_edge": 
                "ours_no_driving": {"w_driving": 0.0}, "ours_no_inverse": {}}
 #: The real suites' references made from the character's own rig (what no method is given): the GT
 #: rig posed by the decoded pose, with its rest taken as our T-pose (what M assumes), or with its
-#: rest pose known (each bone turned from where the rig rests to where the decoded pose puts it).
+#: rest pose known (each limb turned from where the rig rests to where the decoded pose puts it).
 RIG_REFERENCES = ("gt_rig_by_code", "gt_rig_by_code_rest_known")
 #: ... and ours given the pose relative to the rig's rest (the rest read off the GT rig, which no
 #: method is given: how much a rest-pose estimate could bring).
@@ -276,18 +277,13 @@ def real_frames(character, clip: str, times, prior, source=None):
 
     ``source``: another rig (a :class:`zpt_lib.io.GltfRig` with the same joint names) whose clip
     poses the character, its joint rotations copied by name (a cross-character pair); the codes
-    then come from the source's motion. Humans: codes fitted to the frames' joint positions (the
-    paper's Mixamo protocol). Animals: codes from the retargeted rotations and bone directions
-    (:func:`zpt_lib.retarget.code_from_motion`), because the Quaternius animals' front legs end
-    without a foot joint, so their joint positions leave the lower leg's direction open."""
-    from zpt_lib.retarget import (
-        HUMAN_SKELETON,
-        code_from_joint_positions,
-        code_from_motion,
-        map_source_joints,
-        motion_from_gltf,
-        skeleton_for,
-    )
+    then come from the source's motion. The codes are what ``zpt transfer`` makes of the clip
+    (:func:`zpt_lib.retarget.code_from_motion`: each mapped bone's turn from the rig's own rest, the
+    limbs aimed where the rig aims them), for humans and animals alike. The paper fits its Mixamo
+    targets to joint positions instead; across skeleton conventions that is ill-posed (a rig's
+    collar bones rest up to 40 degrees from ours, so the code must bend the shoulders to match them),
+    and on the validation clips it follows the bones less closely too (``pose_code_fit.json``)."""
+    from zpt_lib.retarget import code_from_motion, map_source_joints, motion_from_gltf, skeleton_for
 
     rig, transform = character.meta["rig"], character.transform
     skeleton = skeleton_for(prior.config.joint_names)
@@ -296,34 +292,15 @@ def real_frames(character, clip: str, times, prior, source=None):
     hips = mapping[skeleton.axis_pair[0]]
     left, right = (mapping[j] for j in skeleton.left_pair)
     rest = transform.to_normalised(rig.rest_joint_positions())
-    truths, joints = [], [rig.rest_joint_positions()]
+    truths = []
     for t in times:
         verts = transform.to_normalised(rig.posed_vertices(clip, t, source)).astype(np.float64)
-        j_file = rig.joint_positions(clip, t, source)
-        j = transform.to_normalised(j_file)
+        j = transform.to_normalised(rig.joint_positions(clip, t, source))
         # turn about +y so that the hips face as in the rest pose, then put them back at rest
         turn = turn_about_y(_yaw(j[left] - j[right]) - _yaw(rest[left] - rest[right]))
         truths.append((verts - j[hips]) @ turn.T + rest[hips])
-        joints.append(j_file)
-    if skeleton is HUMAN_SKELETON:
-        # the rest skeleton first: the code fit reads the file's axes from the first frame
-        codes = code_from_joint_positions(prior, np.stack(joints), mapping=mapping)[1:]
-    else:
-        codes = code_from_motion(prior, motion_from_gltf(source or rig, clip, np.asarray(times)))[0]
+    codes = code_from_motion(prior, motion_from_gltf(source or rig, clip, np.asarray(times)))[0]
     return np.stack(truths).astype(np.float32), codes
-
-
-def real_bone_targets(character, clip: str, times, prior, source=None):
-    """The bone directions the codes of :func:`real_frames` are fitted to (a human character): a
-    :class:`zpt_lib.retarget.BoneTargets` whose first frame is the rig's rest skeleton and the
-    others the frames at ``times`` of ``clip`` (``source``'s clip, copied by joint name, when given)."""
-    from zpt_lib.retarget import bone_targets, map_source_joints, motion_from_gltf, skeleton_for
-
-    rig = character.meta["rig"]
-    mapping = map_source_joints(motion_from_gltf(rig, clip, np.asarray(times[:1])),
-                                skeleton_for(prior.config.joint_names)).mapping
-    joints = [rig.rest_joint_positions()] + [rig.joint_positions(clip, t, source) for t in times]
-    return bone_targets(prior, np.stack(joints), mapping=mapping)
 
 
 def pose_code_error_degrees(prior, codes, bones, directions) -> np.ndarray:
@@ -335,32 +312,34 @@ def pose_code_error_degrees(prior, codes, bones, directions) -> np.ndarray:
     return direction_error_degrees(prior, codes, bones, directions).mean(1)
 
 
-def real_reference_targets(suite: str, character, clip: str, times, prior, source=None):
-    """For a real pair: the :class:`zpt_lib.retarget.BoneTargets` of the character's own rig (its rest
-    first, what :func:`gt_rig_posed` and :func:`rest_relative_codes` read), and the ``(bones,
-    directions (T, bones, 3))`` the pair's codes were fitted to. Humans: the clip frames' joint
-    positions (:func:`real_bone_targets`), absolute bone directions, so the rig's rest matters; animals:
-    the retargeted motion (as :func:`real_frames`), each bone's turn from the source's own rest, so
-    :func:`gt_rig_by_code` already poses the rig from its rest."""
-    if suite == "real":
-        targets = real_bone_targets(character, clip, times, prior, source)
-        return targets, (targets.bones, targets.directions[1:])
-    from zpt_lib.retarget import bone_targets, map_source_joints, motion_at_rest, motion_from_gltf, retarget_rotations, \
-        skeleton_for
+def rig_rest_targets(character, prior):
+    """The character's own rig at rest as :class:`zpt_lib.retarget.BoneTargets` (one frame, our
+    frame and skeleton, the rig read by its structure): what :func:`gt_rig_posed` and
+    :func:`rest_relative_codes` read."""
+    from zpt_lib.retarget import bone_targets, map_source_joints, motion_at_rest, skeleton_for
 
-    rig, cfg = character.meta["rig"], prior.config
-    mapping = map_source_joints(motion_at_rest(rig), skeleton_for(cfg.joint_names)).mapping
-    rest = bone_targets(prior, rig.rest_joint_positions()[None], mapping=mapping)
-    fitted = retarget_rotations(motion_from_gltf(source or rig, clip, np.asarray(times)), cfg.joint_names, cfg.parents,
-                                np.asarray(cfg.mean_rest_joints))
-    return rest, (fitted.bones, fitted.directions)
+    rig = character.meta["rig"]
+    mapping = map_source_joints(motion_at_rest(rig), skeleton_for(prior.config.joint_names)).mapping
+    return bone_targets(prior, rig.rest_joint_positions()[None], mapping=mapping)
+
+
+def real_reference_targets(character, clip: str, times, prior, source=None):
+    """For a real pair: the character's own rig at rest (:func:`rig_rest_targets`), and the ``(bones,
+    directions (T, bones, 3))`` the pair's codes were fitted to (the retargeted clip frames, as
+    :func:`real_frames` makes them)."""
+    from zpt_lib.retarget import motion_from_gltf, retarget_rotations
+
+    cfg = prior.config
+    fitted = retarget_rotations(motion_from_gltf(source or character.meta["rig"], clip, np.asarray(times)),
+                                cfg.joint_names, cfg.parents, np.asarray(cfg.mean_rest_joints))
+    return rig_rest_targets(character, prior), (fitted.bones, fitted.directions)
 
 
 def gt_rig_by_code(character, codes, prior, targets, rest_known: bool = False) -> np.ndarray:
     """The character's own rig (joints and skin weights) posed by the codes' decoded rotations
     (T, N, 3, the normalised frame, as :func:`real_frames`' GT): the best a method that is handed
     the pose code could do, its joints and weights perfect. ``rest_known=False`` takes the rig's
-    rest as our T-pose, as the pose field does; ``True`` turns each bone from the rig's rest
+    rest as our T-pose, as the pose field does; ``True`` turns each limb from the rig's rest
     direction instead (twist as decoded), so the gap between the two is what a rest pose that is
     not a T-pose costs. See :func:`gt_rig_posed`."""
     import torch
@@ -372,7 +351,7 @@ def gt_rig_by_code(character, codes, prior, targets, rest_known: bool = False) -
 
 def gt_rig_posed(character, rotations, prior, targets, rest_known: bool = False) -> np.ndarray:
     """The character's own rig posed by our skeleton's local rotations (T, J, 3, 3), in the frame
-    of ``targets`` (:func:`real_bone_targets`). The rig's bones are read onto our skeleton
+    of ``targets`` (:func:`rig_rest_targets`). The rig's bones are read onto our skeleton
     (``targets.mapping``; a bone our skeleton lacks moves with its nearest mapped ancestor, a joint
     the rig lacks sits on its parent); linear blend skinning with the rig's own weights."""
     import torch
@@ -403,7 +382,7 @@ def gt_rig_posed(character, rotations, prior, targets, rest_known: bool = False)
 
 def rest_relative_codes(prior, codes, targets) -> np.ndarray:
     """Codes (T, latent) of the codes' poses taken relative to the rig's rest (``targets``, as
-    :func:`real_bone_targets`): each bone's rotation from where the rig rests, not from our T-pose,
+    :func:`rig_rest_targets`): each bone's rotation from where the rig rests, not from our T-pose,
     so that a field which moves the rest mesh as if it were a T-pose puts the bones where the
     codes do. Encoded by the prior's encoder."""
     import torch
@@ -418,16 +397,20 @@ def rest_relative_codes(prior, codes, targets) -> np.ndarray:
 def _from_rig_rest(rotations, prior, targets):
     """Local rotations (T, J, 3, 3) that put every bone where ``rotations`` put it from our T-pose,
     starting from the rig's rest (``targets.directions[0]``): world rotation W_j Q_j^T, where Q_j
-    turns our rest bone onto the rig's (a joint without a bone turns as its parent)."""
+    turns our rest bone onto the rig's for the limbs whose rest is a pose (T or A arms, a stance:
+    :func:`zpt_lib.retarget.rest_is_a_pose`), and every other joint turns as its parent. Those are
+    the bones whose rest the codes of :func:`real_frames` aim absolutely; the spine, collars, neck,
+    hands and feet are already read as turns from the rig's own rest."""
     import torch
 
-    from zpt_lib.retarget import bone_directions
+    from zpt_lib.retarget import bone_directions, rest_is_a_pose, skeleton_for
     from zpt_lib.skeleton import rotation_between
 
     names, parents = prior.config.joint_names, prior.config.parents
+    limbs = skeleton_for(names).limb_joints
     canonical = bone_directions(prior, torch.eye(3).expand(1, len(names), 3, 3), targets.bones)[0].double().numpy()
     turn = {names.index(b): rotation_between(canonical[k], targets.directions[0, k])
-            for k, (b, _) in enumerate(targets.bones)}
+            for k, (b, _) in enumerate(targets.bones) if b in limbs and rest_is_a_pose(b, targets.directions[0, k])}
     rest_world = []
     for j, p in enumerate(parents):
         rest_world.append(turn.get(j, rest_world[p] if p >= 0 else np.eye(3)))
@@ -496,7 +479,7 @@ def real_clip_row(suite: str, character, ctx: Context, clip: str, source, frames
     truth, codes = real_frames(character, clip, times, prior, source)
     methods = SUITE_METHODS[suite] if methods is None else methods
     posed = posed_by_methods(ctx, bare, codes, [m for m in methods if m not in REAL_REFERENCES], prepared)
-    targets, fitted = real_reference_targets(suite, character, clip, times, prior, source)
+    targets, fitted = real_reference_targets(character, clip, times, prior, source)
     row = {"pose_code_error_degrees": float(pose_code_error_degrees(prior, codes, *fitted).mean())}
     posed.update({m: gt_rig_by_code(character, codes, prior, targets, m.endswith("rest_known"))
                   for m in RIG_REFERENCES if m in methods})
@@ -755,10 +738,11 @@ def markdown(metrics: dict, record: dict) -> str:
         code = metrics.get("pose_code_error_degrees", {}).get(suite)
         if code:
             lines.append(f"\nThe pose code's own error: its decoded bones {code['mean']:.1f} degrees "
-                         f"[{code['interval'][0]:.1f}, {code['interval'][1]:.1f}] from the clip's, on average over "
-                         "a character's bones and frames. gt_rig_by_code: the character's own rig posed by the "
-                         "decoded pose, its rest taken as our T-pose; gt_rig_by_code_rest_known: each bone turned "
-                         "from the rig's rest instead; ours_rest_known: ours given the pose relative to the rig's "
+                         f"[{code['interval'][0]:.1f}, {code['interval'][1]:.1f}] from the retargeted clip's it was fitted "
+                         "to, on average over a character's bones and frames. gt_rig_by_code: the character's own "
+                         "rig posed by the decoded pose, its rest taken as our T-pose; gt_rig_by_code_rest_known: "
+                         "each limb whose rest is a pose (T or A arms, a stance) turned from the rig's rest instead; "
+                         "ours_rest_known: ours given the pose relative to the rig's "
                          "rest (references, not methods: all three read the GT rig).")
         if suite in ("stylized", "clothed", "hippo"):
             others = ", ".join(f"{k} {v['pmd']} / {v['els']}" for k, v in ref.items() if k != "ours")
@@ -822,18 +806,20 @@ def plot(metrics: dict, path) -> Path:
 
     suites = [s for s in SUITE_METHODS if metrics["suites"].get(s)]
     methods = list(dict.fromkeys(m for s in suites for m in metrics["suites"][s]))
-    fig, axes = plt.subplots(1, 2, figsize=(12, 3.8))
+    fig, axes = plt.subplots(1, 2, figsize=(13, 4.6))
     width = 0.8 / len(methods)
+    colours = plt.get_cmap("tab20").colors  # one colour per method: tab10 repeats after ten
     for ax, key in zip(axes, ("pmd", "els")):
         for k, method in enumerate(methods):
             values = [metrics["suites"][s].get(method, {}).get(key, np.nan) for s in suites]
-            ax.bar(np.arange(len(suites)) + k * width, values, width, label=method)
-        ax.set_xticks(np.arange(len(suites)) + 0.4 - width / 2, suites)
+            ax.bar(np.arange(len(suites)) + k * width, values, width, label=method, color=colours[k % len(colours)])
+        ax.set_xticks(np.arange(len(suites)) + 0.4 - width / 2, suites, rotation=20, ha="right")
         ax.set_ylabel({"pmd": "PMD x100 (lower is better)", "els": "ELS (higher is better)"}[key])
         if key == "els":
             ax.set_ylim(0.5, 1.0)
-    axes[0].legend(fontsize=7, ncol=2)
-    fig.tight_layout()
+    # below the plots, so that no bar hides behind it
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="lower center", ncol=7, fontsize=7, frameon=False)
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)

@@ -110,7 +110,7 @@ LEG_JOINTS = {n for n in LIMB_JOINTS if "Leg" in n}
 LEG_REST_POSE_DEGREES = 30.0
 
 
-def _rest_is_a_pose(joint: str, source_rest_direction) -> bool:
+def rest_is_a_pose(joint: str, source_rest_direction) -> bool:
     """Whether a limb's rest direction in the source is a pose to copy (T or A arms, a stance) rather
     than the shape of the creature; ``source_rest_direction`` in our frame (y up)."""
     if joint not in LEG_JOINTS:
@@ -486,7 +486,7 @@ def retarget_rotations(motion: SourceMotion, joint_names, parents, rest_joints, 
             src_dir = src_rest[mapping[end]] - src_rest[mapping[name]]
             if min(np.linalg.norm(ours_dir), np.linalg.norm(src_dir)) > 1e-6 * np.ptp(src_rest, 0).max():
                 bones.append((name, end))
-                if name in skeleton.limb_joints and _rest_is_a_pose(name, src_dir):
+                if name in skeleton.limb_joints and rest_is_a_pose(name, src_dir):
                     corrections[j] = rotation_between(ours_dir, src_dir)
         world[:, j] = delta[:, mapping[name]] @ corrections[j]
     heading = np.stack([np.eye(3) if keep_heading else _heading(world[t, 0]) for t in range(T)])
