@@ -71,6 +71,10 @@ RIG_REFERENCES = ("gt_rig_by_code", "gt_rig_by_code_rest_known")
 #: ... and ours given the pose relative to the rig's rest (the rest read off the GT rig, which no
 #: method is given: how much a rest-pose estimate could bring).
 REAL_REFERENCES = (*RIG_REFERENCES, "ours_rest_known")
+REFERENCE_NOTES = {"gt_rig_by_code": "the character's own rig posed by the decoded pose, its rest taken as our T-pose",
+                   "gt_rig_by_code_rest_known": "the same, each limb whose rest is a pose (T or A arms, a stance) "
+                                                "turned from the rig's rest instead",
+                   "ours_rest_known": "ours given the pose relative to the rig's rest"}
 MAIN_METHODS = ("do_nothing", "ours", "ours_no_ttt", "skinning_transfer", "rig_export", "paper_mlp_field")
 SUITE_METHODS = {
     "stylized": MAIN_METHODS,
@@ -739,11 +743,9 @@ def markdown(metrics: dict, record: dict) -> str:
         if code:
             lines.append(f"\nThe pose code's own error: its decoded bones {code['mean']:.1f} degrees "
                          f"[{code['interval'][0]:.1f}, {code['interval'][1]:.1f}] from the retargeted clip's it was fitted "
-                         "to, on average over a character's bones and frames. gt_rig_by_code: the character's own "
-                         "rig posed by the decoded pose, its rest taken as our T-pose; gt_rig_by_code_rest_known: "
-                         "each limb whose rest is a pose (T or A arms, a stance) turned from the rig's rest instead; "
-                         "ours_rest_known: ours given the pose relative to the rig's "
-                         "rest (references, not methods: all three read the GT rig).")
+                         "to, on average over a character's bones and frames. "
+                         + "; ".join(f"{m}: {what}" for m, what in REFERENCE_NOTES.items() if m in table)
+                         + " (references, not methods: they read the GT rig).")
         if suite in ("stylized", "clothed", "hippo"):
             others = ", ".join(f"{k} {v['pmd']} / {v['els']}" for k, v in ref.items() if k != "ours")
             where = {"stylized": "Mixamo", "clothed": "MGN", "hippo": "SMAL hippo"}[suite]
