@@ -2,7 +2,9 @@
 
 The `real` suite of ``zpt eval --profile full`` (every rigged humanoid of the developer set with
 clips, every clip, 4 frames inside each; GT the file's own skinning), and per pair, in this one
-run, beside ours, ours without TTT, skinning transfer and doing nothing:
+run, beside ours (the rest estimated and undone: ``zpt_lib.rest``), ours with the rest read as a
+T-pose (``ours_t_pose_rest``, as before the estimate and as the paper does), ours without TTT,
+skinning transfer and doing nothing:
 
 * **the pose code's own error**: the angle (degrees) between the decoded code's bones and the
   retargeted clip frame's they were fitted to, averaged over the bones and frames
@@ -21,6 +23,8 @@ characters; paired differences per character.
 
     python benchmarks/real_error_sources.py                            # -> results/real_error_sources.json
     python benchmarks/real_error_sources.py --suites real-quadruped    # -> results/real_error_sources_quadruped.json
+    python benchmarks/real_error_sources.py --frames 1 --methods do_nothing ours ours_t_pose_rest skinning_transfer \
+        --record real_rest_estimate    # the rest estimate on the real suite, one frame a clip (a quicker run)
 
 The animals' codes are read the same way, and no animal's rest is a pose convention (its legs' slant
 is anatomy: ``retarget.QUADRUPED_SKELETON``), so ``gt_rig_by_code`` already poses the animal from its
@@ -41,12 +45,13 @@ from benchmarks._record import record  # noqa: E402
 
 #: Per suite, the methods and references run (the animals' codes are already relative to the source's
 #: rest, so there is no rest to undo: ``evaluate.SUITE_METHODS``).
-METHODS = {"real": ("do_nothing", "ours", "ours_no_ttt", "skinning_transfer", "gt_rig_by_code",
+METHODS = {"real": ("do_nothing", "ours", "ours_t_pose_rest", "ours_no_ttt", "skinning_transfer", "gt_rig_by_code",
                     "gt_rig_by_code_rest_known", "ours_rest_known"),
            "real-quadruped": ("do_nothing", "ours", "ours_no_ttt", "skinning_transfer", "gt_rig_by_code")}
 #: The differences the report is about: (a, b) is a - b per character.
-GAPS = {"real": (("ours", "do_nothing"), ("ours", "gt_rig_by_code_rest_known"),
-                 ("gt_rig_by_code", "gt_rig_by_code_rest_known"), ("ours_rest_known", "ours"),
+GAPS = {"real": (("ours", "do_nothing"), ("ours", "ours_t_pose_rest"), ("ours", "skinning_transfer"),
+                 ("ours", "gt_rig_by_code_rest_known"), ("gt_rig_by_code", "gt_rig_by_code_rest_known"),
+                 ("ours_rest_known", "ours"), ("ours_rest_known", "ours_t_pose_rest"),
                  ("gt_rig_by_code_rest_known", "do_nothing")),
         "real-quadruped": (("ours", "do_nothing"), ("ours", "gt_rig_by_code"), ("gt_rig_by_code", "do_nothing"))}
 
@@ -77,12 +82,21 @@ def main(argv=None) -> int:
     parser.add_argument("--profile", default="full", choices=["quick", "full"])
     parser.add_argument("--suites", nargs="+", default=["real"], choices=["real", "real-quadruped"],
                         help="the real suites to run (default: the humanoids)")
+    parser.add_argument("--frames", type=int, default=None, help="frames per clip (default: the profile's)")
+    parser.add_argument("--methods", nargs="+", default=None,
+                        help="only these methods and references (default: all of the suite's); gaps need both sides")
+    parser.add_argument("--record", default=None, help="the record's name (default: real_error_sources[_quadruped])")
     args = parser.parse_args(argv)
     from tqdm.auto import tqdm
 
     from zpt_lib import evaluate as E
 
     prof = E.PROFILES[args.profile]
+    frames = args.frames or prof.real_frames
+    if args.methods:
+        for suite in args.suites:
+            METHODS[suite] = tuple(m for m in METHODS[suite] if m in args.methods)
+            GAPS[suite] = tuple((a, b) for a, b in GAPS[suite] if {a, b} <= set(METHODS[suite]))
     ctx = E.Context.load()
     cases = [case for case in E._real_cases(prof, ctx, E.quadruped_context()) if case[0] in args.suites]
     rows = {suite: [] for suite in args.suites}
@@ -90,10 +104,11 @@ def main(argv=None) -> int:
         for suite, character, c, clips, source in cases:
             prepared = E.prepare_for(c, E.without_rig(character))
             for clip in clips:
-                rows[suite].append(E.real_clip_row(suite, character, c, clip, source, prof.real_frames, prepared,
+                rows[suite].append(E.real_clip_row(suite, character, c, clip, source, frames, prepared,
                                                    METHODS[suite]))
                 bar.update()
     results = {suite: {**summary(rows[suite], suite), "pairs": int(sum(r["pairs"] for r in rows[suite])),
+                       "frames_per_clip": frames,
                        "rows": rows[suite]} for suite in args.suites}
     for suite, result in results.items():
         print(f"\n{suite} ({result['pairs']} pairs)\n{'method':28s} {'PMD':>6s} {'95% interval':>16s} {'ELS':>6s}")
@@ -104,7 +119,7 @@ def main(argv=None) -> int:
         for name, d in result["gaps"].items():
             print(f"{name:50s} {d['mean']:+6.2f} [{d['interval'][0]:+.2f}, {d['interval'][1]:+.2f}], "
                   f"lower on {100 * d['lower_share']:.0f}% of {d['characters']}")
-        name = "real_error_sources" + ("" if suite == "real" else "_quadruped")
+        name = args.record or "real_error_sources" + ("" if suite == "real" else "_quadruped")
         print("wrote", record(name, {"profile": args.profile, "suite": suite, **result}))
     return 0
 

@@ -48,6 +48,7 @@ def main(argv=None) -> int:
     from zpt_lib.evaluate import Context, posed_by_methods, real_characters, real_frames, score, without_rig
     from zpt_lib.io import save_animated_glb, save_mesh, save_sequence
     from zpt_lib.pipeline import load_models, prepare
+    from zpt_lib.rest import describe_rest
 
     found = real_characters([args.character])
     if not found:
@@ -73,6 +74,7 @@ def main(argv=None) -> int:
     bare = without_rig(character)  # what the method is given: the mesh, nothing else
     prepared = {"ours": prepare(bare, models)}
     print(f"prepared in {prepared['ours'].seconds:.1f} s (shape code and parts)")
+    print(describe_rest(prepared["ours"].rest, models.prior))  # the Knight rests with its arms hanging
     posed = posed_by_methods(ctx, bare, codes, tuple(METHODS), prepared)
     scores = score(posed, truth, character.faces)
 

@@ -67,6 +67,7 @@ def _prepare(args) -> int:
     from zpt_lib.character import MeshError
     from zpt_lib.parts import CATEGORY_PART_NAMES
     from zpt_lib.pipeline import prepare
+    from zpt_lib.rest import describe_rest
 
     try:
         character = _load_input_character(args.file, args.up, args.category)
@@ -75,12 +76,13 @@ def _prepare(args) -> int:
         return _error(err)
     except _NoModels as err:
         return _error(err, EXIT_NO_MODELS)
-    prepared = prepare(character, models, progress=True)
+    prepared = prepare(character, models, progress=True, rest=args.rest)
     part_names = CATEGORY_PART_NAMES[args.category]
     counts = np.bincount(prepared.parts, minlength=len(part_names))
     print(f"{args.file}: {character.n_vertices} vertices, shape code fitted in {prepared.seconds:.1f} s"
           + (" (cached)" if prepared.meta["cached"] else ""))
     print("  parts: " + ", ".join(f"{part_names[k]} {c}" for k, c in enumerate(counts) if c))
+    print("  " + describe_rest(prepared.rest, models.prior))
     if args.parts_out:
         from zpt_lib.io import atomic_path
 
@@ -89,6 +91,12 @@ def _prepare(args) -> int:
                 np.save(fh, prepared.parts)
         print(f"  wrote the part of every vertex (file order) to {args.parts_out}")
     return 0
+
+
+def _add_rest_option(parser) -> None:
+    parser.add_argument("--rest", choices=["estimate", "t-pose"], default="estimate",
+                        help="how the character rests: estimate (default; a human's arms and legs, fitted to the "
+                             "mesh, so an A-posed character is posed right) or t-pose (as the paper assumes)")
 
 
 def _pose_codes_from(args, prior):
@@ -167,6 +175,7 @@ def _transfer(args) -> int:
     from zpt_lib.character import MeshError
     from zpt_lib.io import save_animated_glb, save_mesh, save_sequence
     from zpt_lib.pipeline import prepare, transfer_clip
+    from zpt_lib.rest import describe_rest
     from zpt_lib.retarget import UnmappedJointsError
 
     out = Path(args.output)
@@ -184,8 +193,9 @@ def _transfer(args) -> int:
         return _error(err.args[0] if isinstance(err, KeyError) else err)
     except _NoModels as err:
         return _error(err, EXIT_NO_MODELS)
-    prepared = prepare(character, models, progress=True)
-    stages.done("fit the shape code and parts" + (" (cached)" if prepared.meta.get("cached") else ""))
+    prepared = prepare(character, models, progress=True, rest=args.rest)
+    stages.done("fit the shape code and parts, read the rest" + (" (cached)" if prepared.meta.get("cached") else ""))
+    print("  " + describe_rest(prepared.rest, models.prior))
     once = args.all_frames and len(codes) > 1 and not args.ttt_every_frame
     ttt_config = None if args.ttt_steps is None else TTTConfig(steps=args.ttt_steps)  # None: the default steps
     frames = transfer_clip(prepared, codes, ttt=not args.no_ttt, batch=args.batch, models=models, ttt_config=ttt_config,
@@ -245,6 +255,7 @@ def _rig(args) -> int:
     from zpt_lib.bvh import BVHError
     from zpt_lib.character import MeshError
     from zpt_lib.pipeline import prepare, rig
+    from zpt_lib.rest import describe_rest
     from zpt_lib.retarget import UnmappedJointsError
     from zpt_lib.rig_export import save_rigged_glb
 
@@ -261,8 +272,9 @@ def _rig(args) -> int:
         return _error(err)
     except _NoModels as err:
         return _error(err, EXIT_NO_MODELS)
-    prepared = prepare(character, models, progress=True)
-    stages.done("fit the shape code and parts" + (" (cached)" if prepared.meta.get("cached") else ""))
+    prepared = prepare(character, models, progress=True, rest=args.rest)
+    stages.done("fit the shape code and parts, read the rest" + (" (cached)" if prepared.meta.get("cached") else ""))
+    print("  " + describe_rest(prepared.rest, models.prior))
     result = rig(prepared, clips, models, names=args.names, ttt=not args.no_ttt)
     stages.done("joints, weights" + ("" if args.no_ttt else " (tuned by test-time training)") + " and clips")
     save_rigged_glb(out, result)
@@ -499,6 +511,7 @@ def main(argv=None) -> int:
     prep.add_argument("--checkpoints", default=str(_default_checkpoints()), help="folder of the shipped models")
     prep.add_argument("--category", choices=["human", "quadruped"], default="human",
                       help="the character's kind: a biped (default) or a four-legged animal")
+    _add_rest_option(prep)
     prep.set_defaults(func=_prepare)
 
     tr = sub.add_parser("transfer", help="pose a character like a BVH frame, a glTF animation frame or a .npy pose",
@@ -530,6 +543,7 @@ def main(argv=None) -> int:
     tr.add_argument("--category", choices=["human", "quadruped"], default="human",
                     help="human (default): poses from human motion; quadruped: a four-legged character posed "
                          "from an animal's clips (the Quaternius animals, the Khronos Fox)")
+    _add_rest_option(tr)
     tr.set_defaults(func=_transfer)
 
     rg = sub.add_parser("rig", help="the character as a skinned glTF (joints, weights), with clips as skeletal animation",
@@ -550,6 +564,7 @@ def main(argv=None) -> int:
     rg.add_argument("--checkpoints", default=str(_default_checkpoints()), help="folder of the shipped models")
     rg.add_argument("--category", choices=["human", "quadruped"], default="human",
                     help="human (default) or quadruped (a four-legged character, animal clips)")
+    _add_rest_option(rg)
     rg.set_defaults(func=_rig)
 
     ev = sub.add_parser("eval", help="run the evaluation suites and write the report (Markdown, JSON, plot)",

@@ -24,7 +24,9 @@ mesh's normalised frame (height 1, bounding box centred):
   skeleton), the pose = the source's clip frame retargeted to our skeleton; the Fox with its own clips.
 
 Methods: ``do_nothing`` (the rest mesh: a high ELS with a large PMD, printed beside every table),
-``ours`` (shape code fitted, M, test-time training), ``ours_no_ttt``, ``ours_no_inverse`` (shape
+``ours`` (shape code fitted, the rest estimated and the pose taken relative to it
+(:mod:`zpt_lib.rest`; humans), M, test-time training), ``ours_t_pose_rest`` (the same with the rest
+read as a T-pose, as the paper does: the real suite), ``ours_no_ttt``, ``ours_no_inverse`` (shape
 module trained without the inverse constraint, and a pose field trained on its features),
 ``ours_no_volume`` / ``ours_no_edge`` / ``ours_no_driving`` (that TTT term off), and
 ``skinning_transfer`` (:mod:`zpt_lib.baselines`), and ``rig_export``: the rig ``zpt rig`` hands over
@@ -63,7 +65,7 @@ REAL_QUADRUPEDS = {"quaternius/Husky.glb": "quaternius/Wolf.glb", "quaternius/Wo
                    "khronos/Fox.glb": None}
 
 TTT_CHANGES = {"ours": {}, "ours_no_volume": {"w_volume": 0.0}, "ours_no_edge": {"w_edge": 0.0},
-               "ours_no_driving": {"w_driving": 0.0}, "ours_no_inverse": {}}
+               "ours_no_driving": {"w_driving": 0.0}, "ours_no_inverse": {}, "ours_t_pose_rest": {}}
 #: The real suites' references made from the character's own rig (what no method is given): the GT
 #: rig posed by the decoded pose, with its rest taken as our T-pose (what M assumes), or with its
 #: rest pose known (each limb turned from where the rig rests to where the decoded pose puts it).
@@ -80,7 +82,8 @@ SUITE_METHODS = {
     "stylized": MAIN_METHODS,
     "clothed": MAIN_METHODS,
     "ablation": ("ours", "ours_no_ttt", "ours_no_inverse", "ours_no_volume", "ours_no_edge", "ours_no_driving"),
-    "real": MAIN_METHODS + REAL_REFERENCES,
+    # ours_t_pose_rest: ours with the character's rest read as a T-pose (no rest estimate), as the paper does
+    "real": MAIN_METHODS + ("ours_t_pose_rest",) + REAL_REFERENCES,
     "hippo": MAIN_METHODS,
     "stylized-hippo": MAIN_METHODS,
     # the animals' codes are already relative to the source's rest (retargeted rotations): no rest to undo
@@ -155,28 +158,38 @@ def prepare_for(ctx: Context, character) -> dict:
     return {name: prepare(character, models) for name, models in runs.items() if models is not None}
 
 
-def posed_by_methods(ctx: Context, character, codes, methods, prepared: dict | None = None) -> dict:
+def posed_by_methods(ctx: Context, character, codes, methods, prepared: dict | None = None,
+                     undo_rest: bool = True) -> dict:
     """Every method's posed vertices (B, N, 3) of ``character`` (its rest mesh; no rig is read)
     for the pose codes (B, latent). ``prepared``: :func:`prepare_for`'s result, when already made.
-    ``ours_no_inverse`` and ``paper_mlp_field`` are left out when their models are missing."""
+    ``ours_no_inverse`` and ``paper_mlp_field`` are left out when their models are missing.
+    The fields and the exported rig are given the poses relative to the character's estimated
+    rest (:meth:`zpt_lib.pipeline.Prepared.pose_codes`; ``undo_rest=False``: the codes are so
+    already), all but ``ours_t_pose_rest`` (its rest read as a T-pose, as the paper does) and
+    ``skinning_transfer`` (the peer as it is: it binds the driving body's weights at a T-pose)."""
     import torch
 
     from zpt_lib.ttt import TTTConfig, deform_with, fine_tune
 
     prepared = prepare_for(ctx, character) if prepared is None else prepared
-    codes = np.asarray(codes, np.float32)
+    absolute = np.asarray(codes, np.float32)
+    prior = ctx.models.prior
+
+    def field_codes(key):  # what a field is given for the absolute codes
+        return prepared[key].pose_codes(absolute, prior) if undo_rest else absolute
+
     posed = {}
     for name in methods:
         if name == "do_nothing":
-            posed[name] = np.broadcast_to(character.vertices, (len(codes), *character.vertices.shape))
+            posed[name] = np.broadcast_to(character.vertices, (len(absolute), *character.vertices.shape))
         elif name == "paper_mlp_field":
             if ctx.paper_field is not None:
                 from zpt_lib.pose import deform
 
-                posed[name] = deform(ctx.paper_field, character.vertices, prepared["ours"].code, codes)
+                posed[name] = deform(ctx.paper_field, character.vertices, prepared["ours"].code, field_codes("ours"))
         elif name in ("skinning_transfer", "rig_export"):
             with torch.no_grad():
-                rotations = ctx.models.prior.decode(torch.as_tensor(codes)).numpy()
+                rotations = prior.decode(torch.as_tensor(absolute)).numpy()
             if name == "skinning_transfer":
                 posed[name] = ctx.baseline.pose(character.vertices, rotations)
             else:
@@ -184,13 +197,17 @@ def posed_by_methods(ctx: Context, character, codes, methods, prepared: dict | N
                 from zpt_lib.ttt import tuning_poses
 
                 ours = prepared["ours"]
-                posed[name] = character_rig(ctx.models, ours.subject, ours.parts, tuning_poses(codes)).pose(rotations)
+                if undo_rest:
+                    rotations = ours.pose_rotations(rotations, prior)
+                rig = character_rig(ctx.models, ours.subject, ours.parts, tuning_poses(field_codes("ours")))
+                posed[name] = rig.pose(rotations)
         else:
             key = "ours_no_inverse" if name == "ours_no_inverse" else "ours"
             if key not in prepared:
                 continue
             models = ctx.no_inverse if key == "ours_no_inverse" else ctx.models
             subject = prepared[key].subject
+            codes = absolute if name == "ours_t_pose_rest" else field_codes(key)
             params = None
             if name != "ours_no_ttt":
                 cfg = replace(TTTConfig(), **TTT_CHANGES[name])
@@ -388,45 +405,20 @@ def rest_relative_codes(prior, codes, targets) -> np.ndarray:
     """Codes (T, latent) of the codes' poses taken relative to the rig's rest (``targets``, as
     :func:`rig_rest_targets`): each bone's rotation from where the rig rests, not from our T-pose,
     so that a field which moves the rest mesh as if it were a T-pose puts the bones where the
-    codes do. Encoded by the prior's encoder."""
-    import torch
+    codes do (:func:`zpt_lib.rest.codes_relative_to_rest`)."""
+    from zpt_lib.rest import codes_relative_to_rest
 
-    from zpt_lib.prior import encode
-
-    with torch.no_grad():
-        rotations = prior.decode(torch.as_tensor(np.asarray(codes, np.float32))).double()
-    return encode(prior, _from_rig_rest(rotations, prior, targets).float().numpy())
+    return codes_relative_to_rest(prior, codes, targets.bones, targets.directions[0])
 
 
 def _from_rig_rest(rotations, prior, targets):
-    """Local rotations (T, J, 3, 3) that put every bone where ``rotations`` put it from our T-pose,
-    starting from the rig's rest (``targets.directions[0]``): world rotation W_j Q_j^T, where Q_j
-    turns our rest bone onto the rig's for the limbs whose rest is a pose (T or A arms, a stance:
-    :func:`zpt_lib.retarget.rest_is_a_pose`), and every other joint turns as its parent. Those are
-    the bones whose rest the codes of :func:`real_frames` aim absolutely; the spine, collars, neck,
-    hands and feet are already read as turns from the rig's own rest."""
-    import torch
+    """``rotations`` (T, J, 3, 3) taken relative to the rig's known rest (``targets``, as
+    :func:`rig_rest_targets`): :func:`zpt_lib.rest.relative_to_rest`. The limbs whose rest is a pose
+    are the bones whose rest the codes of :func:`real_frames` aim absolutely; the spine, collars,
+    neck, hands and feet are already read as turns from the rig's own rest."""
+    from zpt_lib.rest import relative_to_rest
 
-    from zpt_lib.retarget import bone_directions, rest_is_a_pose, skeleton_for
-    from zpt_lib.skeleton import rotation_between
-
-    names, parents = prior.config.joint_names, prior.config.parents
-    limbs = skeleton_for(names).limb_joints
-    canonical = bone_directions(prior, torch.eye(3).expand(1, len(names), 3, 3), targets.bones)[0].double().numpy()
-    turn = {names.index(b): rotation_between(canonical[k], targets.directions[0, k])
-            for k, (b, _) in enumerate(targets.bones) if b in limbs and rest_is_a_pose(b, targets.directions[0, k])}
-    rest_world = []
-    for j, p in enumerate(parents):
-        rest_world.append(turn.get(j, rest_world[p] if p >= 0 else np.eye(3)))
-    Q = torch.as_tensor(np.stack(rest_world))
-    world = [None] * len(parents)
-    local = torch.empty_like(rotations)
-    for j, p in enumerate(parents):  # parents first
-        world[j] = rotations[:, j] if p < 0 else world[p] @ rotations[:, j]
-    new_world = [w @ Q[j].T for j, w in enumerate(world)]
-    for j, p in enumerate(parents):
-        local[:, j] = new_world[j] if p < 0 else new_world[p].transpose(-1, -2) @ new_world[j]
-    return local
+    return relative_to_rest(rotations, prior, targets.bones, targets.directions[0])
 
 
 def without_rig(character):
@@ -489,7 +481,7 @@ def real_clip_row(suite: str, character, ctx: Context, clip: str, source, frames
                   for m in RIG_REFERENCES if m in methods})
     if "ours_rest_known" in methods:
         relative = rest_relative_codes(prior, codes, targets)
-        posed["ours_rest_known"] = posed_by_methods(ctx, bare, relative, ("ours",), prepared)["ours"]
+        posed["ours_rest_known"] = posed_by_methods(ctx, bare, relative, ("ours",), prepared, undo_rest=False)["ours"]
     name = character.name + (f" <- {Path(source.path).stem}" if source is not None else "")
     return {"character": name, "clip": clip, "pairs": len(codes), **score(posed, truth, character.faces), **row}
 
@@ -688,6 +680,7 @@ def goals(suites: dict, rows: dict) -> list:
         goal("real: ours better than skinning transfer on >= 80% of the characters (share)", d["lower_share"],
              (d["lower_share"],) * 2, 0.8, True)
     versus("real-quadruped", "ours", "do_nothing", "pmd", 0.5, "real-quadruped PMD: ours <= 0.5 x do-nothing")
+    versus("real", "ours", "ours_t_pose_rest", "pmd", what="real PMD: the rest estimate helps (ours < ours_t_pose_rest)")
     for suite in ("real", "real-quadruped"):
         versus(suite, "ours", "ours_no_ttt", "pmd", what=f"{suite} PMD: test-time training helps")
         d = paired(rows.get(suite, []), "ours", "ours_no_ttt", "els")

@@ -15,7 +15,7 @@ checkpoints are loaded by default (:func:`load_models`), so no training is neede
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -63,7 +63,8 @@ def load_models(folder=DEFAULT_CHECKPOINTS, shape=None, category: str = "human")
 
 @dataclass
 class Prepared:
-    """A character ready for posing: its shape code, a part per vertex, and M's view of it."""
+    """A character ready for posing: its shape code, a part per vertex, M's view of it, and how it
+    rests (a :class:`zpt_lib.rest.RestEstimate`; None: read as a T-pose)."""
 
     character: object
     code: np.ndarray
@@ -71,18 +72,43 @@ class Prepared:
     subject: object
     seconds: float
     meta: dict = field(default_factory=dict)
+    rest: object = None
+
+    def pose_codes(self, codes, prior) -> np.ndarray:
+        """The pose codes (B, latent) the pose field is given for absolute poses ``codes``: taken
+        relative to the character's rest when it was estimated (its limbs turned from where they
+        rest, not from a T-pose), as they are otherwise."""
+        return codes if self.rest is None else self.rest.relative_codes(prior, codes)
+
+    def pose_rotations(self, rotations, prior) -> np.ndarray:
+        """:meth:`pose_codes` for local rotations (T, J, 3, 3): what a rig bound at the rest plays."""
+        return np.asarray(rotations) if self.rest is None else self.rest.relative_rotations(prior, rotations)
 
 
-def prepare(character, models: Models | None = None, progress: bool = False) -> Prepared:
-    """Fit the character's shape code and parts (cached on disk by mesh hash), and compute the
-    pose field's features and joints for its vertices. ``progress``: a progress bar over the fit."""
+#: How a character's rest is read: "estimate" (:func:`zpt_lib.rest.estimate_rest`, humans) or
+#: "t-pose" (as the paper and the pose field's training bodies rest).
+REST_CHOICES = ("estimate", "t-pose")
+
+
+def prepare(character, models: Models | None = None, progress: bool = False, rest: str = "estimate") -> Prepared:
+    """Fit the character's shape code and parts (cached on disk by mesh hash), compute the pose
+    field's features and joints for its vertices, and (``rest="estimate"``, humans) estimate how it
+    rests, so that poses are given relative to that rest. ``progress``: a progress bar over the fit."""
+    from zpt_lib.rest import T_POSE_DEGREES, estimate_rest
     from zpt_lib.shape import fit_character
     from zpt_lib.ttt import make_subject
 
+    if rest not in REST_CHOICES:
+        raise ValueError(f"rest must be one of {REST_CHOICES}, got {rest!r}")
     models = models or load_models()
     fit = fit_character(models.shape, character, init=models.shape_codes, progress=progress)
     subject = make_subject(models.field, character.vertices, character.faces, fit.code, parts=fit.parts)
-    return Prepared(character, fit.code, fit.parts, subject, fit.seconds, {"cached": fit.meta.get("cached", False)})
+    estimate = None
+    if rest == "estimate" and models.category == "human":
+        estimate = replace(estimate_rest(character.vertices, character.faces, models.driving_body, models.prior),
+                           t_pose_degrees=T_POSE_DEGREES)
+    return Prepared(character, fit.code, fit.parts, subject, fit.seconds, {"cached": fit.meta.get("cached", False)},
+                    estimate)
 
 
 def as_pose_codes(pose, prior) -> np.ndarray:
@@ -103,17 +129,23 @@ def as_pose_codes(pose, prior) -> np.ndarray:
 def transfer(prepared: Prepared, pose, ttt: bool = True, models: Models | None = None, ttt_config=None,
              frame: str = "file") -> np.ndarray:
     """Pose the character: (N, 3) for one pose, (B, N, 3) for a batch, in the file's frame and
-    vertex order (``frame="normalised"`` for the normalised frame). ``ttt``: test-time training."""
+    vertex order (``frame="normalised"`` for the normalised frame). ``ttt``: test-time training.
+    The pose is absolute (from a T-pose, as clips give it); it is taken relative to the
+    character's estimated rest (:meth:`Prepared.pose_codes`)."""
+    models = models or load_models()
+    codes = prepared.pose_codes(as_pose_codes(pose, models.prior), models.prior)
+    posed = _posed(prepared, codes, ttt, models, ttt_config, frame)
+    return posed[0] if np.asarray(pose).ndim in (1, 3) else posed
+
+
+def _posed(prepared: Prepared, codes, ttt: bool, models: Models, ttt_config, frame: str) -> np.ndarray:
+    """(B, N, 3): the field's codes (already relative to the rest) posed, tuned per pose when ``ttt``."""
     from zpt_lib.ttt import TTTConfig, deform_with, fine_tune
 
-    models = models or load_models()
-    codes = as_pose_codes(pose, models.prior)
-    single = np.asarray(pose).ndim in (1, 3)
     params = None
     if ttt:
         params, _ = fine_tune(models.field, prepared.subject, models.driving_body, codes, ttt_config or TTTConfig())
-    posed = _in_frame(prepared, deform_with(models.field, prepared.subject, codes, params), frame)
-    return posed[0] if single else posed
+    return _in_frame(prepared, deform_with(models.field, prepared.subject, codes, params), frame)
 
 
 def _in_frame(prepared: Prepared, posed, frame: str) -> np.ndarray:
@@ -136,7 +168,7 @@ def transfer_clip(prepared: Prepared, codes, ttt: bool = True, batch: int = 8, m
     from zpt_lib.ttt import CLIP_KEYS, CLIP_SOFTNESS, blend_heads, deform_with, key_pose_weights, key_poses
 
     models = models or load_models()
-    codes = np.asarray(codes, np.float32)
+    codes = prepared.pose_codes(np.asarray(codes, np.float32), models.prior)
     out = []
     with tqdm(total=len(codes), desc=f"posing {prepared.character.name}", unit="frame", disable=not progress) as bar:
         tuned = weights = None
@@ -152,7 +184,7 @@ def transfer_clip(prepared: Prepared, codes, ttt: bool = True, batch: int = 8, m
                 params = None if tuned is None else blend_heads(tuned, weights[a:a + batch])
                 out.append(_in_frame(prepared, deform_with(models.field, prepared.subject, chunk, params), frame))
             else:
-                out.append(transfer(prepared, chunk, ttt, models, ttt_config, frame))
+                out.append(_posed(prepared, chunk, ttt, models, ttt_config, frame))
             bar.update(len(chunk))
     return np.concatenate(out)
 
@@ -186,14 +218,17 @@ def rig(prepared: Prepared, clips: dict | None = None, models: Models | None = N
     models = models or load_models()
     character, prior = prepared.character, models.prior
     clips = {name: np.asarray(codes, np.float32).reshape(-1, prior.config.latent_dim) for name, codes in (clips or {}).items()}
+    # the rig is bound at the character's rest: tuned, and its clips played, relative to it
+    relative = {name: prepared.pose_codes(codes, prior) for name, codes in clips.items()}
     with tqdm(total=2, desc=f"rigging {character.name}", unit="step", disable=not progress) as bar:
         tuning = None
         if ttt:
-            tuning = tuning_poses(np.concatenate(list(clips.values())) if clips else
-                                    X.exercise_poses(prior, models.category))
+            tuning = tuning_poses(np.concatenate(list(relative.values())) if clips else
+                                  prepared.pose_codes(X.exercise_poses(prior, models.category), prior))
         result = X.character_rig(models, prepared.subject, prepared.parts, tuning, ttt_config, names)
         bar.update()
         with torch.no_grad():
-            result.clips = {name: prior.decode(torch.as_tensor(codes)).numpy() for name, codes in clips.items()}
+            result.clips = {name: prepared.pose_rotations(prior.decode(torch.as_tensor(codes)).numpy(), prior)
+                            .astype(np.float32) for name, codes in clips.items()}
         bar.update()
     return X.in_export_frame(result, character)

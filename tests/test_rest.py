@@ -1,0 +1,114 @@
+"""Rest poses as they come: the rest estimated from a bare mesh, and poses taken relative to it."""
+
+import numpy as np
+import pytest
+
+from zpt_lib import rest as R
+
+
+@pytest.fixture(scope="module")
+def models():
+    from zpt_lib.pipeline import load_models
+
+    return load_models()
+
+
+def _rested(body, names, arms: float):
+    """The body posed by its own rig into a rest with the upper arms ``arms`` below horizontal."""
+    from zpt_lib.skeleton import pose_character
+
+    return pose_character(body, R.rest_rotations(names, arms=arms))
+
+
+@pytest.mark.parametrize("arms", [0.0, 45.0])
+def test_the_rest_of_a_held_out_body_is_read_off_its_mesh(bodies, models, arms):
+    """A validation body (not the driving body) resting in a T-pose or an A-pose: the estimate's
+    upper arms lie within 12 degrees of the truth on both sides, and only an A-pose has limbs turned."""
+    body = bodies[-1]
+    names = models.prior.config.joint_names
+    estimate = R.estimate_rest(_rested(body, names, arms), body.faces, models.driving_body, models.prior, cache=False)
+    angles = estimate.upper_arm_degrees()
+    assert set(angles) == {"Left", "Right"}
+    for side, angle in angles.items():
+        assert abs(angle - arms) < 12.0, (side, angle)
+    turned = R.RestEstimate(estimate.code, estimate.bones, estimate.directions, estimate.chamfer,
+                            R.T_POSE_DEGREES).turned(models.prior)
+    assert ("LeftArm" in turned and "RightArm" in turned) == (arms > 0)
+
+
+def test_a_pose_taken_relative_to_a_known_rest_puts_every_joint_where_the_pose_does(models):
+    """Our skeleton rested with the arms 40 degrees down, the elbows, hips and knees bent: posed from
+    there by the rest-relative rotations, its joints land where the absolute pose puts them from our
+    T-pose (forward kinematics, exact up to float error) up to the hands and feet."""
+    import torch
+
+    from zpt_lib.retarget import bone_directions
+    from zpt_lib.skeleton import forward_kinematics
+
+    prior = models.prior
+    names, parents = prior.config.joint_names, prior.config.parents
+    rest = torch.as_tensor(R.rest_rotations(names, arms=40, elbows=15, thighs=8, knees=10))[None]
+    bones = R.limb_bones(prior)
+    directions = bone_directions(prior, rest.float(), bones)[0].double().numpy()
+    pose = prior.decode(torch.as_tensor(np.random.default_rng(1).normal(0, 1, (4, prior.config.latent_dim)),
+                                        dtype=torch.float32)).double()
+    t_pose_joints = torch.as_tensor(np.asarray(prior.mean_rest_joints, np.float64))
+    rested_joints, _ = forward_kinematics(rest, t_pose_joints, parents)
+    target, _ = forward_kinematics(pose, t_pose_joints, parents)
+    relative = R.relative_to_rest(pose, prior, bones, directions)
+    moved, _ = forward_kinematics(relative, rested_joints[0], parents)
+    # up to the hands and feet: below them (fingers, toes) the rest's twist about each bone counts,
+    # and a rest given as bone directions has none
+    check = [j for j, n in enumerate(names) if not any(k in n for k in ("Finger", "Thumb", "Toe"))]
+    assert torch.allclose(moved[:, check], target[:, check], atol=1e-5)
+    assert not torch.allclose(forward_kinematics(pose, rested_joints[0], parents)[0][:, check], target[:, check],
+                              atol=1e-2)  # the pose itself, applied from that rest, misses
+
+
+def test_codes_come_back_unchanged_from_a_t_posed_rest(models):
+    """No limb turned (the rest is our T-pose, or within the threshold of it): the codes are returned
+    as they are, not re-encoded (the encoder alone would move them)."""
+    import torch
+
+    from zpt_lib.retarget import bone_directions
+
+    prior = models.prior
+    bones = R.limb_bones(prior)
+    t_pose = bone_directions(prior, torch.eye(3).expand(1, prior.n_joints, 3, 3), bones)[0].double().numpy()
+    codes = np.random.default_rng(2).normal(0, 1, (3, prior.config.latent_dim)).astype(np.float32)
+    assert np.array_equal(R.codes_relative_to_rest(prior, codes, bones, t_pose), codes)
+    slightly = bone_directions(prior, torch.as_tensor(R.rest_rotations(prior.config.joint_names, arms=10))[None].float(),
+                               bones)[0].double().numpy()
+    assert np.array_equal(R.codes_relative_to_rest(prior, codes, bones, slightly, t_pose_degrees=15.0), codes)
+    assert not np.allclose(R.codes_relative_to_rest(prior, codes, bones, slightly), codes)
+
+
+def test_a_wrong_rest_choice_is_an_error_before_any_fit(models):
+    from zpt_lib.character import Character
+    from zpt_lib.pipeline import prepare
+
+    with pytest.raises(ValueError, match="rest must be one of"):
+        prepare(Character(np.eye(3, dtype=np.float32), np.array([[0, 1, 2]])), models, rest="A-pose")
+
+
+def test_an_implausible_rest_limb_is_put_back_to_our_rest(models):
+    """A fit gone wrong (the left forearm folded up 120 degrees, the right arm raised 40 degrees above
+    horizontal) is read as our rest there; an A-pose's arm and a slightly bent knee are kept."""
+    import torch
+
+    from zpt_lib.retarget import bone_directions
+
+    prior = models.prior
+    names, bones = prior.config.joint_names, R.limb_bones(prior)
+    row = {b: k for k, (b, _) in enumerate(bones)}
+    rotations = R.rest_rotations(names, arms=40, knees=10)
+    rotations[names.index("LeftForeArm")] = R._axis_rotation("z", 120)  # folded up over the shoulder
+    rotations[names.index("RightArm")] = R._axis_rotation("z", -40)  # the right arm raised, not lowered
+    directions = bone_directions(prior, torch.as_tensor(rotations)[None].float(), bones)[0].double().numpy()
+    kept = R.plausible(prior, bones, directions)
+    canonical = bone_directions(prior, torch.eye(3).expand(1, prior.n_joints, 3, 3), bones)[0].double().numpy()
+    assert np.allclose(kept[row["LeftArm"]], directions[row["LeftArm"]])  # the A-pose arm stays
+    assert np.allclose(kept[row["LeftForeArm"]], directions[row["LeftArm"]])  # straight on from it
+    assert np.allclose(kept[row["RightArm"]], canonical[row["RightArm"]])  # back to the T-pose
+    assert np.allclose(kept[row["RightForeArm"]], canonical[row["RightForeArm"]])
+    assert np.allclose(kept[row["LeftLeg"]], directions[row["LeftLeg"]])  # a 10 degree knee is a rest

@@ -1,0 +1,324 @@
+"""A character's rest pose, estimated from its bare mesh, and poses taken relative to it.
+
+The pose field was trained on bodies that rest in a T-pose: it moves a rest mesh as if its arms
+were straight out and its legs straight down. Real characters often rest in an A-pose (arms 30-60
+degrees below horizontal) or with a stance. Given an absolute pose (the arms hanging at 80
+degrees), the field would then add the pose to the A-pose and overshoot.
+
+So before the field runs (beyond the paper, which assumes a T-pose):
+
+1. :func:`estimate_rest` poses the driving body (the rigged training body that test-time training
+   already ships with) by a pose code, stretched per axis and shifted, until its surface covers the
+   character's (a symmetric chamfer distance): the code's limbs say how the character's limbs rest.
+2. :func:`relative_to_rest` turns each pose into the pose relative to that rest: every limb whose
+   rest is a pose (T or A arms, a stance; :func:`zpt_lib.retarget.rest_is_a_pose`) is turned from
+   where the character's limb rests, not from our T-pose, to where the pose puts it.
+
+The same undoing, given a rig's *known* rest, is the ``ours_rest_known`` reference of the real suite
+(:mod:`zpt_lib.evaluate`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+#: Limbs whose estimated rest is within this many degrees of our T-pose are read as resting in it
+#: (the estimate's own noise on T-posed characters is of this order). Chosen on the validation
+#: pool: ``benchmarks/rest_estimate.py``.
+T_POSE_DEGREES = 15.0
+
+
+@dataclass(frozen=True)
+class RestEstimate:
+    """How a character rests, as our skeleton's limb bones."""
+
+    code: np.ndarray  # (latent,) the pose code that best covers the mesh with the driving body
+    bones: list  # (joint, end) pairs: the limb bones
+    directions: np.ndarray  # (bones, 3) their rest directions on the character, our frame (x left, y up, z forward)
+    chamfer: float  # the fit's final symmetric chamfer distance (normalised units: the body is 1 tall)
+    t_pose_degrees: float = 0.0  # limbs within this of our T-pose are read as resting in it
+
+    def turned(self, prior) -> list:
+        """The limbs (joint names) that poses are turned from (:func:`turned_limbs`)."""
+        names = prior.config.joint_names
+        return [names[j] for j in turned_limbs(prior, self.bones, self.directions, self.t_pose_degrees)]
+
+    def relative_codes(self, prior, codes) -> np.ndarray:
+        """Pose codes (T, latent) relative to this rest (:func:`codes_relative_to_rest`)."""
+        return codes_relative_to_rest(prior, codes, self.bones, self.directions, self.t_pose_degrees)
+
+    def relative_rotations(self, prior, rotations):
+        """Local rotations (T, J, 3, 3) relative to this rest (:func:`relative_to_rest`)."""
+        import torch
+
+        rotations = torch.as_tensor(np.asarray(rotations, np.float64))
+        return relative_to_rest(rotations, prior, self.bones, self.directions, self.t_pose_degrees).numpy()
+
+    def upper_arm_degrees(self) -> dict:
+        """{side: the upper arm's angle below horizontal} (0: a T-pose, about 45: an A-pose)."""
+        return {side: float(np.degrees(np.arcsin(np.clip(-self.directions[k][1], -1, 1))))
+                for side in ("Left", "Right") for k, (b, _) in enumerate(self.bones) if b == f"{side}Arm"}
+
+
+def describe_rest(estimate: RestEstimate | None, prior) -> str:
+    """How a character's rest was read, in words: what poses are taken relative to."""
+    if estimate is None:
+        return "rest: read as a T-pose (not estimated: --rest t-pose, or a four-legged character)"
+    arms, turned = estimate.upper_arm_degrees(), estimate.turned(prior)
+    return (f"rest: estimated, upper arms {round(arms['Left']):d} / {round(arms['Right']):d} degrees below horizontal "
+            "(left / right); " + (f"poses are taken relative to it ({len(turned)} limbs turned: {', '.join(turned)})"
+                                  if turned else "read as a T-pose"))
+
+
+def limb_bones(prior) -> list:
+    """(joint, end) of every limb of the prior's skeleton whose rest is a pose convention."""
+    from zpt_lib.retarget import skeleton_for
+
+    skeleton = skeleton_for(prior.config.joint_names)
+    return [(j, skeleton.primary_child[j]) for j in prior.config.joint_names if j in skeleton.limb_joints]
+
+
+def symmetric_chamfer(points, target, target_tree=None):
+    """Mean distance from each of ``points`` (n, 3; a torch tensor with gradients) to its nearest
+    ``target`` point (m, 3) plus the same from each target point to its nearest of ``points``. The
+    nearest points are found by k-d trees, without gradients, and the distances of those pairs
+    then taken with them: the value and gradient of the chamfer distance, without an n x m matrix.
+    ``target_tree``: a :class:`scipy.spatial.cKDTree` of ``target``, when a loop already built it."""
+    import torch
+    from scipy.spatial import cKDTree
+
+    fixed = points.detach().numpy()
+    to_target = (target_tree or cKDTree(target.numpy())).query(fixed)[1]
+    to_points = cKDTree(fixed).query(target.numpy())[1]
+    return ((points - target[torch.as_tensor(to_target)]).norm(dim=1).mean()
+            + (target - points[torch.as_tensor(to_points)]).norm(dim=1).mean())
+
+
+def _axis_rotation(axis: str, degrees: float) -> np.ndarray:
+    a = np.radians(degrees)
+    c, s = np.cos(a), np.sin(a)
+    return {"x": np.array([[1, 0, 0], [0, c, -s], [0, s, c]]), "y": np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]]),
+            "z": np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])}[axis]
+
+
+def rest_rotations(names, arms: float = 0.0, elbows: float = 0.0, thighs: float = 0.0, knees: float = 0.0):
+    """Our skeleton's local rotations (J, 3, 3) of a rest, in degrees: upper arms ``arms`` below
+    horizontal, elbows bent forward, thighs out to the side, knees bent back (0: our T-pose; our
+    frame is x left, y up, z forward, the left arm along +x)."""
+    local = np.tile(np.eye(3), (len(names), 1, 1))
+    for side, sign in (("Left", 1.0), ("Right", -1.0)):
+        local[names.index(f"{side}Arm")] = _axis_rotation("z", -sign * arms)
+        local[names.index(f"{side}ForeArm")] = _axis_rotation("y", -sign * elbows)
+        local[names.index(f"{side}UpLeg")] = _axis_rotation("z", sign * thighs)
+        local[names.index(f"{side}Leg")] = _axis_rotation("x", knees)
+    return local
+
+
+#: Where the fit starts: upper arms this many degrees below horizontal, the rest straight. One start
+#: is not enough: from arms down, the fit stays there on a T-posed character whose arms run out
+#: to the sides (the hanging arms cover its torso and cape well enough); from a T-pose, likewise.
+START_ARMS = (0.0, 40.0, 80.0)
+
+
+#: Which limbs the estimate reads: "arms" (the upper arms; elbows, hips and knees read as straight)
+#: or "all". Chosen on the validation pool (``benchmarks/results/rest_estimate.json``): the arms
+#: alone did as well on A-posed characters and cost nothing on T-posed ones, where reading every
+#: limb cost PMD (a few degrees of estimated elbow or knee bend that was not there).
+REST_LIMBS = "arms"
+
+
+def estimate_rest(vertices, faces, driving_body, prior, steps: int = 200, points: int = 2000, lr: float = 0.03,
+                  w_code: float = 1e-4, seed: int = 0, starts=START_ARMS, cache: bool = True,
+                  limbs: str = REST_LIMBS) -> RestEstimate:
+    """Fit the driving body (a :class:`zpt_lib.ttt.Subject` with its rig) to the mesh (normalised
+    frame): a pose code, a scale per axis and a shift, ``steps`` Adam steps on the symmetric chamfer
+    distance between ``points`` surface samples of each, from each of ``starts`` (upper-arm angles;
+    the codes held near their start by ``w_code``), all at once; the closest fit is kept, and any
+    limb outside what a rest can be (:func:`plausible`) is put back to our rest; ``limbs="arms"``
+    keeps only the upper arms (:func:`arms_only`). Deterministic for a given ``seed``; cached on disk by mesh, body and settings
+    (``.cache/rest_estimates``), since it runs once per character (about 10 s on 2 cores)."""
+    import hashlib
+
+    from zpt_lib.config import cache_dir
+    from zpt_lib.shape import mesh_hash, model_hash
+
+    settings = repr((steps, points, lr, w_code, seed, tuple(starts), mesh_hash(driving_body.vertices, driving_body.faces),
+                     model_hash(prior)))
+    key = f"{mesh_hash(vertices, faces)}-{hashlib.sha1(settings.encode()).hexdigest()[:16]}"
+    path = cache_dir("rest_estimates") / f"{key}.npz"
+    if cache and path.is_file():
+        with np.load(path) as z:
+            fitted = RestEstimate(z["code"], limb_bones(prior), z["directions"], float(z["chamfer"]))
+    else:
+        fitted = _fit_rest(vertices, faces, driving_body, prior, steps, points, lr, w_code, seed, starts)
+        if cache:
+            from zpt_lib.io import atomic_path
+
+            with atomic_path(path) as tmp:
+                with open(tmp, "wb") as fh:
+                    np.savez(fh, code=fitted.code, directions=fitted.directions, chamfer=fitted.chamfer)
+    if limbs not in ("arms", "all"):
+        raise ValueError(f"limbs must be 'arms' or 'all', got {limbs!r}")
+    directions = plausible(prior, fitted.bones, fitted.directions)
+    return replace(fitted, directions=arms_only(prior, fitted.bones, directions) if limbs == "arms" else directions)
+
+
+#: What a resting limb can be (degrees): upper arms from this far above horizontal down; upper arms
+#: and thighs at most this far forward or back of the body's side plane; elbows and knees bent at
+#: most this much. A
+#: fit outside is a fit gone wrong (forearms folded up into a pair of wings, arms raised into a
+#: hat): that limb is read as our rest instead (arm: T-pose; forearm or shin: straight on from its
+#: parent).
+PLAUSIBLE = {"arm_above": 15.0, "sweep": 20.0, "bend": 45.0}
+
+
+def plausible(prior, bones, directions) -> np.ndarray:
+    """``directions`` (bones, 3) with every implausible limb (:data:`PLAUSIBLE`) put back to our rest."""
+    import torch
+
+    from zpt_lib.retarget import bone_directions, skeleton_for
+
+    names, child = prior.config.joint_names, skeleton_for(prior.config.joint_names).primary_child
+    canonical = bone_directions(prior, torch.eye(3).expand(1, len(names), 3, 3), bones)[0].double().numpy()
+    out = np.array(directions, np.float64)
+    row = {b: k for k, (b, _) in enumerate(bones)}
+    for side in ("Left", "Right"):
+        arm, fore = row[f"{side}Arm"], row[f"{side}ForeArm"]
+        below, forward = np.degrees(np.arcsin(np.clip([-out[arm][1], out[arm][2]], -1, 1)))
+        if below < -PLAUSIBLE["arm_above"] or abs(forward) > PLAUSIBLE["sweep"]:
+            out[arm], out[fore] = canonical[arm], canonical[fore]
+        thigh, shin = row[f"{side}UpLeg"], row[f"{side}Leg"]
+        if abs(np.degrees(np.arcsin(np.clip(out[thigh][2], -1, 1)))) > PLAUSIBLE["sweep"]:
+            out[thigh], out[shin] = canonical[thigh], canonical[shin]
+        for upper in (f"{side}Arm", f"{side}UpLeg"):
+            lower = row[child[upper]]
+            if np.degrees(np.arccos(np.clip(out[row[upper]] @ out[lower], -1, 1))) > PLAUSIBLE["bend"]:
+                out[lower] = out[row[upper]]
+    return out
+
+
+def arms_only(prior, bones, directions) -> np.ndarray:
+    """Rest directions with only the upper arms kept: each forearm straight on from its upper arm,
+    the legs as our T-pose's."""
+    import torch
+
+    from zpt_lib.retarget import bone_directions
+
+    canonical = bone_directions(prior, torch.eye(3).expand(1, prior.n_joints, 3, 3), bones)[0].double().numpy()
+    out = canonical.copy()
+    row = {b: k for k, (b, _) in enumerate(bones)}
+    for side in ("Left", "Right"):
+        out[row[f"{side}Arm"]] = out[row[f"{side}ForeArm"]] = directions[row[f"{side}Arm"]]
+    return out
+
+
+def _fit_rest(vertices, faces, driving_body, prior, steps, points, lr, w_code, seed, starts) -> RestEstimate:
+    import torch
+    from scipy.spatial import cKDTree
+
+    from zpt_lib.geometry import points_on_surface, sample_surface
+    from zpt_lib.prior import encode
+    from zpt_lib.retarget import bone_directions
+    from zpt_lib.skeleton import lbs
+
+    rng = np.random.default_rng(seed)
+    target = torch.as_tensor(sample_surface(vertices, faces, points, rng)[0], dtype=torch.float32)
+    target_tree = cKDTree(target.numpy())
+    # skinning is linear, so the body's surface samples are skinned as points of their own: each
+    # with its corners' weights blended by its barycentric coordinates (a fraction of the body's cost)
+    body_points, face_index, barycentric = sample_surface(driving_body.vertices, driving_body.faces, points, rng)
+    weights = points_on_surface(driving_body.skin_weights, driving_body.faces, face_index, barycentric)
+    body_points, weights = torch.as_tensor(body_points, dtype=torch.float32), torch.as_tensor(weights)
+    names = prior.config.joint_names
+    start = torch.as_tensor(encode(prior, np.stack([rest_rotations(names, arms) for arms in starts])))
+    code = start.clone().requires_grad_(True)
+    log_scale = torch.zeros(len(starts), 1, 3, requires_grad=True)
+    shift = torch.zeros(len(starts), 1, 3, requires_grad=True)
+    optimiser = torch.optim.Adam([code, log_scale, shift], lr=lr)  # per-element steps: the starts stay independent
+    for step in range(steps + 1):
+        posed, _ = lbs(body_points, weights, prior.decode(code), driving_body.rig_joints, driving_body.rig_parents)
+        posed = posed * log_scale.exp() + shift
+        chamfers = torch.stack([symmetric_chamfer(p, target, target_tree) for p in posed])
+        if step == steps:  # the final fits' distances, no step after them
+            break
+        optimiser.zero_grad()
+        (chamfers.sum() + w_code * (code - start).pow(2).sum()).backward()
+        optimiser.step()
+    best = int(chamfers.argmin())
+    bones = limb_bones(prior)
+    with torch.no_grad():  # as the mesh is stretched
+        directions = bone_directions(prior, prior.decode(code[best:best + 1]), bones)[0] * log_scale[best].exp()
+    directions = torch.nn.functional.normalize(directions, dim=-1).double().numpy()
+    return RestEstimate(code.detach()[best].numpy(), bones, directions, float(chamfers[best].detach()))
+
+
+def turned_limbs(prior, bones, rest_directions, t_pose_degrees: float = 0.0) -> dict:
+    """{joint index: the rotation (3, 3) that turns our T-pose bone onto the rest's} for each limb
+    whose rest is a pose (T or A arms, a stance: :func:`zpt_lib.retarget.rest_is_a_pose`) and
+    lies more than ``t_pose_degrees`` from ours."""
+    import torch
+
+    from zpt_lib.retarget import bone_directions, rest_is_a_pose, skeleton_for
+    from zpt_lib.skeleton import rotation_between
+
+    names = prior.config.joint_names
+    limbs = skeleton_for(names).limb_joints
+    canonical = bone_directions(prior, torch.eye(3).expand(1, len(names), 3, 3), bones)[0].double().numpy()
+    rest_directions = np.asarray(rest_directions, np.float64)
+    turn = {}
+    for k, (b, _) in enumerate(bones):
+        off = np.degrees(np.arccos(np.clip(canonical[k] @ rest_directions[k], -1.0, 1.0)))
+        if b in limbs and rest_is_a_pose(b, rest_directions[k]) and off > max(t_pose_degrees, 0.1):  # not float noise
+            turn[names.index(b)] = rotation_between(canonical[k], rest_directions[k])
+    return turn
+
+
+def relative_to_rest(rotations, prior, bones, rest_directions, t_pose_degrees: float = 0.0):
+    """Local rotations (T, J, 3, 3) that put every bone where ``rotations`` put it from our T-pose,
+    starting from a rest whose ``bones`` point along ``rest_directions`` (bones, 3): world rotation
+    W_j Q_j^T, where Q_j turns our rest bone onto the rest's for the limbs of :func:`turned_limbs`,
+    and every other joint turns as its parent."""
+    import torch
+
+    parents = prior.config.parents
+    turn = turned_limbs(prior, bones, rest_directions, t_pose_degrees)
+    rest_world = []
+    for j, p in enumerate(parents):
+        rest_world.append(turn.get(j, rest_world[p] if p >= 0 else np.eye(3)))
+    Q = torch.as_tensor(np.stack(rest_world), dtype=rotations.dtype)
+    world = [None] * len(parents)
+    local = torch.empty_like(rotations)
+    for j, p in enumerate(parents):  # parents first
+        world[j] = rotations[:, j] if p < 0 else world[p] @ rotations[:, j]
+    new_world = [w @ Q[j].T for j, w in enumerate(world)]
+    for j, p in enumerate(parents):
+        local[:, j] = new_world[j] if p < 0 else new_world[p].transpose(-1, -2) @ new_world[j]
+    return local
+
+
+#: Steps of the fit that finds the rest-relative codes: from the absolute codes (a rest near a
+#: T-pose needs little change), to every bone's direction and rotation, as ``code_from_motion``
+#: refines a clip's.
+REFINE_STEPS = 100
+
+
+def codes_relative_to_rest(prior, codes, bones, rest_directions, t_pose_degrees: float = 0.0) -> np.ndarray:
+    """Pose codes (T, latent) of the codes' poses taken relative to a rest (:func:`relative_to_rest`),
+    fitted from the codes themselves (:func:`zpt_lib.retarget.fit_pose_code`). The codes come back
+    as they are when no limb is turned (a T-posed rest)."""
+    import torch
+
+    from zpt_lib.retarget import bone_directions, fit_pose_code
+
+    codes = np.asarray(codes, np.float32).reshape(-1, prior.config.latent_dim)
+    if not turned_limbs(prior, bones, rest_directions, t_pose_degrees):
+        return codes
+    with torch.no_grad():
+        rotations = prior.decode(torch.as_tensor(codes)).double()
+    relative = relative_to_rest(rotations, prior, bones, rest_directions, t_pose_degrees).float()
+    names = prior.config.joint_names
+    every_bone = [(names[p], names[j]) for j, p in enumerate(prior.config.parents) if p >= 0]
+    directions = bone_directions(prior, relative, every_bone).numpy()
+    return fit_pose_code(prior, directions, every_bone, rotations=relative.numpy(), init=codes, steps=REFINE_STEPS)
