@@ -7,10 +7,8 @@ set (``zpt_lib.evaluate.REAL_HUMANOIDS``) this reports, per side:
   structure as any pose source is: ``zpt_lib.retarget.rest_pose_kind``), and the thigh's angle out
   from straight down;
 * the same two angles implied by the joints M finds on the bare mesh (``Prepared.subject.joints``:
-  shoulder to elbow, hip to knee): M learnt joints on T-posed bodies only, and they say little;
-* the same two angles of the rest estimate ``zpt transfer`` now makes (``Prepared.rest``,
-  :func:`zpt_lib.rest.estimate_rest`: the driving body fitted to the mesh), with its error against
-  the rig per side (its settings were chosen on the validation pool, ``benchmarks/rest_estimate.py``).
+  shoulder to elbow, hip to knee), i.e. what an "estimate the rest pose and undo it" step could
+  start from.
 
 This reads the real suite's files to *describe* them (no setting is chosen here).
 
@@ -66,16 +64,6 @@ def found_angles(joints, names) -> dict:
     return angles(joints, {n: i for i, n in enumerate(names)})
 
 
-def estimated_angles(estimate) -> dict:
-    """The same angles of a :class:`zpt_lib.rest.RestEstimate`'s limb directions."""
-    from zpt_lib.retarget import below_horizontal_degrees
-
-    direction = {joint: d for (joint, _), d in zip(estimate.bones, estimate.directions)}
-    origin = np.zeros(3)
-    return {f"{side} {limb}": measure(origin, direction[f"{side}{joint}"]) for side in SIDES
-            for limb, joint, measure in (("arm", "Arm", below_horizontal_degrees), ("thigh", "UpLeg", thigh_out_from_down))}
-
-
 def main() -> int:
     from zpt_lib.evaluate import REAL_HUMANOIDS, real_characters, without_rig
     from zpt_lib.pipeline import load_models, prepare
@@ -83,30 +71,18 @@ def main() -> int:
     models = load_models()
     names = models.prior.config.joint_names
     rows = []
-    show = lambda a: "  -" if a is None else f"{a:4.0f}"  # noqa: E731
-    print(f"{'character':36s} {'arms below horizontal (L, R): rig / M / estimate':>50s} "
-          f"{'thighs out (L, R): rig / M / estimate':>42s}")
+    print(f"{'character':36s} {'arms below horizontal (L, R): rig / M':>40s} {'thighs out (L, R): rig / M':>32s}")
     for character in real_characters(REAL_HUMANOIDS):
-        prepared = prepare(without_rig(character), models)
-        joints = np.asarray(prepared.subject.joints)[0]
-        row = {"character": character.name, "rig": gt_angles(character), "found by M": found_angles(joints, names),
-               "estimated": estimated_angles(prepared.rest)}
+        joints = np.asarray(prepare(without_rig(character), models).subject.joints)[0]
+        row = {"character": character.name, "rig": gt_angles(character), "found by M": found_angles(joints, names)}
         rows.append(row)
-        g, f, e = row["rig"], row["found by M"], row["estimated"]
-        line = [f"{character.name[:36]:36s}"]
-        for limb in ("arm", "thigh"):
-            line.append(" / ".join(f"{show(r[f'Left {limb}'])} {show(r[f'Right {limb}'])}" for r in (g, f, e)))
-        print(line[0], f"{line[1]:>50s}", f"{line[2]:>42s}")
-    errors = {limb: [abs(r["estimated"][f"{side} {limb}"] - r["rig"][f"{side} {limb}"]) for r in rows
-                     for side in ("Left", "Right") if r["rig"][f"{side} {limb}"] is not None] for limb in ("arm", "thigh")}
-    summary = {limb: {"mean_abs_error": float(np.mean(v)), "median_abs_error": float(np.median(v)), "n": len(v)}
-               for limb, v in errors.items()}
-    print("estimate against the rig, mean |error|: " + ", ".join(f"{k} {v['mean_abs_error']:.1f} degrees (median "
-                                                                  f"{v['median_abs_error']:.1f}, {v['n']} limbs)"
-                                                                  for k, v in summary.items()))
-    print("written", record("rest_pose", {"characters": rows, "estimate_error_degrees": summary,
-                                          "angles": "degrees; arms: below horizontal (90 = straight down, negative = "
-                                                    "above); thighs: out from straight down"}))
+        show = lambda a: "  -" if a is None else f"{a:4.0f}"  # noqa: E731
+        g, f = row["rig"], row["found by M"]
+        print(f"{character.name[:36]:36s} {show(g['Left arm'])} {show(g['Right arm'])} / {show(f['Left arm'])} "
+              f"{show(f['Right arm'])}            {show(g['Left thigh'])} {show(g['Right thigh'])} / "
+              f"{show(f['Left thigh'])} {show(f['Right thigh'])}")
+    print("written", record("rest_pose", {"characters": rows, "angles": "degrees; arms: below horizontal (90 = "
+                                          "straight down, negative = above); thighs: out from straight down"}))
     return 0
 
 

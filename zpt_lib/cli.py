@@ -95,8 +95,9 @@ def _prepare(args) -> int:
 
 def _add_rest_option(parser) -> None:
     parser.add_argument("--rest", choices=["estimate", "t-pose"], default="estimate",
-                        help="how the character rests: estimate (default; a human's arms and legs, fitted to the "
-                             "mesh, so an A-posed character is posed right) or t-pose (as the paper assumes)")
+                        help="how the character rests: estimate (default; a human's upper arms, read off the mesh, "
+                             "so that an A-posed character's arms go where the pose puts them) or t-pose (as the "
+                             "paper assumes)")
 
 
 def _pose_codes_from(args, prior):

@@ -175,8 +175,12 @@ def posed_by_methods(ctx: Context, character, codes, methods, prepared: dict | N
     absolute = np.asarray(codes, np.float32)
     prior = ctx.models.prior
 
+    relative = {}  # per prepared model set, computed once (a short fit) for every method that needs it
+
     def field_codes(key):  # what a field is given for the absolute codes
-        return prepared[key].pose_codes(absolute, prior) if undo_rest else absolute
+        if key not in relative:
+            relative[key] = prepared[key].pose_codes(absolute, prior) if undo_rest else absolute
+        return relative[key]
 
     posed = {}
     for name in methods:

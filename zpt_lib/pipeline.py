@@ -15,7 +15,7 @@ checkpoints are loaded by default (:func:`load_models`), so no training is neede
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -94,7 +94,7 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
     """Fit the character's shape code and parts (cached on disk by mesh hash), compute the pose
     field's features and joints for its vertices, and (``rest="estimate"``, humans) estimate how it
     rests, so that poses are given relative to that rest. ``progress``: a progress bar over the fit."""
-    from zpt_lib.rest import T_POSE_DEGREES, estimate_rest
+    from zpt_lib.rest import estimate_rest
     from zpt_lib.shape import fit_character
     from zpt_lib.ttt import make_subject
 
@@ -105,8 +105,7 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
     subject = make_subject(models.field, character.vertices, character.faces, fit.code, parts=fit.parts)
     estimate = None
     if rest == "estimate" and models.category == "human":
-        estimate = replace(estimate_rest(character.vertices, character.faces, models.driving_body, models.prior),
-                           t_pose_degrees=T_POSE_DEGREES)
+        estimate = estimate_rest(character.vertices, character.faces, models.driving_body, models.prior)
     return Prepared(character, fit.code, fit.parts, subject, fit.seconds, {"cached": fit.meta.get("cached", False)},
                     estimate)
 

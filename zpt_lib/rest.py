@@ -38,7 +38,7 @@ class RestEstimate:
     bones: list  # (joint, end) pairs: the limb bones
     directions: np.ndarray  # (bones, 3) their rest directions on the character, our frame (x left, y up, z forward)
     chamfer: float  # the fit's final symmetric chamfer distance (normalised units: the body is 1 tall)
-    t_pose_degrees: float = 0.0  # limbs within this of our T-pose are read as resting in it
+    t_pose_degrees: float = T_POSE_DEGREES  # limbs within this of our T-pose are read as resting in it
 
     def turned(self, prior) -> list:
         """The limbs (joint names) that poses are turned from (:func:`turned_limbs`)."""
@@ -70,6 +70,15 @@ def describe_rest(estimate: RestEstimate | None, prior) -> str:
     return (f"rest: estimated, upper arms {round(arms['Left']):d} / {round(arms['Right']):d} degrees below horizontal "
             "(left / right); " + (f"poses are taken relative to it ({len(turned)} limbs turned: {', '.join(turned)})"
                                   if turned else "read as a T-pose"))
+
+
+def t_pose_directions(prior, bones) -> np.ndarray:
+    """Unit directions (bones, 3) of ``bones`` in our T-pose (no rotation), float64."""
+    import torch
+
+    from zpt_lib.retarget import bone_directions
+
+    return bone_directions(prior, torch.eye(3).expand(1, prior.n_joints, 3, 3), bones)[0].double().numpy()
 
 
 def limb_bones(prior) -> list:
@@ -137,13 +146,16 @@ def estimate_rest(vertices, faces, driving_body, prior, steps: int = 200, points
     distance between ``points`` surface samples of each, from each of ``starts`` (upper-arm angles;
     the codes held near their start by ``w_code``), all at once; the closest fit is kept, and any
     limb outside what a rest can be (:func:`plausible`) is put back to our rest; ``limbs="arms"``
-    keeps only the upper arms (:func:`arms_only`). Deterministic for a given ``seed``; cached on disk by mesh, body and settings
-    (``.cache/rest_estimates``), since it runs once per character (about 10 s on 2 cores)."""
+    keeps only the upper arms (:func:`arms_only`). Deterministic for a given ``seed``; cached on
+    disk by mesh, body and settings (``.cache/rest_estimates``), since it runs once per character
+    (about 14 s on 2 cores)."""
     import hashlib
 
     from zpt_lib.config import cache_dir
     from zpt_lib.shape import mesh_hash, model_hash
 
+    if limbs not in ("arms", "all"):
+        raise ValueError(f"limbs must be 'arms' or 'all', got {limbs!r}")
     settings = repr((steps, points, lr, w_code, seed, tuple(starts), mesh_hash(driving_body.vertices, driving_body.faces),
                      model_hash(prior)))
     key = f"{mesh_hash(vertices, faces)}-{hashlib.sha1(settings.encode()).hexdigest()[:16]}"
@@ -159,16 +171,13 @@ def estimate_rest(vertices, faces, driving_body, prior, steps: int = 200, points
             with atomic_path(path) as tmp:
                 with open(tmp, "wb") as fh:
                     np.savez(fh, code=fitted.code, directions=fitted.directions, chamfer=fitted.chamfer)
-    if limbs not in ("arms", "all"):
-        raise ValueError(f"limbs must be 'arms' or 'all', got {limbs!r}")
     directions = plausible(prior, fitted.bones, fitted.directions)
     return replace(fitted, directions=arms_only(prior, fitted.bones, directions) if limbs == "arms" else directions)
 
 
 #: What a resting limb can be (degrees): upper arms from this far above horizontal down; upper arms
 #: and thighs at most this far forward or back of the body's side plane; elbows and knees bent at
-#: most this much. A
-#: fit outside is a fit gone wrong (forearms folded up into a pair of wings, arms raised into a
+#: most this much. A fit outside is a fit gone wrong (forearms folded up into a pair of wings, arms raised into a
 #: hat): that limb is read as our rest instead (arm: T-pose; forearm or shin: straight on from its
 #: parent).
 PLAUSIBLE = {"arm_above": 15.0, "sweep": 20.0, "bend": 45.0}
@@ -176,12 +185,10 @@ PLAUSIBLE = {"arm_above": 15.0, "sweep": 20.0, "bend": 45.0}
 
 def plausible(prior, bones, directions) -> np.ndarray:
     """``directions`` (bones, 3) with every implausible limb (:data:`PLAUSIBLE`) put back to our rest."""
-    import torch
+    from zpt_lib.retarget import skeleton_for
 
-    from zpt_lib.retarget import bone_directions, skeleton_for
-
-    names, child = prior.config.joint_names, skeleton_for(prior.config.joint_names).primary_child
-    canonical = bone_directions(prior, torch.eye(3).expand(1, len(names), 3, 3), bones)[0].double().numpy()
+    child = skeleton_for(prior.config.joint_names).primary_child
+    canonical = t_pose_directions(prior, bones)
     out = np.array(directions, np.float64)
     row = {b: k for k, (b, _) in enumerate(bones)}
     for side in ("Left", "Right"):
@@ -202,11 +209,7 @@ def plausible(prior, bones, directions) -> np.ndarray:
 def arms_only(prior, bones, directions) -> np.ndarray:
     """Rest directions with only the upper arms kept: each forearm straight on from its upper arm,
     the legs as our T-pose's."""
-    import torch
-
-    from zpt_lib.retarget import bone_directions
-
-    canonical = bone_directions(prior, torch.eye(3).expand(1, prior.n_joints, 3, 3), bones)[0].double().numpy()
+    canonical = t_pose_directions(prior, bones)
     out = canonical.copy()
     row = {b: k for k, (b, _) in enumerate(bones)}
     for side in ("Left", "Right"):
@@ -258,14 +261,12 @@ def turned_limbs(prior, bones, rest_directions, t_pose_degrees: float = 0.0) -> 
     """{joint index: the rotation (3, 3) that turns our T-pose bone onto the rest's} for each limb
     whose rest is a pose (T or A arms, a stance: :func:`zpt_lib.retarget.rest_is_a_pose`) and
     lies more than ``t_pose_degrees`` from ours."""
-    import torch
-
-    from zpt_lib.retarget import bone_directions, rest_is_a_pose, skeleton_for
+    from zpt_lib.retarget import rest_is_a_pose, skeleton_for
     from zpt_lib.skeleton import rotation_between
 
     names = prior.config.joint_names
     limbs = skeleton_for(names).limb_joints
-    canonical = bone_directions(prior, torch.eye(3).expand(1, len(names), 3, 3), bones)[0].double().numpy()
+    canonical = t_pose_directions(prior, bones)
     rest_directions = np.asarray(rest_directions, np.float64)
     turn = {}
     for k, (b, _) in enumerate(bones):
@@ -306,19 +307,16 @@ REFINE_STEPS = 100
 
 def codes_relative_to_rest(prior, codes, bones, rest_directions, t_pose_degrees: float = 0.0) -> np.ndarray:
     """Pose codes (T, latent) of the codes' poses taken relative to a rest (:func:`relative_to_rest`),
-    fitted from the codes themselves (:func:`zpt_lib.retarget.fit_pose_code`). The codes come back
+    fitted from the codes themselves (:func:`zpt_lib.retarget.code_from_rotations`). The codes come back
     as they are when no limb is turned (a T-posed rest)."""
     import torch
 
-    from zpt_lib.retarget import bone_directions, fit_pose_code
+    from zpt_lib.retarget import code_from_rotations
 
     codes = np.asarray(codes, np.float32).reshape(-1, prior.config.latent_dim)
     if not turned_limbs(prior, bones, rest_directions, t_pose_degrees):
         return codes
     with torch.no_grad():
         rotations = prior.decode(torch.as_tensor(codes)).double()
-    relative = relative_to_rest(rotations, prior, bones, rest_directions, t_pose_degrees).float()
-    names = prior.config.joint_names
-    every_bone = [(names[p], names[j]) for j, p in enumerate(prior.config.parents) if p >= 0]
-    directions = bone_directions(prior, relative, every_bone).numpy()
-    return fit_pose_code(prior, directions, every_bone, rotations=relative.numpy(), init=codes, steps=REFINE_STEPS)
+    relative = relative_to_rest(rotations, prior, bones, rest_directions, t_pose_degrees).float().numpy()
+    return code_from_rotations(prior, relative, refine_steps=REFINE_STEPS, init=codes)

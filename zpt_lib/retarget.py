@@ -568,9 +568,10 @@ def direction_error_degrees(prior, codes, bones, directions) -> np.ndarray:
     return np.degrees(np.arccos(np.clip((d * directions).sum(-1), -1.0, 1.0)))
 
 
-def code_from_rotations(prior, rotations, refine_steps: int = 0) -> np.ndarray:
+def code_from_rotations(prior, rotations, refine_steps: int = 0, init=None) -> np.ndarray:
     """(a) Codes (B, latent) of our local rotations (B, J, 3, 3): the encoder, then optionally a
-    refinement that matches every bone's direction and rotation."""
+    refinement that matches every bone's direction and rotation (from ``init`` when given, else
+    from the encoder's codes)."""
     from zpt_lib.prior import encode
 
     rotations = np.asarray(rotations, np.float32).reshape(-1, prior.n_joints, 3, 3)
@@ -581,7 +582,7 @@ def code_from_rotations(prior, rotations, refine_steps: int = 0) -> np.ndarray:
     import torch
 
     dirs = bone_directions(prior, torch.as_tensor(rotations), bones).numpy()
-    return fit_pose_code(prior, dirs, bones, rotations=rotations, steps=refine_steps)
+    return fit_pose_code(prior, dirs, bones, rotations=rotations, init=init, steps=refine_steps)
 
 
 def code_from_joint_positions(prior, positions, names=None, steps: int = 300, w_prior: float | None = None,
