@@ -100,9 +100,11 @@ bench: $(VENV)/.bench
 	$(PY) benchmarks/ttt.py --characters 5 --poses 6
 	$(PY) benchmarks/quadruped_parts.py
 
-# The recorded evaluation report (and a picture per real character: benchmarks/results/real_gallery.png) (benchmarks/results/eval.md, .json, .png): every suite, full profile
+# The recorded evaluation report (and a picture per real character: benchmarks/results/real_gallery.png) (benchmarks/results/eval.md, .json, .png): every suite, full profile.
+# Each case's rows go to benchmarks/results/eval_rows.jsonl as it ends: `make eval EVAL_ARGS=--resume` goes on
+# from a run that stopped (the same code and models only).
 eval: $(VENV)/.installed
-	$(PY) -m zpt_lib.cli eval --profile full
+	$(PY) -m zpt_lib.cli eval --profile full $(EVAL_ARGS)
 	$(PY) benchmarks/real_gallery.py
 
 # The shipped checkpoints: the two shape decoders (about 25 min each on 2 CPU cores, side by side with

@@ -134,6 +134,34 @@ def test_zpt_eval_quick(tmp_path):
     report = (tmp_path / "eval.md").read_text()
     assert "## goals" in report and "| ours |" in report and "The pose code's own error" in report
     assert (tmp_path / "eval.png").stat().st_size > 10_000
+    # every case's rows were logged as it ended; --resume reads them instead of computing any again
+    logged = (tmp_path / "eval_rows.jsonl").read_text().splitlines()
+    assert json.loads(logged[0])["profile"] == "quick" and len(logged) > 10
+    with pytest.MonkeyPatch.context() as patch:
+        def computed(*args, **kwargs):
+            raise AssertionError("a logged case was computed again")
+        for name in ("_generated_case_rows", "real_clip_row", "predicted_parts"):
+            patch.setattr(E, name, computed)
+        assert main(["eval", "--profile", "quick", "--out", str(tmp_path), "--resume"]) == 0
+    resumed = json.loads((tmp_path / "eval.json").read_text())
+    assert resumed["metrics"]["suites"] == record["metrics"]["suites"] and resumed["command"].endswith("--resume")
+
+
+def test_row_log_resumes_only_its_own_rows(tmp_path):
+    path, calls = tmp_path / "rows.jsonl", []
+
+    def compute():
+        calls.append(1)
+        return {"stylized": [{"character": "a", "ours": {"pmd": 1.5}}]}
+
+    assert E.RowLog(path, "quick", tmp_path).case("stylized/a", compute) == compute()
+    path.write_text(path.read_text() + '{"case": "stylized/b", "mach')  # a line cut off by a stopped run
+    again = E.RowLog(path, "quick", tmp_path, resume=True)
+    assert list(again.done) == ["stylized/a"] and path.read_text().count("\n") == 2  # the cut-off line is gone
+    calls.clear()
+    assert again.case("stylized/a", compute) == compute() and len(calls) == 1  # only the call in the comparison
+    assert E.RowLog(path, "full", tmp_path, resume=True).done == {}  # another profile wrote it: afresh
+    assert E.RowLog(path, "quick", tmp_path, resume=False).done == {}
 
 
 def test_the_report_has_a_row_per_real_character():

@@ -91,24 +91,47 @@ def test_a_wrong_rest_choice_is_an_error_before_any_fit(models):
         prepare(Character(np.eye(3, dtype=np.float32), np.array([[0, 1, 2]])), models, rest="A-pose")
 
 
-def test_an_implausible_rest_limb_is_put_back_to_our_rest(models):
-    """A fit gone wrong (the left forearm folded up 120 degrees, the right arm raised 40 degrees above
-    horizontal) is read as our rest there; an A-pose's arm and a slightly bent knee are kept."""
+def _directions(prior, rotations, bones):
     import torch
 
     from zpt_lib.retarget import bone_directions
 
+    return bone_directions(prior, torch.as_tensor(rotations)[None].float(), bones)[0].double().numpy()
+
+
+def test_an_implausible_rest_limb_is_put_back_to_our_rest(models):
+    """A fit gone wrong (the left forearm folded up 120 degrees) is read as our rest there: straight
+    on from its upper arm; the A-pose's arms and a slightly bent knee are kept."""
     prior = models.prior
     names, bones = prior.config.joint_names, R.limb_bones(prior)
     row = {b: k for k, (b, _) in enumerate(bones)}
     rotations = R.rest_rotations(names, arms=40, knees=10)
     rotations[names.index("LeftForeArm")] = R._axis_rotation("z", 120)  # folded up over the shoulder
-    rotations[names.index("RightArm")] = R._axis_rotation("z", -40)  # the right arm raised, not lowered
-    directions = bone_directions(prior, torch.as_tensor(rotations)[None].float(), bones)[0].double().numpy()
+    directions = _directions(prior, rotations, bones)
     kept = R.plausible(prior, bones, directions)
-    canonical = bone_directions(prior, torch.eye(3).expand(1, prior.n_joints, 3, 3), bones)[0].double().numpy()
-    assert np.allclose(kept[row["LeftArm"]], directions[row["LeftArm"]])  # the A-pose arm stays
-    assert np.allclose(kept[row["LeftForeArm"]], directions[row["LeftArm"]])  # straight on from it
-    assert np.allclose(kept[row["RightArm"]], canonical[row["RightArm"]])  # back to the T-pose
-    assert np.allclose(kept[row["RightForeArm"]], canonical[row["RightForeArm"]])
+    for arm in ("LeftArm", "RightArm", "RightForeArm"):  # the A-pose arms stay
+        assert np.allclose(kept[row[arm]], directions[row[arm]])
+    assert np.allclose(kept[row["LeftForeArm"]], directions[row["LeftArm"]])  # straight on from its upper arm
     assert np.allclose(kept[row["LeftLeg"]], directions[row["LeftLeg"]])  # a 10 degree knee is a rest
+
+
+def test_an_arm_read_apart_from_the_other_puts_both_back_to_our_rest(models):
+    """Rests are symmetric: the right arm raised 40 degrees (implausible, back to a T-pose) leaves
+    it 40 degrees from the left one, and one arm 31 degrees down with the other at a T-pose (what
+    the fit read on a ball on two legs): both arms are read as our T-pose."""
+    prior = models.prior
+    names, bones = prior.config.joint_names, R.limb_bones(prior)
+    row = {b: k for k, (b, _) in enumerate(bones)}
+    canonical = R.t_pose_directions(prior, bones)
+    raised = R.rest_rotations(names, arms=40)
+    raised[names.index("RightArm")] = R._axis_rotation("z", -40)  # the right arm raised, not lowered
+    one_sided = R.rest_rotations(names)
+    one_sided[names.index("LeftArm")] = R._axis_rotation("z", -31)
+    for rotations in (raised, one_sided):
+        kept = R.plausible(prior, bones, _directions(prior, rotations, bones))
+        for arm in ("LeftArm", "LeftForeArm", "RightArm", "RightForeArm"):
+            assert np.allclose(kept[row[arm]], canonical[row[arm]])
+    level = R.rest_rotations(names, arms=30)
+    level[names.index("LeftArm")] = R._axis_rotation("z", -40)  # 40 and 30 down: within the margin, kept
+    directions = _directions(prior, level, bones)
+    assert np.allclose(R.plausible(prior, bones, directions), directions)

@@ -361,10 +361,10 @@ def _eval(args) -> int:
     # the full report is the recorded one; a quick run goes beside the other outputs
     out = Path(args.out or (REPO_ROOT / ("benchmarks/results" if name == "full" else "out/eval_quick")))
     try:
-        metrics = evaluate(name, folder=args.checkpoints)
+        metrics = evaluate(name, folder=args.checkpoints, log=out / "eval_rows.jsonl", resume=args.resume)
     except FileNotFoundError as err:
         return _error(err, EXIT_NO_MODELS)
-    paths = write_report(metrics, out, command=f"zpt eval --profile {name}")
+    paths = write_report(metrics, out, command=f"zpt eval --profile {name}" + (" --resume" if args.resume else ""))
     print(Path(paths["markdown"]).read_text().split("## per character")[0].rstrip())
     print("wrote", ", ".join(str(p) for p in paths.values()))
     return 0
@@ -578,6 +578,9 @@ def main(argv=None) -> int:
                                                   "out/eval_quick for quick)")
     ev.add_argument("--checkpoints", default=str(_default_checkpoints()), help="folder of the shipped models")
     ev.add_argument("--threads", type=int, default=None, help="torch CPU threads")
+    ev.add_argument("--resume", action="store_true",
+                    help="go on from the cases OUT/eval_rows.jsonl holds (each case's rows are written there as it "
+                         "ends), when the same code, models and profile wrote them; without it the run starts afresh")
     ev.set_defaults(func=_eval)
 
     train = sub.add_parser("train", help="train a module on a dataset built by 'python -m data_gen build'")

@@ -490,17 +490,93 @@ def real_clip_row(suite: str, character, ctx: Context, clip: str, source, frames
     return {"character": name, "clip": clip, "pairs": len(codes), **score(posed, truth, character.faces), **row}
 
 
-def evaluate(profile_name: str = "quick", folder=None, progress: bool = True) -> dict:
-    """Run every suite of the profile; returns the report's metrics (see :func:`write_report`).
-    The quadruped suites run when the quadruped checkpoints are in ``folder``."""
-    from tqdm.auto import tqdm
+def code_fingerprint(folder=None) -> str:
+    """A hash of what an evaluation's numbers depend on: the library's and the generators' source,
+    the shipped models in ``folder`` and the real characters' files (their contents), so that rows
+    logged by a run of other code, models or data are never resumed."""
+    import hashlib
 
-    from zpt_lib.prior import encode
-    from zpt_lib.skeleton import pose_character
+    from zpt_lib.pipeline import DEFAULT_CHECKPOINTS
+
+    digest = hashlib.sha1()
+    sources = sorted((REPO_ROOT / "zpt_lib").rglob("*.py")) + sorted((REPO_ROOT / "data_gen").rglob("*.py"))
+    models = sorted(p for p in Path(folder or DEFAULT_CHECKPOINTS).rglob("*") if p.suffix in (".pt", ".npz"))
+    real = sorted(p for p in REALDATA.rglob("*") if p.is_file())
+    for path in sources + models + real:
+        digest.update(path.name.encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+class RowLog:
+    """The rows of an evaluation, one case per line (JSON lines), written as each case ends: a run
+    stopped part way (a session's end, a crash) goes on where it stopped with ``resume=True``. The
+    first line says which code, models and profile wrote the rows; a log of other ones is started
+    afresh. ``path`` None: no log."""
+
+    def __init__(self, path, profile_name: str, folder=None, resume: bool = False):
+        import json
+
+        from zpt_lib.io import atomic_path
+        from zpt_lib.records import machine
+
+        self.path, self.done, self.machine = (Path(path) if path else None), {}, machine()
+        if self.path is None:
+            return
+        header = {"profile": profile_name, "fingerprint": code_fingerprint(folder)}
+        lines = self.path.read_text().splitlines() if resume and self.path.is_file() else []
+        if lines and _json_or_none(lines[0]) == header:
+            entries = [_json_or_none(line) for line in lines[1:]]
+            self.done = {entry["case"]: entry for entry in entries if entry is not None}  # a cut-off line: dropped
+        elif lines:
+            print(f"{self.path}: written by other code, models or profile; the evaluation starts afresh")
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_path(self.path) as tmp:  # the log as resumed, without a line a stopped run cut off
+            Path(tmp).write_text("".join(json.dumps(e) + "\n" for e in [header, *self.done.values()]))
+
+    def machines(self) -> list:
+        """The machines that computed the rows (more than one when a run was resumed elsewhere)."""
+        return sorted({entry["machine"] for entry in self.done.values()})
+
+    def case(self, key: str, compute) -> dict:
+        """{suite: [rows]} of case ``key``: from the log, or ``compute()`` and logged."""
+        import json
+
+        if key not in self.done:
+            entry = {"case": key, "machine": self.machine, "rows": compute()}
+            if self.path is not None:
+                with open(self.path, "a") as fh:  # one whole line per case: a cut-off last line is dropped
+                    fh.write(json.dumps(entry, default=float) + "\n")
+                entry = json.loads(json.dumps(entry, default=float))  # as a resumed run would read it
+            self.done[key] = entry
+        return self.done[key]["rows"]
+
+
+def _json_or_none(line: str):
+    import json
+
+    try:
+        return json.loads(line)
+    except json.JSONDecodeError:
+        return None
+
+
+def evaluate(profile_name: str = "quick", folder=None, progress: bool = True, log=None,
+             resume: bool = False) -> dict:
+    """Run every suite of the profile; returns the report's metrics (see :func:`write_report`).
+    The quadruped suites run when the quadruped checkpoints are in ``folder``. ``log``: a
+    :class:`RowLog` path that every case's rows are written to as it ends; ``resume``: go on from
+    the cases it already holds (the same code, models and profile only)."""
+    from tqdm.auto import tqdm
 
     prof = PROFILES[profile_name]
     ctx, quad = Context.load(folder), quadruped_context(folder)
     rows = {suite: [] for suite in (*SUITE_METHODS, "parts")}
+    row_log = RowLog(log, profile_name, folder, resume)
+
+    def add(found: dict):
+        for suite, suite_rows in found.items():
+            rows[suite].extend(suite_rows)
     generated = [("stylized", c, ctx) for c in evaluation_characters("stylized", prof.stylized)] + \
                 [("clothed", c, ctx) for c in evaluation_characters("clothed", prof.clothed)]
     if quad is not None:
@@ -510,31 +586,50 @@ def evaluate(profile_name: str = "quick", folder=None, progress: bool = True) ->
     total = len(generated) + sum(1 + len(clips) for _, _, _, clips, _ in real)
     with tqdm(total=total, desc="evaluating", unit="case", disable=not progress) as bar:
         for i, (suite, character, c) in enumerate(generated):
-            rotations = evaluation_poses(prof.poses, salt=i, category=c.models.category)
-            codes = encode(c.models.prior, rotations)
-            bare = without_rig(character)
-            prepared = prepare_for(c, bare)
-            suites = (suite, "ablation") if suite == "stylized" else (suite,)
-            methods = tuple(dict.fromkeys(m for s in suites for m in SUITE_METHODS[s]))
-            scores = score(posed_by_methods(c, bare, codes, methods, prepared),
-                           pose_character(character, rotations), character.faces)
-            for s in suites:
-                rows[s].append({"character": character.name, "pairs": len(codes),
-                                **{m: scores[m] for m in SUITE_METHODS[s] if m in scores}})
-            rows["parts"].append({"suite": suite, "character": character.name,
-                                  **_part_accuracy(predicted_parts(c, bare, prepared), character.parts)})
+            add(row_log.case(f"{suite}/{character.name}",
+                             lambda: _generated_case_rows(suite, character, c, prof.poses, salt=i)))
             bar.update()
         for suite, character, c, clips, source in real:
-            bare = without_rig(character)
-            prepared = prepare_for(c, bare)
+            bare, prepared = without_rig(character), {}
+
+            def ready():  # prepared once per character, and only when a case of it is not in the log
+                if not prepared:
+                    prepared.update(prepare_for(c, bare))
+                return prepared
             for clip in clips:
-                rows[suite].append(real_clip_row(suite, character, c, clip, source, prof.real_frames, prepared))
+                add(row_log.case(f"{suite}/{character.name}/{clip}", lambda: {suite: [real_clip_row(
+                    suite, character, c, clip, source, prof.real_frames, ready())]}))
                 bar.update()
             if character.parts is not None:
-                rows["parts"].append({"suite": suite, "character": character.name,
-                                      **_part_accuracy(predicted_parts(c, bare, prepared), character.parts)})
+                add(row_log.case(f"{suite}/{character.name}/parts", lambda: {"parts": [{
+                    "suite": suite, "character": character.name,
+                    **_part_accuracy(predicted_parts(c, bare, ready()), character.parts)}]}))
             bar.update()
-    return summarise(rows, profile_name, ctx)
+    metrics = summarise(rows, profile_name, ctx)
+    if row_log.path is not None and len(row_log.machines()) > 1:
+        metrics["machines"] = row_log.machines()  # a run resumed on another machine: its rows came from each
+    return metrics
+
+
+def _generated_case_rows(suite: str, character, c: Context, poses: int, salt: int) -> dict:
+    """{suite: [row]} of one generated character: every method of its suites (the stylized
+    characters also make the ablation suite's rows) on ``poses`` held-out poses, and its parts."""
+    from zpt_lib.prior import encode
+    from zpt_lib.skeleton import pose_character
+
+    rotations = evaluation_poses(poses, salt=salt, category=c.models.category)
+    codes = encode(c.models.prior, rotations)
+    bare = without_rig(character)
+    prepared = prepare_for(c, bare)
+    suites = (suite, "ablation") if suite == "stylized" else (suite,)
+    methods = tuple(dict.fromkeys(m for s in suites for m in SUITE_METHODS[s]))
+    scores = score(posed_by_methods(c, bare, codes, methods, prepared),
+                   pose_character(character, rotations), character.faces)
+    found = {s: [{"character": character.name, "pairs": len(codes),
+                  **{m: scores[m] for m in SUITE_METHODS[s] if m in scores}}] for s in suites}
+    found["parts"] = [{"suite": suite, "character": character.name,
+                       **_part_accuracy(predicted_parts(c, bare, prepared), character.parts)}]
+    return found
 
 
 def per_character(rows: list, method: str, key: str) -> dict:

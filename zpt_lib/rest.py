@@ -138,8 +138,14 @@ START_ARMS = (0.0, 40.0, 80.0)
 REST_LIMBS = "arms"
 
 
-def estimate_rest(vertices, faces, driving_body, prior, steps: int = 200, points: int = 2000, lr: float = 0.03,
-                  w_code: float = 1e-4, seed: int = 0, starts=START_ARMS, cache: bool = True,
+#: Adam steps of the rest fit. Chosen on the validation pool (``benchmarks/rest_estimate_speed.py``):
+#: 100 read the arms as well as 200 did (better on one A-posed character, which the longer fit
+#: read as a T-pose), in half the time; fewer samples cost accuracy.
+REST_STEPS = 100
+
+
+def estimate_rest(vertices, faces, driving_body, prior, steps: int = REST_STEPS, points: int = 2000,
+                  lr: float = 0.03, w_code: float = 1e-4, seed: int = 0, starts=START_ARMS, cache: bool = True,
                   limbs: str = REST_LIMBS) -> RestEstimate:
     """Fit the driving body (a :class:`zpt_lib.ttt.Subject` with its rig) to the mesh (normalised
     frame): a pose code, a scale per axis and a shift, ``steps`` Adam steps on the symmetric chamfer
@@ -148,7 +154,7 @@ def estimate_rest(vertices, faces, driving_body, prior, steps: int = 200, points
     limb outside what a rest can be (:func:`plausible`) is put back to our rest; ``limbs="arms"``
     keeps only the upper arms (:func:`arms_only`). Deterministic for a given ``seed``; cached on
     disk by mesh, body and settings (``.cache/rest_estimates``), since it runs once per character
-    (about 14 s on 2 cores)."""
+    (about 5 s on 2 cores)."""
     import hashlib
 
     from zpt_lib.config import cache_dir
@@ -177,10 +183,14 @@ def estimate_rest(vertices, faces, driving_body, prior, steps: int = 200, points
 
 #: What a resting limb can be (degrees): upper arms from this far above horizontal down; upper arms
 #: and thighs at most this far forward or back of the body's side plane; elbows and knees bent at
-#: most this much. A fit outside is a fit gone wrong (forearms folded up into a pair of wings, arms raised into a
-#: hat): that limb is read as our rest instead (arm: T-pose; forearm or shin: straight on from its
-#: parent).
-PLAUSIBLE = {"arm_above": 15.0, "sweep": 20.0, "bend": 45.0}
+#: most this much; the two upper arms at most this far apart (``asymmetry``: rests are symmetric). A
+#: fit outside is a fit gone wrong (forearms folded up into a pair of wings, arms raised into a hat,
+#: one arm read on a character that has none): that limb (both arms, for an asymmetric pair) is read
+#: as our rest instead (arm: T-pose; forearm or shin: straight on from its parent). The asymmetry
+#: check came from the real suite (notebook 06: a ball on two legs read with one arm 31 degrees down
+#: and the other at a T-pose, and our PMD 25.5 against 6.1); it changes no reading on the validation
+#: pool, whose arms were read at most 4.7 degrees apart (``rest_estimate_speed.json``).
+PLAUSIBLE = {"arm_above": 15.0, "sweep": 20.0, "bend": 45.0, "asymmetry": 15.0}
 
 
 def plausible(prior, bones, directions) -> np.ndarray:
@@ -203,6 +213,10 @@ def plausible(prior, bones, directions) -> np.ndarray:
             lower = row[child[upper]]
             if np.degrees(np.arccos(np.clip(out[row[upper]] @ out[lower], -1, 1))) > PLAUSIBLE["bend"]:
                 out[lower] = out[row[upper]]
+    below = {side: np.degrees(np.arcsin(np.clip(-out[row[f"{side}Arm"]][1], -1, 1))) for side in ("Left", "Right")}
+    if abs(below["Left"] - below["Right"]) > PLAUSIBLE["asymmetry"]:
+        for name in ("LeftArm", "LeftForeArm", "RightArm", "RightForeArm"):
+            out[row[name]] = canonical[row[name]]
     return out
 
 

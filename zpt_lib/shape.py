@@ -116,9 +116,9 @@ class FitSchedule:
     1e-4 (``polish_below``) is as good on both, and 20% faster on the humans (1.56 s a fit instead of
     1.94 s); below 1e-3, or only the 5,000 samples explained worst (``polish_points``), was as good on
     the humans and faster still, but not on the hippos (PMD up to +0.08; parts -3.5 points, that
-    polish raising the loss on every sample and being undone). ``polish_below=1e-4`` is not the
-    default yet: with it three notebook checks moved past their tolerances (notebooks 06 and 07b),
-    which then have to be re-recorded on a CPU and checked on another.
+    polish raising the loss on every sample and being undone). ``polish_below=1e-4`` is the
+    default (the notebooks re-recorded with it: three of their checks had moved past their
+    tolerances, notebooks 06 and 07b).
     """
 
     steps: int = 30
@@ -131,7 +131,7 @@ class FitSchedule:
     lbfgs_steps: int = 40
     candidate_points: int = 128  # samples the candidate codes are compared on
     polish_points: int = 0  # the polish's samples: the ones the code explains worst (0: all)
-    polish_below: float = 0.0  # samples explained to a loss below this are left out of the polish (0: none)
+    polish_below: float = 1e-4  # samples explained to a loss below this are left out of the polish (0: none)
 
 
 PAPER_SCHEDULE = FitSchedule(steps=2000, batch=2000, lr=5e-3, final_lr_share=1.0, n_points=10_000, race_steps=0,

@@ -1,0 +1,117 @@
+"""How cheap can the rest estimate be (#20: a new character's first prepare), chosen on the validation pool.
+
+``zpt_lib.rest.estimate_rest`` runs once per new human character and was the slowest stage of a
+cold start (about 11-14 s on 2 cores: 200 Adam steps, 2,000 surface samples each side, three
+starts; most of it the k-d tree queries of the chamfer distance). Here each setting of steps and
+samples reads the rest of the same characters as ``benchmarks/rest_estimate.py`` (the stylized
+*validation* characters, each at the same drawn rest "A" and at its own T-pose "T"), and is scored
+on what the pose transfer uses of it: the upper arms' angle below horizontal (the truth: the drawn
+angle, 0 at the T-pose) and which limbs it turns poses from (``RestEstimate.turned``).
+
+The rule, fixed before the run: the setting kept is the fastest one that (1) turns no limb on a
+T-posed copy that the current setting leaves alone, and (2) reads the arms of the A-posed copies
+no worse than the current setting: the upper end of the paired difference of the absolute arm
+angle error is at most +1 degree.
+
+    python benchmarks/rest_estimate_speed.py [--characters 12]
+
+Result: ``benchmarks/results/rest_estimate_speed.json`` (Intel Xeon, 2 cores): 100 steps and 2,000
+samples (``zpt_lib.rest.REST_STEPS``), 4.9 s a fit against 10.1 s, the A-posed arm error 3.8
+degrees against 6.7 (-2.87 [-8.65, +0.11]: one A-posed character the longer fit read as a T-pose),
+no T-posed copy turned. Fewer samples cost 0.5-0.6 degrees (intervals above zero); 50 steps of
+1,000 samples (1.9 s) missed the margin (upper end +1.02).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+import numpy as np  # noqa: E402
+
+from benchmarks._record import record  # noqa: E402
+from benchmarks.rest_estimate import RANGES, rested_copy  # noqa: E402
+
+#: (steps, samples each side); the first is the setting this benchmark was run against (the reference).
+SETTINGS = [(200, 2000), (200, 1000), (100, 2000), (100, 1000), (200, 500), (100, 500), (50, 1000)]
+ARM_MARGIN_DEGREES = 1.0
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--characters", type=int, default=12)
+    args = parser.parse_args(argv)
+    from tqdm.auto import tqdm
+
+    from benchmarks.ttt_sweep import validation_pairs
+    from zpt_lib.metrics import bootstrap_interval, paired_difference
+    from zpt_lib.pipeline import load_models
+    from zpt_lib.rest import estimate_rest, rest_rotations
+
+    models = load_models()
+    prior, names = models.prior, models.prior.config.joint_names
+    characters, _ = validation_pairs(args.characters, 1)
+    rng = np.random.default_rng(2026)  # the same draws, in the same order, as rest_estimate.py
+    copies = []
+    for character in characters:
+        drawn = {k: float(rng.uniform(*r)) for k, r in RANGES.items()}
+        for kind, angles in (("A", drawn), ("T", dict.fromkeys(RANGES, 0.0))):
+            bare, _ = rested_copy(character, rest_rotations(names, **angles), f"{character.name}_{kind}")
+            copies.append((character.name, kind, angles["arms"], bare))
+    rows = []
+    with tqdm(total=len(SETTINGS) * len(copies), desc="rest estimates", unit="fit") as bar:
+        for steps, points in SETTINGS:
+            for name, kind, arms, bare in copies:
+                start = time.perf_counter()
+                estimate = estimate_rest(bare.vertices, bare.faces, models.driving_body, prior, steps=steps,
+                                         points=points, cache=False)
+                seconds = time.perf_counter() - start
+                read = estimate.upper_arm_degrees()
+                rows.append({"steps": steps, "points": points, "character": name, "rest": kind, "arms": arms,
+                             "estimated_arms": read, "arm_error": float(np.mean([abs(read[s] - arms) for s in read])),
+                             "turned": estimate.turned(prior), "seconds": seconds})
+                bar.update()
+
+    def of(setting, kind):
+        return [r for r in rows if (r["steps"], r["points"]) == setting and r["rest"] == kind]
+
+    reference = SETTINGS[0]
+    summary = []
+    for setting in SETTINGS:
+        errors = [r["arm_error"] for r in of(setting, "A")]
+        extra_turned = sum(len(set(r["turned"]) - set(ref["turned"])) for r, ref in zip(of(setting, "T"),
+                                                                                       of(reference, "T")))
+        summary.append({"steps": setting[0], "points": setting[1],
+                        "seconds": float(np.mean([r["seconds"] for r in of(setting, "A") + of(setting, "T")])),
+                        "arm_error_A": float(np.mean(errors)), "arm_error_A_interval": bootstrap_interval(errors),
+                        "arm_error_A_vs_reference": paired_difference(errors,
+                                                                      [r["arm_error"] for r in of(reference, "A")]),
+                        "arm_error_T": float(np.mean([r["arm_error"] for r in of(setting, "T")])),
+                        "t_copies_turned": sum(bool(r["turned"]) for r in of(setting, "T")),
+                        "t_limbs_turned_beyond_reference": extra_turned})
+    passing = [s for s in summary if s["t_limbs_turned_beyond_reference"] == 0
+               and s["arm_error_A_vs_reference"]["interval"][1] <= ARM_MARGIN_DEGREES]
+    chosen = min(passing, key=lambda s: s["seconds"])
+    written = record("rest_estimate_speed", {
+        "pool": "stylized validation characters, each at a drawn rest (A) and at its T-pose (T), as rest_estimate.py",
+        "characters": args.characters, "reference": {"steps": reference[0], "points": reference[1]},
+        "rule": "the fastest setting that turns no limb on a T-posed copy beyond the reference's and whose paired "
+                f"A-posed arm-angle error against the reference has its upper end <= +{ARM_MARGIN_DEGREES:g} degree",
+        "summary": summary, "chosen": {"steps": chosen["steps"], "points": chosen["points"]}, "rows": rows})
+    print(f"{'steps':>5s} {'samples':>7s} {'seconds':>7s}  {'A arm error':>11s}  vs reference [interval]  "
+          "T arm error  T copies turned")
+    for s in summary:
+        low, high = s["arm_error_A_vs_reference"]["interval"]
+        print(f"{s['steps']:5d} {s['points']:7d} {s['seconds']:7.2f}  {s['arm_error_A']:11.2f}  "
+              f"{s['arm_error_A_vs_reference']['mean']:+.2f} [{low:+.2f}, {high:+.2f}]  {s['arm_error_T']:11.2f}  "
+              f"{s['t_copies_turned']:d}")
+    print(f"chosen: {chosen['steps']} steps, {chosen['points']} samples; written {written}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
