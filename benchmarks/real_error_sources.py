@@ -26,6 +26,9 @@ characters; paired differences per character.
     python benchmarks/real_error_sources.py --frames 1 --methods do_nothing ours ours_t_pose_rest skinning_transfer \
         --record real_rest_estimate    # the rest estimate on the real suite, one frame a clip (a quicker run)
 
+Each clip's row is written to ``results/RECORD-SUITES_rows.jsonl`` as the clip ends; ``--resume`` goes on
+from a run that stopped (the same code, models and settings only: ``zpt_lib.evaluate.RowLog``).
+
 The animals' codes are read the same way, and no animal's rest is a pose convention (its legs' slant
 is anatomy: ``retarget.QUADRUPED_SKELETON``), so ``gt_rig_by_code`` already poses the animal from its
 rest (no rest-known variant there).
@@ -41,7 +44,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import numpy as np  # noqa: E402
 
-from benchmarks._record import record  # noqa: E402
+from benchmarks._record import RESULTS, record  # noqa: E402
 
 #: Per suite, the methods and references run (the animals' codes are already relative to the source's
 #: rest, so there is no rest to undo: ``evaluate.SUITE_METHODS``).
@@ -86,6 +89,9 @@ def main(argv=None) -> int:
     parser.add_argument("--methods", nargs="+", default=None,
                         help="only these methods and references (default: all of the suite's); gaps need both sides")
     parser.add_argument("--record", default=None, help="the record's name (default: real_error_sources[_quadruped])")
+    parser.add_argument("--resume", action="store_true",
+                        help="go on from the clips benchmarks/results/RECORD-SUITES_rows.jsonl holds (each clip's row is "
+                             "written there as it ends), when the same code, models and settings wrote them")
     args = parser.parse_args(argv)
     from tqdm.auto import tqdm
 
@@ -100,12 +106,19 @@ def main(argv=None) -> int:
     ctx = E.Context.load()
     cases = [case for case in E._real_cases(prof, ctx, E.quadruped_context()) if case[0] in args.suites]
     rows = {suite: [] for suite in args.suites}
+    settings = f"{args.profile} frames={frames} " + " ".join(f"{s}:{','.join(METHODS[s])}" for s in args.suites)
+    log_name = f"{args.record or 'real_error_sources'}-{'-'.join(args.suites)}_rows.jsonl"
+    log = E.RowLog(RESULTS / log_name, settings, resume=args.resume)
     with tqdm(total=sum(len(clips) for *_, clips, _ in cases), desc="real clips", unit="clip") as bar:
         for suite, character, c, clips, source in cases:
-            prepared = E.prepare_for(c, E.without_rig(character))
+            prepared = {}  # once per character, and only when a clip of it is not in the log
             for clip in clips:
-                rows[suite].append(E.real_clip_row(suite, character, c, clip, source, frames, prepared,
-                                                   METHODS[suite]))
+                def row():
+                    if not prepared:
+                        prepared.update(E.prepare_for(c, E.without_rig(character)))
+                    return {suite: [E.real_clip_row(suite, character, c, clip, source, frames, prepared,
+                                                    METHODS[suite])]}
+                rows[suite].extend(log.case(f"{suite}/{character.name}/{clip}", row)[suite])
                 bar.update()
     results = {suite: {**summary(rows[suite], suite), "pairs": int(sum(r["pairs"] for r in rows[suite])),
                        "frames_per_clip": frames,
