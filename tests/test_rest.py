@@ -135,3 +135,92 @@ def test_an_arm_read_apart_from_the_other_puts_both_back_to_our_rest(models):
     level[names.index("LeftArm")] = R._axis_rotation("z", -40)  # 40 and 30 down: within the margin, kept
     directions = _directions(prior, level, bones)
     assert np.allclose(R.plausible(prior, bones, directions), directions)
+
+
+def test_rows_kept_from_an_adam_run_go_on_exactly_as_they_would_have():
+    """Three independent fits in one Adam run; after 5 steps one row goes on alone (the rest
+    estimate's race, ``REST_RACE``): its next 10 steps are the ones it takes in the full run."""
+    import torch
+
+    targets = torch.tensor([[1.0, -2.0], [0.5, 3.0], [-1.0, 0.0]])
+
+    def loss(x, t):  # separable over the rows, as the starts' chamfer distances are
+        return ((x - t) ** 2 * torch.tensor([1.0, 4.0])).sum() + x.pow(4).sum()
+
+    x = torch.zeros(3, 2, requires_grad=True)
+    full = torch.optim.Adam([x], lr=0.1)
+    trajectory = []
+    for step in range(15):
+        full.zero_grad()
+        loss(x, targets).backward()
+        full.step()
+        trajectory.append(x.detach().clone())
+    y = torch.zeros(3, 2, requires_grad=True)
+    opt = torch.optim.Adam([y], lr=0.1)
+    for step in range(5):
+        opt.zero_grad()
+        loss(y, targets).backward()
+        opt.step()
+    keep = torch.tensor([1])
+    opt, (alone,) = R._kept_rows(opt, [y], keep)
+    for step in range(5, 15):
+        opt.zero_grad()
+        loss(alone, targets[keep]).backward()
+        opt.step()
+        assert torch.allclose(alone.detach(), trajectory[step][keep], atol=1e-6), step
+
+
+def test_a_race_between_the_starts_ends_on_the_fit_the_full_run_keeps(bodies, models):
+    """A held-out body in an A-pose: with only the closest start going on after 10 steps, the rest
+    read is the one all three starts run to the end read (the same start wins here), up to float
+    rounding: batched and single fits round differently, and a near tie in a nearest-point query
+    can then go the other way (about 0.01 degree here)."""
+    body = bodies[-1]
+    names = models.prior.config.joint_names
+    vertices = _rested(body, names, 45.0)
+    full = R.estimate_rest(vertices, body.faces, models.driving_body, models.prior, steps=30, cache=False, race=None)
+    raced = R.estimate_rest(vertices, body.faces, models.driving_body, models.prior, steps=30, cache=False, race=10)
+    np.testing.assert_allclose(raced.directions, full.directions, atol=2e-3)
+    assert abs(raced.chamfer - full.chamfer) < 1e-3 * full.chamfer
+
+
+def test_arms_read_in_the_side_plane_keep_only_how_far_they_hang(models):
+    """``arms_only(..., sweep=False)``: an upper arm read 18 degrees swept back and level is read
+    as level in the side plane (a T-pose arm); one hanging 45 degrees down and swept forward keeps
+    its 45 degrees. The forearms follow their upper arms either way."""
+    prior = models.prior
+    bones = R.limb_bones(prior)
+    row = {b: k for k, (b, _) in enumerate(bones)}
+    directions = R.t_pose_directions(prior, bones)
+    swept_back = np.array([np.cos(np.radians(18)), 0.0, -np.sin(np.radians(18))])
+    down_forward = np.array([-np.cos(np.radians(45)), -np.sin(np.radians(45)), 0.3])
+    directions[row["LeftArm"]] = swept_back
+    directions[row["RightArm"]] = down_forward / np.linalg.norm(down_forward)
+    side = R.arms_only(prior, bones, directions, sweep=False)
+    np.testing.assert_allclose(side[row["LeftArm"]], [1.0, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(side[row["RightArm"]], [-np.sqrt(0.5), -np.sqrt(0.5), 0.0], atol=1e-12)
+    np.testing.assert_allclose(side[row["LeftForeArm"]], side[row["LeftArm"]])
+    kept = R.arms_only(prior, bones, directions)
+    np.testing.assert_allclose(kept[row["LeftArm"]], swept_back)
+    turned = R.turned_limbs(prior, bones, side, R.T_POSE_DEGREES)
+    assert prior.config.joint_names.index("LeftArm") not in turned
+    assert prior.config.joint_names.index("RightArm") in turned
+
+
+def test_a_trimmed_chamfer_leaves_the_uncovered_target_points_out():
+    """Target points that no point covers (a cape's samples far from the body): with ``trim`` their
+    share of the farthest is left out of the target-to-points mean, so they neither count nor pull."""
+    import torch
+
+    rng = np.random.default_rng(0)
+    body = rng.normal(0, 0.1, (200, 3))
+    target = torch.as_tensor(np.concatenate([body, rng.normal(0, 0.05, (20, 3)) + [2.0, 0.0, 0.0]]))
+    points = torch.as_tensor(body).clone().requires_grad_(True)
+    full = R.symmetric_chamfer(points, target)
+    trimmed = R.symmetric_chamfer(points, target, trim=0.1)
+    assert float(trimmed.detach()) < 1e-12 < float(full.detach())  # every covered target point sits on a point
+    trimmed.backward()
+    assert float(points.grad.abs().max()) < 1e-6  # nothing pulls toward the uncovered cluster
+    points.grad = None
+    full.backward()
+    assert float(points.grad[:, 0].sum()) < 0  # the full distance pulls toward +x, where the cluster is

@@ -810,6 +810,9 @@ def markdown(metrics: dict, record: dict) -> str:
              f"`{record['command']}` on commit `{record['commit']}`, {record['machine']}, {record['date']}.",
              "PMD x100 (cm on a 1 m character), ELS in [0, 1]; every method on the same pairs; "
              "the do-nothing row is the rest mesh returned unchanged.", ""]
+    if metrics.get("machines"):  # a resumed run: some cases were computed on another machine
+        lines[-1:-1] = ["A resumed run: its cases were computed on " + " and ".join(metrics["machines"]) +
+                        " (the rows of each case on one machine)."]
     for suite in SUITE_METHODS:
         table = suites.get(suite, {})
         if not table:

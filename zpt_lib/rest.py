@@ -58,8 +58,15 @@ class RestEstimate:
 
     def upper_arm_degrees(self) -> dict:
         """{side: the upper arm's angle below horizontal} (0: a T-pose, about 45: an A-pose)."""
-        return {side: float(np.degrees(np.arcsin(np.clip(-self.directions[k][1], -1, 1))))
+        from zpt_lib.retarget import below_horizontal_degrees
+
+        return {side: below_horizontal_degrees(0.0, self.directions[k])
                 for side in ("Left", "Right") for k, (b, _) in enumerate(self.bones) if b == f"{side}Arm"}
+
+
+def _degrees_forward(direction) -> float:
+    """How far a unit bone direction points forward (+z) of the body's side plane, in degrees."""
+    return float(np.degrees(np.arcsin(np.clip(direction[2], -1.0, 1.0))))
 
 
 def describe_rest(estimate: RestEstimate | None, prior) -> str:
@@ -89,20 +96,24 @@ def limb_bones(prior) -> list:
     return [(j, skeleton.primary_child[j]) for j in prior.config.joint_names if j in skeleton.limb_joints]
 
 
-def symmetric_chamfer(points, target, target_tree=None):
+def symmetric_chamfer(points, target, target_tree=None, trim: float = 0.0):
     """Mean distance from each of ``points`` (n, 3; a torch tensor with gradients) to its nearest
     ``target`` point (m, 3) plus the same from each target point to its nearest of ``points``. The
     nearest points are found by k-d trees, without gradients, and the distances of those pairs
     then taken with them: the value and gradient of the chamfer distance, without an n x m matrix.
-    ``target_tree``: a :class:`scipy.spatial.cKDTree` of ``target``, when a loop already built it."""
+    ``target_tree``: a :class:`scipy.spatial.cKDTree` of ``target``, when a loop already built it.
+    ``trim``: the share of target points farthest from ``points`` left out of the second mean (a
+    cape or a pair of wings that no body part covers then does not pull the arms onto it)."""
     import torch
     from scipy.spatial import cKDTree
 
     fixed = points.detach().numpy()
     to_target = (target_tree or cKDTree(target.numpy())).query(fixed)[1]
     to_points = cKDTree(fixed).query(target.numpy())[1]
-    return ((points - target[torch.as_tensor(to_target)]).norm(dim=1).mean()
-            + (target - points[torch.as_tensor(to_points)]).norm(dim=1).mean())
+    uncovered = (target - points[torch.as_tensor(to_points)]).norm(dim=1)
+    if trim > 0:
+        uncovered = uncovered.sort().values[:max(1, round(len(uncovered) * (1 - trim)))]
+    return (points - target[torch.as_tensor(to_target)]).norm(dim=1).mean() + uncovered.mean()
 
 
 def _axis_rotation(axis: str, degrees: float) -> np.ndarray:
@@ -136,6 +147,11 @@ START_ARMS = (0.0, 40.0, 80.0)
 #: alone did as well on A-posed characters and cost nothing on T-posed ones, where reading every
 #: limb cost PMD (a few degrees of estimated elbow or knee bend that was not there).
 REST_LIMBS = "arms"
+#: "arms_side": the upper arms too, with their forward or backward sweep dropped (in the side plane).
+#: On 40 validation characters (``benchmarks/rest_estimate_speed.py --round sweep``) it turned 1
+#: T-posed copy instead of 2 (wings had pulled the arms 18 degrees back) and read the A-posed arms
+#: 0.12 degrees worse; its round's rule picks it, but the default waits for a re-run of ``zpt eval``.
+LIMB_CHOICES = ("arms", "arms_side", "all")
 
 
 #: Adam steps of the rest fit. Chosen on the validation pool (``benchmarks/rest_estimate_speed.py``):
@@ -143,16 +159,36 @@ REST_LIMBS = "arms"
 #: read as a T-pose), in half the time; fewer samples cost accuracy.
 REST_STEPS = 100
 
+#: After this many steps only the closest start goes on (None: all of them, to the end). The starts
+#: are independent (Adam's steps are per element), so the one kept ends where it would have (up to
+#: float rounding) when it is the one that would have ended closest. On the validation pool
+#: (``benchmarks/rest_estimate_speed.py --round race``) 10 steps passed the rule (1.6 s a fit
+#: instead of 2.2 s on an AMD EPYC, the arms read as well, no T-posed copy turned). It stays off:
+#: that pool's rests have the arms 0-60 degrees down, the real characters' go to 80, and there the
+#: start closest after 10 steps is often not the one closest at the end (a check of the readings,
+#: ``benchmarks/rest_readings_real.py``: the astronauts' arms moved 11-15 degrees, the armless bee
+#: mech was read with arms). Turning it on needs a validation pool that spans such rests.
+REST_RACE = None
+
+#: The share of the mesh's samples farthest from the fitted body that the fit leaves out
+#: (:func:`symmetric_chamfer`), meant for accessories no body part covers (a cape pulls the arms
+#: of a T-posed character 37 degrees down onto it). Measured on the validation pool
+#: (``benchmarks/rest_estimate_speed.py --round trim``): 10-30% turned 3-5 of 40 T-posed copies
+#: instead of 2, their own T-posed arms then being among the samples left out. So none is.
+REST_TRIM = 0.0
+
 
 def estimate_rest(vertices, faces, driving_body, prior, steps: int = REST_STEPS, points: int = 2000,
                   lr: float = 0.03, w_code: float = 1e-4, seed: int = 0, starts=START_ARMS, cache: bool = True,
-                  limbs: str = REST_LIMBS) -> RestEstimate:
+                  limbs: str = REST_LIMBS, race: int | None = REST_RACE, trim: float = REST_TRIM) -> RestEstimate:
     """Fit the driving body (a :class:`zpt_lib.ttt.Subject` with its rig) to the mesh (normalised
     frame): a pose code, a scale per axis and a shift, ``steps`` Adam steps on the symmetric chamfer
-    distance between ``points`` surface samples of each, from each of ``starts`` (upper-arm angles;
-    the codes held near their start by ``w_code``), all at once; the closest fit is kept, and any
+    distance between ``points`` surface samples of each (the mesh's ``trim`` share farthest from the
+    body left out: :data:`REST_TRIM`), from each of ``starts`` (upper-arm angles;
+    the codes held near their start by ``w_code``), all at once (after ``race`` steps, only the one
+    closest so far goes on: :data:`REST_RACE`); the closest fit is kept, and any
     limb outside what a rest can be (:func:`plausible`) is put back to our rest; ``limbs="arms"``
-    keeps only the upper arms (:func:`arms_only`). Deterministic for a given ``seed``; cached on
+    keeps only the upper arms (:func:`arms_only`), ``"arms_side"`` only how far they hang down. Deterministic for a given ``seed``; cached on
     disk by mesh, body and settings (``.cache/rest_estimates``), since it runs once per character
     (about 5 s on 2 cores)."""
     import hashlib
@@ -160,9 +196,9 @@ def estimate_rest(vertices, faces, driving_body, prior, steps: int = REST_STEPS,
     from zpt_lib.config import cache_dir
     from zpt_lib.shape import mesh_hash, model_hash
 
-    if limbs not in ("arms", "all"):
-        raise ValueError(f"limbs must be 'arms' or 'all', got {limbs!r}")
-    settings = repr((steps, points, lr, w_code, seed, tuple(starts), mesh_hash(driving_body.vertices, driving_body.faces),
+    if limbs not in LIMB_CHOICES:
+        raise ValueError(f"limbs must be one of {LIMB_CHOICES}, got {limbs!r}")
+    settings = repr((steps, points, lr, w_code, seed, tuple(starts), race, trim, mesh_hash(driving_body.vertices, driving_body.faces),
                      model_hash(prior)))
     key = f"{mesh_hash(vertices, faces)}-{hashlib.sha1(settings.encode()).hexdigest()[:16]}"
     path = cache_dir("rest_estimates") / f"{key}.npz"
@@ -170,7 +206,7 @@ def estimate_rest(vertices, faces, driving_body, prior, steps: int = REST_STEPS,
         with np.load(path) as z:
             fitted = RestEstimate(z["code"], limb_bones(prior), z["directions"], float(z["chamfer"]))
     else:
-        fitted = _fit_rest(vertices, faces, driving_body, prior, steps, points, lr, w_code, seed, starts)
+        fitted = _fit_rest(vertices, faces, driving_body, prior, steps, points, lr, w_code, seed, starts, race, trim)
         if cache:
             from zpt_lib.io import atomic_path
 
@@ -178,7 +214,9 @@ def estimate_rest(vertices, faces, driving_body, prior, steps: int = REST_STEPS,
                 with open(tmp, "wb") as fh:
                     np.savez(fh, code=fitted.code, directions=fitted.directions, chamfer=fitted.chamfer)
     directions = plausible(prior, fitted.bones, fitted.directions)
-    return replace(fitted, directions=arms_only(prior, fitted.bones, directions) if limbs == "arms" else directions)
+    if limbs != "all":
+        directions = arms_only(prior, fitted.bones, directions, sweep=limbs == "arms")
+    return replace(fitted, directions=directions)
 
 
 #: What a resting limb can be (degrees): upper arms from this far above horizontal down; upper arms
@@ -195,7 +233,7 @@ PLAUSIBLE = {"arm_above": 15.0, "sweep": 20.0, "bend": 45.0, "asymmetry": 15.0}
 
 def plausible(prior, bones, directions) -> np.ndarray:
     """``directions`` (bones, 3) with every implausible limb (:data:`PLAUSIBLE`) put back to our rest."""
-    from zpt_lib.retarget import skeleton_for
+    from zpt_lib.retarget import below_horizontal_degrees, skeleton_for
 
     child = skeleton_for(prior.config.joint_names).primary_child
     canonical = t_pose_directions(prior, bones)
@@ -203,35 +241,55 @@ def plausible(prior, bones, directions) -> np.ndarray:
     row = {b: k for k, (b, _) in enumerate(bones)}
     for side in ("Left", "Right"):
         arm, fore = row[f"{side}Arm"], row[f"{side}ForeArm"]
-        below, forward = np.degrees(np.arcsin(np.clip([-out[arm][1], out[arm][2]], -1, 1)))
-        if below < -PLAUSIBLE["arm_above"] or abs(forward) > PLAUSIBLE["sweep"]:
+        if (below_horizontal_degrees(0.0, out[arm]) < -PLAUSIBLE["arm_above"]
+                or abs(_degrees_forward(out[arm])) > PLAUSIBLE["sweep"]):
             out[arm], out[fore] = canonical[arm], canonical[fore]
         thigh, shin = row[f"{side}UpLeg"], row[f"{side}Leg"]
-        if abs(np.degrees(np.arcsin(np.clip(out[thigh][2], -1, 1)))) > PLAUSIBLE["sweep"]:
+        if abs(_degrees_forward(out[thigh])) > PLAUSIBLE["sweep"]:
             out[thigh], out[shin] = canonical[thigh], canonical[shin]
         for upper in (f"{side}Arm", f"{side}UpLeg"):
             lower = row[child[upper]]
             if np.degrees(np.arccos(np.clip(out[row[upper]] @ out[lower], -1, 1))) > PLAUSIBLE["bend"]:
                 out[lower] = out[row[upper]]
-    below = {side: np.degrees(np.arcsin(np.clip(-out[row[f"{side}Arm"]][1], -1, 1))) for side in ("Left", "Right")}
-    if abs(below["Left"] - below["Right"]) > PLAUSIBLE["asymmetry"]:
+    arms_below = [below_horizontal_degrees(0.0, out[row[f"{side}Arm"]]) for side in ("Left", "Right")]
+    if abs(arms_below[0] - arms_below[1]) > PLAUSIBLE["asymmetry"]:
         for name in ("LeftArm", "LeftForeArm", "RightArm", "RightForeArm"):
             out[row[name]] = canonical[row[name]]
     return out
 
 
-def arms_only(prior, bones, directions) -> np.ndarray:
+def arms_only(prior, bones, directions, sweep: bool = True) -> np.ndarray:
     """Rest directions with only the upper arms kept: each forearm straight on from its upper arm,
-    the legs as our T-pose's."""
+    the legs as our T-pose's. ``sweep=False`` keeps only how far each upper arm hangs below
+    horizontal, in the body's side plane (its forward or backward sweep dropped)."""
     canonical = t_pose_directions(prior, bones)
     out = canonical.copy()
     row = {b: k for k, (b, _) in enumerate(bones)}
     for side in ("Left", "Right"):
-        out[row[f"{side}Arm"]] = out[row[f"{side}ForeArm"]] = directions[row[f"{side}Arm"]]
+        arm = np.array(directions[row[f"{side}Arm"]], np.float64)
+        if not sweep:
+            arm[2] = 0.0
+            arm /= np.linalg.norm(arm)
+        out[row[f"{side}Arm"]] = out[row[f"{side}ForeArm"]] = arm
     return out
 
 
-def _fit_rest(vertices, faces, driving_body, prior, steps, points, lr, w_code, seed, starts) -> RestEstimate:
+def _kept_rows(optimiser, params, rows):
+    """A new Adam over only ``rows`` of each of ``params`` (tensors whose first axis is the start),
+    its moments and step count carried over: those rows go on exactly as they would have."""
+    import torch
+
+    kept = [p.detach()[rows].clone().requires_grad_(True) for p in params]
+    alone = torch.optim.Adam(kept, **{k: optimiser.defaults[k] for k in ("lr", "betas", "eps")})
+    for old, new in zip(params, kept):
+        state = optimiser.state[old]
+        alone.state[new] = {"step": state["step"].clone(), "exp_avg": state["exp_avg"][rows].clone(),
+                            "exp_avg_sq": state["exp_avg_sq"][rows].clone()}
+    return alone, kept
+
+
+def _fit_rest(vertices, faces, driving_body, prior, steps, points, lr, w_code, seed, starts, race,
+              trim) -> RestEstimate:
     import torch
     from scipy.spatial import cKDTree
 
@@ -255,9 +313,13 @@ def _fit_rest(vertices, faces, driving_body, prior, steps, points, lr, w_code, s
     shift = torch.zeros(len(starts), 1, 3, requires_grad=True)
     optimiser = torch.optim.Adam([code, log_scale, shift], lr=lr)  # per-element steps: the starts stay independent
     for step in range(steps + 1):
+        if step == race and len(start) > 1:
+            keep = chamfers.argmin(keepdim=True)  # the closest start so far goes on alone, as it would have
+            optimiser, (code, log_scale, shift) = _kept_rows(optimiser, [code, log_scale, shift], keep)
+            start = start[keep]
         posed, _ = lbs(body_points, weights, prior.decode(code), driving_body.rig_joints, driving_body.rig_parents)
         posed = posed * log_scale.exp() + shift
-        chamfers = torch.stack([symmetric_chamfer(p, target, target_tree) for p in posed])
+        chamfers = torch.stack([symmetric_chamfer(p, target, target_tree, trim) for p in posed])
         if step == steps:  # the final fits' distances, no step after them
             break
         optimiser.zero_grad()
