@@ -34,7 +34,8 @@ Rounds "sweep" and "trim" (``--characters 40``: the 12 characters of the other r
 turns: 2 of 40, a caped character read with its arms 36-39 degrees down and a winged one read with
 its arms swept back. Dropping the sweep (``limbs="arms_side"``) turned 1 and read the A-posed arms
 0.12 degrees [+0.05, +0.22] worse: the rule picks it (not yet the default: see ``REST_LIMBS``).
-Leaving 10-30% of the mesh's samples out of the fit (``trim``) turned 3-5: the rule keeps none.
+Leaving 10-30% of the mesh's samples out of the fit (a round "trim", run at commit 5090e17, whose
+option has since been taken out) turned 3-5: the rule kept none.
 """
 
 from __future__ import annotations
@@ -52,23 +53,19 @@ from benchmarks._record import record  # noqa: E402
 from benchmarks.rest_estimate import RANGES, rested_copy  # noqa: E402
 
 #: Each round's settings (steps, samples each side, race: the step after which only the closest start
-#: goes on, None for never; limbs; trim, 0 when not given); the first of a round is the setting it was run against (the reference).
+#: goes on, None for never; limbs); the first of a round is the setting it was run against (the reference).
 #: Round "steps" chose 100 steps (``rest_estimate_speed.json``); round "race" asks how soon the three
 #: starts can be cut to one (``rest_estimate_speed_race.json``).
 #: Round "sweep" (run with more characters) asks whether dropping the upper arms' forward or backward
-#: sweep (``limbs="arms_side"``) turns fewer T-posed copies; round "trim" whether leaving the mesh's
-#: samples farthest from the body out of the fit (``trim``) does.
+#: sweep (``limbs="arms_side"``) turns fewer T-posed copies.
 ROUNDS = {"steps": [(200, 2000, None, "arms"), (200, 1000, None, "arms"), (100, 2000, None, "arms"),
                     (100, 1000, None, "arms"), (200, 500, None, "arms"), (100, 500, None, "arms"),
                     (50, 1000, None, "arms")],
           "race": [(100, 2000, None, "arms"), (100, 2000, 40, "arms"), (100, 2000, 20, "arms"),
                    (100, 2000, 10, "arms"), (100, 2000, 5, "arms")],
-          "sweep": [(100, 2000, None, "arms"), (100, 2000, None, "arms_side")],
-          "trim": [(100, 2000, None, "arms", 0.0), (100, 2000, None, "arms", 0.1), (100, 2000, None, "arms", 0.2),
-                   (100, 2000, None, "arms", 0.3)]}
-RECORDS = {"steps": "rest_estimate_speed", "race": "rest_estimate_speed_race", "sweep": "rest_estimate_sweep",
-           "trim": "rest_estimate_trim"}
-KEYS = ("steps", "points", "race", "limbs", "trim")
+          "sweep": [(100, 2000, None, "arms"), (100, 2000, None, "arms_side")]}
+RECORDS = {"steps": "rest_estimate_speed", "race": "rest_estimate_speed_race", "sweep": "rest_estimate_sweep"}
+KEYS = ("steps", "points", "race", "limbs")
 ARM_MARGIN_DEGREES = 1.0
 
 
@@ -77,7 +74,7 @@ def main(argv=None) -> int:
     parser.add_argument("--characters", type=int, default=12)
     parser.add_argument("--round", choices=sorted(ROUNDS), default="sweep")
     args = parser.parse_args(argv)
-    SETTINGS = [tuple(setting) + (0.0,) * (len(KEYS) - len(setting)) for setting in ROUNDS[args.round]]  # no trim
+    SETTINGS = ROUNDS[args.round]
     from tqdm.auto import tqdm
 
     from benchmarks.ttt_sweep import validation_pairs
@@ -97,14 +94,14 @@ def main(argv=None) -> int:
             copies.append((character.name, kind, angles["arms"], bare))
     rows = []
     with tqdm(total=len(SETTINGS) * len(copies), desc="rest estimates", unit="fit") as bar:
-        for steps, points, race, limbs, trim in SETTINGS:
+        for steps, points, race, limbs in SETTINGS:
             for name, kind, arms, bare in copies:
                 start = time.perf_counter()
                 estimate = estimate_rest(bare.vertices, bare.faces, models.driving_body, prior, steps=steps,
-                                         points=points, cache=False, race=race, limbs=limbs, trim=trim)
+                                         points=points, cache=False, race=race, limbs=limbs)
                 seconds = time.perf_counter() - start
                 read = estimate.upper_arm_degrees()
-                rows.append({"steps": steps, "points": points, "race": race, "limbs": limbs, "trim": trim, "character": name,
+                rows.append({"steps": steps, "points": points, "race": race, "limbs": limbs, "character": name,
                              "rest": kind, "arms": arms,
                              "estimated_arms": read, "arm_error": float(np.mean([abs(read[s] - arms) for s in read])),
                              "turned": estimate.turned(prior), "seconds": seconds})
@@ -128,7 +125,7 @@ def main(argv=None) -> int:
                         "t_copies_turned": sum(bool(r["turned"]) for r in of(setting, "T")),
                         "t_limbs_turned_beyond_reference": extra_turned})
     within = [s for s in summary if s["arm_error_A_vs_reference"]["interval"][1] <= ARM_MARGIN_DEGREES]
-    if args.round in ("sweep", "trim"):  # the fewest T-posed copies turned; a tie keeps the reference
+    if args.round == "sweep":  # the fewest T-posed copies turned; a tie keeps the reference
         chosen = min(within, key=lambda s: s["t_copies_turned"])
     else:
         chosen = min([s for s in within if s["t_limbs_turned_beyond_reference"] == 0], key=lambda s: s["seconds"])
@@ -137,16 +134,16 @@ def main(argv=None) -> int:
         "characters": args.characters, "round": args.round,
         "reference": dict(zip(KEYS, reference)),
         "rule": ("the setting that turns the fewest T-posed copies (a tie keeps the reference)"
-                 if args.round in ("sweep", "trim")
+                 if args.round == "sweep"
                  else "the fastest setting that turns no limb on a T-posed copy beyond the reference's")
                 + f", among those whose paired A-posed arm-angle error against the reference has its upper end "
                   f"<= +{ARM_MARGIN_DEGREES:g} degree",
         "summary": summary, "chosen": {k: chosen[k] for k in KEYS}, "rows": rows})
-    print(f"{'limbs':>9s} {'trim':>4s} {'steps':>5s} {'samples':>7s} {'race':>4s} {'seconds':>7s}  {'A arm error':>11s}  vs reference [interval]  "
+    print(f"{'limbs':>9s} {'steps':>5s} {'samples':>7s} {'race':>4s} {'seconds':>7s}  {'A arm error':>11s}  vs reference [interval]  "
           "T arm error  T copies turned")
     for s in summary:
         low, high = s["arm_error_A_vs_reference"]["interval"]
-        print(f"{s['limbs']:>9s} {s['trim']:4.2f} {s['steps']:5d} {s['points']:7d} {str(s['race'] or '-'):>4s} {s['seconds']:7.2f}  {s['arm_error_A']:11.2f}  "
+        print(f"{s['limbs']:>9s} {s['steps']:5d} {s['points']:7d} {str(s['race'] or '-'):>4s} {s['seconds']:7.2f}  {s['arm_error_A']:11.2f}  "
               f"{s['arm_error_A_vs_reference']['mean']:+.2f} [{low:+.2f}, {high:+.2f}]  {s['arm_error_T']:11.2f}  "
               f"{s['t_copies_turned']:d}")
     print(f"chosen: {chosen['steps']} steps, {chosen['points']} samples, race {chosen['race']}, limbs "

@@ -206,21 +206,3 @@ def test_arms_read_in_the_side_plane_keep_only_how_far_they_hang(models):
     assert prior.config.joint_names.index("LeftArm") not in turned
     assert prior.config.joint_names.index("RightArm") in turned
 
-
-def test_a_trimmed_chamfer_leaves_the_uncovered_target_points_out():
-    """Target points that no point covers (a cape's samples far from the body): with ``trim`` their
-    share of the farthest is left out of the target-to-points mean, so they neither count nor pull."""
-    import torch
-
-    rng = np.random.default_rng(0)
-    body = rng.normal(0, 0.1, (200, 3))
-    target = torch.as_tensor(np.concatenate([body, rng.normal(0, 0.05, (20, 3)) + [2.0, 0.0, 0.0]]))
-    points = torch.as_tensor(body).clone().requires_grad_(True)
-    full = R.symmetric_chamfer(points, target)
-    trimmed = R.symmetric_chamfer(points, target, trim=0.1)
-    assert float(trimmed.detach()) < 1e-12 < float(full.detach())  # every covered target point sits on a point
-    trimmed.backward()
-    assert float(points.grad.abs().max()) < 1e-6  # nothing pulls toward the uncovered cluster
-    points.grad = None
-    full.backward()
-    assert float(points.grad[:, 0].sum()) < 0  # the full distance pulls toward +x, where the cluster is

@@ -96,24 +96,20 @@ def limb_bones(prior) -> list:
     return [(j, skeleton.primary_child[j]) for j in prior.config.joint_names if j in skeleton.limb_joints]
 
 
-def symmetric_chamfer(points, target, target_tree=None, trim: float = 0.0):
+def symmetric_chamfer(points, target, target_tree=None):
     """Mean distance from each of ``points`` (n, 3; a torch tensor with gradients) to its nearest
     ``target`` point (m, 3) plus the same from each target point to its nearest of ``points``. The
     nearest points are found by k-d trees, without gradients, and the distances of those pairs
     then taken with them: the value and gradient of the chamfer distance, without an n x m matrix.
-    ``target_tree``: a :class:`scipy.spatial.cKDTree` of ``target``, when a loop already built it.
-    ``trim``: the share of target points farthest from ``points`` left out of the second mean (a
-    cape or a pair of wings that no body part covers then does not pull the arms onto it)."""
+    ``target_tree``: a :class:`scipy.spatial.cKDTree` of ``target``, when a loop already built it."""
     import torch
     from scipy.spatial import cKDTree
 
     fixed = points.detach().numpy()
     to_target = (target_tree or cKDTree(target.numpy())).query(fixed)[1]
     to_points = cKDTree(fixed).query(target.numpy())[1]
-    uncovered = (target - points[torch.as_tensor(to_points)]).norm(dim=1)
-    if trim > 0:
-        uncovered = uncovered.sort().values[:max(1, round(len(uncovered) * (1 - trim)))]
-    return (points - target[torch.as_tensor(to_target)]).norm(dim=1).mean() + uncovered.mean()
+    return ((points - target[torch.as_tensor(to_target)]).norm(dim=1).mean()
+            + (target - points[torch.as_tensor(to_points)]).norm(dim=1).mean())
 
 
 def _axis_rotation(axis: str, degrees: float) -> np.ndarray:
@@ -170,21 +166,18 @@ REST_STEPS = 100
 #: mech was read with arms). Turning it on needs a validation pool that spans such rests.
 REST_RACE = None
 
-#: The share of the mesh's samples farthest from the fitted body that the fit leaves out
-#: (:func:`symmetric_chamfer`), meant for accessories no body part covers (a cape pulls the arms
-#: of a T-posed character 37 degrees down onto it). Measured on the validation pool
-#: (``benchmarks/rest_estimate_speed.py --round trim``): 10-30% turned 3-5 of 40 T-posed copies
-#: instead of 2, their own T-posed arms then being among the samples left out. So none is.
-REST_TRIM = 0.0
+#: Not here, measured and dropped: a chamfer that leaves the mesh's samples farthest from the body
+#: out of the fit, meant for capes (``rest_estimate_trim.json``, run at commit 5090e17): leaving out
+#: 10-30% turned 3-5 of 40 T-posed validation copies instead of 2, a T-posed character's own arms
+#: then being among the samples left out.
 
 
 def estimate_rest(vertices, faces, driving_body, prior, steps: int = REST_STEPS, points: int = 2000,
                   lr: float = 0.03, w_code: float = 1e-4, seed: int = 0, starts=START_ARMS, cache: bool = True,
-                  limbs: str = REST_LIMBS, race: int | None = REST_RACE, trim: float = REST_TRIM) -> RestEstimate:
+                  limbs: str = REST_LIMBS, race: int | None = REST_RACE) -> RestEstimate:
     """Fit the driving body (a :class:`zpt_lib.ttt.Subject` with its rig) to the mesh (normalised
     frame): a pose code, a scale per axis and a shift, ``steps`` Adam steps on the symmetric chamfer
-    distance between ``points`` surface samples of each (the mesh's ``trim`` share farthest from the
-    body left out: :data:`REST_TRIM`), from each of ``starts`` (upper-arm angles;
+    distance between ``points`` surface samples of each, from each of ``starts`` (upper-arm angles;
     the codes held near their start by ``w_code``), all at once (after ``race`` steps, only the one
     closest so far goes on: :data:`REST_RACE`); the closest fit is kept, and any
     limb outside what a rest can be (:func:`plausible`) is put back to our rest; ``limbs="arms"``
@@ -198,7 +191,7 @@ def estimate_rest(vertices, faces, driving_body, prior, steps: int = REST_STEPS,
 
     if limbs not in LIMB_CHOICES:
         raise ValueError(f"limbs must be one of {LIMB_CHOICES}, got {limbs!r}")
-    settings = repr((steps, points, lr, w_code, seed, tuple(starts), race, trim, mesh_hash(driving_body.vertices, driving_body.faces),
+    settings = repr((steps, points, lr, w_code, seed, tuple(starts), race, mesh_hash(driving_body.vertices, driving_body.faces),
                      model_hash(prior)))
     key = f"{mesh_hash(vertices, faces)}-{hashlib.sha1(settings.encode()).hexdigest()[:16]}"
     path = cache_dir("rest_estimates") / f"{key}.npz"
@@ -206,7 +199,7 @@ def estimate_rest(vertices, faces, driving_body, prior, steps: int = REST_STEPS,
         with np.load(path) as z:
             fitted = RestEstimate(z["code"], limb_bones(prior), z["directions"], float(z["chamfer"]))
     else:
-        fitted = _fit_rest(vertices, faces, driving_body, prior, steps, points, lr, w_code, seed, starts, race, trim)
+        fitted = _fit_rest(vertices, faces, driving_body, prior, steps, points, lr, w_code, seed, starts, race)
         if cache:
             from zpt_lib.io import atomic_path
 
@@ -288,8 +281,7 @@ def _kept_rows(optimiser, params, rows):
     return alone, kept
 
 
-def _fit_rest(vertices, faces, driving_body, prior, steps, points, lr, w_code, seed, starts, race,
-              trim) -> RestEstimate:
+def _fit_rest(vertices, faces, driving_body, prior, steps, points, lr, w_code, seed, starts, race) -> RestEstimate:
     import torch
     from scipy.spatial import cKDTree
 
@@ -319,7 +311,7 @@ def _fit_rest(vertices, faces, driving_body, prior, steps, points, lr, w_code, s
             start = start[keep]
         posed, _ = lbs(body_points, weights, prior.decode(code), driving_body.rig_joints, driving_body.rig_parents)
         posed = posed * log_scale.exp() + shift
-        chamfers = torch.stack([symmetric_chamfer(p, target, target_tree, trim) for p in posed])
+        chamfers = torch.stack([symmetric_chamfer(p, target, target_tree) for p in posed])
         if step == steps:  # the final fits' distances, no step after them
             break
         optimiser.zero_grad()
