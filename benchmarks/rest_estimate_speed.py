@@ -33,7 +33,7 @@ Rounds "sweep" and "trim" (``--characters 40``: the 12 characters of the other r
 ``rest_estimate_sweep.json``, ``rest_estimate_trim.json``) look at the T-posed copies the default
 turns: 2 of 40, a caped character read with its arms 36-39 degrees down and a winged one read with
 its arms swept back. Dropping the sweep (``limbs="arms_side"``) turned 1 and read the A-posed arms
-0.12 degrees [+0.05, +0.22] worse: the rule picks it (not yet the default: see ``REST_LIMBS``).
+0.12 degrees [+0.05, +0.22] worse: the rule picks it, and it is the default (``REST_LIMBS``).
 Leaving 10-30% of the mesh's samples out of the fit (a round "trim", run at commit 5090e17, whose
 option has since been taken out) turned 3-5: the rule kept none.
 """

@@ -138,15 +138,16 @@ def rest_rotations(names, arms: float = 0.0, elbows: float = 0.0, thighs: float 
 START_ARMS = (0.0, 40.0, 80.0)
 
 
-#: Which limbs the estimate reads: "arms" (the upper arms; elbows, hips and knees read as straight)
-#: or "all". Chosen on the validation pool (``benchmarks/results/rest_estimate.json``): the arms
-#: alone did as well on A-posed characters and cost nothing on T-posed ones, where reading every
-#: limb cost PMD (a few degrees of estimated elbow or knee bend that was not there).
-REST_LIMBS = "arms"
-#: "arms_side": the upper arms too, with their forward or backward sweep dropped (in the side plane).
-#: On 40 validation characters (``benchmarks/rest_estimate_speed.py --round sweep``) it turned 1
-#: T-posed copy instead of 2 (wings had pulled the arms 18 degrees back) and read the A-posed arms
-#: 0.12 degrees worse; its round's rule picks it, but the default waits for a re-run of ``zpt eval``.
+#: Which limbs the estimate reads: "arms" (the upper arms; elbows, hips and knees read as straight),
+#: "arms_side" (only how far the upper arms hang below horizontal: their forward or backward sweep
+#: dropped, the arm kept in the body's side plane) or "all". Chosen on the validation pool: the arms
+#: alone did as well as every limb on A-posed characters and cost nothing on T-posed ones, where
+#: reading every limb cost PMD (``benchmarks/results/rest_estimate.json``: a few degrees of estimated
+#: elbow or knee bend that was not there); dropping the sweep then turned 1 of 40 T-posed copies
+#: instead of 2 (wings had pulled a T-posed character's arms 18 degrees back) and read the A-posed
+#: arms 0.12 degrees [+0.05, +0.22] worse, within the round's margin of 1 degree
+#: (``rest_estimate_sweep.json``, ``benchmarks/rest_estimate_speed.py --round sweep --characters 40``).
+REST_LIMBS = "arms_side"
 LIMB_CHOICES = ("arms", "arms_side", "all")
 
 
