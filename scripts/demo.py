@@ -73,7 +73,9 @@ def main(argv=None) -> int:
     truth, codes = real_frames(character, clip, times, models.prior)  # GT: the file's own skinning
     bare = without_rig(character)  # what the method is given: the mesh, nothing else
     prepared = {"ours": prepare(bare, models)}
-    print(f"prepared in {prepared['ours'].seconds:.1f} s (shape code and parts)")
+    fit = prepared["ours"]
+    print("shape code and parts: " + (f"from the cache (the fit took {fit.seconds:.1f} s when first run)"
+                                      if fit.meta.get("cached") else f"fitted in {fit.seconds:.1f} s"))
     print(describe_rest(prepared["ours"].rest, models.prior))  # the Knight rests with its arms hanging
     posed = posed_by_methods(ctx, bare, codes, tuple(METHODS), prepared)
     scores = score(posed, truth, character.faces)

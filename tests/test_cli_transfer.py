@@ -139,7 +139,10 @@ def test_a_clip_is_tuned_once(realdata, tmp_path, capsys):
     out = tmp_path / "walk.glb"
     knight, walk = realdata / "quaternius" / "KnightCharacter.glb", realdata / "khronos" / "CesiumMan.glb"
     assert main(["transfer", str(knight), "--pose-from", str(walk), "--all-frames", "-o", str(out), "-v"]) == 0
-    assert "test-time training (once for the clip)" in capsys.readouterr().err and out.is_file()
+    err = capsys.readouterr().err
+    assert "test-time training (once for the clip)" in err and out.is_file()
+    # the Knight is a human: -v times the shape fit and the rest estimate as two stages
+    assert "zpt: fit the shape code and parts" in err and "zpt: read the rest: " in err
 
 
 _OPTIMISERS = """

@@ -194,8 +194,7 @@ def _transfer(args) -> int:
         return _error(err.args[0] if isinstance(err, KeyError) else err)
     except _NoModels as err:
         return _error(err, EXIT_NO_MODELS)
-    prepared = prepare(character, models, progress=True, rest=args.rest)
-    stages.done("fit the shape code and parts, read the rest" + (" (cached)" if prepared.meta.get("cached") else ""))
+    prepared = prepare(character, models, progress=True, rest=args.rest, on_stage=stages.done)
     print("  " + describe_rest(prepared.rest, models.prior))
     once = args.all_frames and len(codes) > 1 and not args.ttt_every_frame
     ttt_config = None if args.ttt_steps is None else TTTConfig(steps=args.ttt_steps)  # None: the default steps
@@ -273,8 +272,7 @@ def _rig(args) -> int:
         return _error(err)
     except _NoModels as err:
         return _error(err, EXIT_NO_MODELS)
-    prepared = prepare(character, models, progress=True, rest=args.rest)
-    stages.done("fit the shape code and parts, read the rest" + (" (cached)" if prepared.meta.get("cached") else ""))
+    prepared = prepare(character, models, progress=True, rest=args.rest, on_stage=stages.done)
     print("  " + describe_rest(prepared.rest, models.prior))
     result = rig(prepared, clips, models, names=args.names, ttt=not args.no_ttt)
     stages.done("joints, weights" + ("" if args.no_ttt else " (tuned by test-time training)") + " and clips")

@@ -90,10 +90,12 @@ class Prepared:
 REST_CHOICES = ("estimate", "t-pose")
 
 
-def prepare(character, models: Models | None = None, progress: bool = False, rest: str = "estimate") -> Prepared:
+def prepare(character, models: Models | None = None, progress: bool = False, rest: str = "estimate",
+            on_stage=None) -> Prepared:
     """Fit the character's shape code and parts (cached on disk by mesh hash), compute the pose
     field's features and joints for its vertices, and (``rest="estimate"``, humans) estimate how it
-    rests, so that poses are given relative to that rest. ``progress``: a progress bar over the fit."""
+    rests, so that poses are given relative to that rest. ``progress``: a progress bar over the fit.
+    ``on_stage``: called with the name of each stage as it ends (the command line times them)."""
     from zpt_lib.rest import estimate_rest
     from zpt_lib.shape import fit_character
     from zpt_lib.ttt import make_subject
@@ -103,9 +105,12 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
     models = models or load_models()
     fit = fit_character(models.shape, character, init=models.shape_codes, progress=progress)
     subject = make_subject(models.field, character.vertices, character.faces, fit.code, parts=fit.parts)
+    on_stage = on_stage or (lambda stage: None)
+    on_stage("fit the shape code and parts" + (" (cached)" if fit.meta.get("cached") else ""))
     estimate = None
     if rest == "estimate" and models.category == "human":
         estimate = estimate_rest(character.vertices, character.faces, models.driving_body, models.prior)
+        on_stage("read the rest")
     return Prepared(character, fit.code, fit.parts, subject, fit.seconds, {"cached": fit.meta.get("cached", False)},
                     estimate)
 
