@@ -13,7 +13,7 @@ T-posed copy that the current setting leaves alone, and (2) reads the arms of th
 no worse than the current setting: the upper end of the paired difference of the absolute arm
 angle error is at most +1 degree.
 
-    python benchmarks/rest_estimate_speed.py [--characters 12] [--round steps|race|sweep|t_test]
+    python benchmarks/rest_estimate_speed.py [--characters 12] [--round steps|race|sweep]
 
 Result: ``benchmarks/results/rest_estimate_speed.json`` (Intel Xeon, 2 cores): 100 steps and 2,000
 samples (``zpt_lib.rest.REST_STEPS``), 4.9 s a fit against 10.1 s, the A-posed arm error 3.8
@@ -35,7 +35,10 @@ turns: 2 of 40, a caped character read with its arms 36-39 degrees down and a wi
 its arms swept back. Dropping the sweep (``limbs="arms_side"``) turned 1 and read the A-posed arms
 0.12 degrees [+0.05, +0.22] worse: the rule picks it, and it is the default (``REST_LIMBS``).
 Leaving 10-30% of the mesh's samples out of the fit (a round "trim", run at commit 5090e17, whose
-option has since been taken out) turned 3-5: the rule kept none.
+option has since been taken out) turned 3-5: the rule kept none. A round "t_test" (run at commit 52f074d,
+``rest_estimate_t_test.json``, its option since taken out: when the arms are read turned, a second fit with the upper
+arms held at the T-pose, the character read as T-posed if that fit ends within a margin of the estimate's distance)
+changed no reading at any margin from 1% to 10%: the caped copy's held fit is more than 10% farther.
 """
 
 from __future__ import annotations
@@ -58,35 +61,23 @@ from benchmarks.rest_estimate import RANGES, rested_copy  # noqa: E402
 #: starts can be cut to one (``rest_estimate_speed_race.json``).
 #: Round "sweep" (run with more characters) asks whether dropping the upper arms' forward or backward
 #: sweep (``limbs="arms_side"``) turns fewer T-posed copies.
-#: Round "t_test" (run with 40 characters) asks whether the T-pose test (``zpt_lib.rest.REST_T_TEST``:
-#: the margin by which a fit with the arms held at a T-pose may be farther than the estimate's) reads
-#: the caped T-posed copy right without reading A-posed ones as T-posed; its fits are shared through
-#: a fresh cache, so its seconds are not comparable between its settings.
 ROUNDS = {"steps": [(200, 2000, None, "arms"), (200, 1000, None, "arms"), (100, 2000, None, "arms"),
                     (100, 1000, None, "arms"), (200, 500, None, "arms"), (100, 500, None, "arms"),
                     (50, 1000, None, "arms")],
           "race": [(100, 2000, None, "arms"), (100, 2000, 40, "arms"), (100, 2000, 20, "arms"),
                    (100, 2000, 10, "arms"), (100, 2000, 5, "arms")],
-          "sweep": [(100, 2000, None, "arms"), (100, 2000, None, "arms_side")],
-          "t_test": [(100, 2000, None, "arms_side", None)] + [(100, 2000, None, "arms_side", margin)
-                                                               for margin in (0.01, 0.02, 0.05, 0.10)]}
-RECORDS = {"steps": "rest_estimate_speed", "race": "rest_estimate_speed_race", "sweep": "rest_estimate_sweep",
-           "t_test": "rest_estimate_t_test"}
-KEYS = ("steps", "points", "race", "limbs", "t_test")
+          "sweep": [(100, 2000, None, "arms"), (100, 2000, None, "arms_side")]}
+RECORDS = {"steps": "rest_estimate_speed", "race": "rest_estimate_speed_race", "sweep": "rest_estimate_sweep"}
+KEYS = ("steps", "points", "race", "limbs")
 ARM_MARGIN_DEGREES = 1.0
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--characters", type=int, default=12)
-    parser.add_argument("--round", choices=sorted(ROUNDS), default="t_test")
+    parser.add_argument("--round", choices=sorted(ROUNDS), default="sweep")
     args = parser.parse_args(argv)
-    SETTINGS = [setting + (None,) * (len(KEYS) - len(setting)) for setting in ROUNDS[args.round]]  # t_test: off
-    if args.round == "t_test":  # every margin reads the same two fits: share them through a fresh cache
-        import os
-        import tempfile
-
-        os.environ["ZPT_CACHE_DIR"] = tempfile.mkdtemp(prefix="rest_t_test_")
+    SETTINGS = ROUNDS[args.round]
     from tqdm.auto import tqdm
 
     from benchmarks.ttt_sweep import validation_pairs
@@ -106,16 +97,14 @@ def main(argv=None) -> int:
             copies.append((character.name, kind, angles["arms"], bare))
     rows = []
     with tqdm(total=len(SETTINGS) * len(copies), desc="rest estimates", unit="fit") as bar:
-        for steps, points, race, limbs, t_test in SETTINGS:
+        for steps, points, race, limbs in SETTINGS:
             for name, kind, arms, bare in copies:
                 start = time.perf_counter()
                 estimate = estimate_rest(bare.vertices, bare.faces, models.driving_body, prior, steps=steps,
-                                         points=points, cache=args.round == "t_test", race=race, limbs=limbs,
-                                         t_test=t_test)
+                                         points=points, cache=False, race=race, limbs=limbs)
                 seconds = time.perf_counter() - start
                 read = estimate.upper_arm_degrees()
-                rows.append({"steps": steps, "points": points, "race": race, "limbs": limbs, "t_test": t_test,
-                             "character": name,
+                rows.append({"steps": steps, "points": points, "race": race, "limbs": limbs, "character": name,
                              "rest": kind, "arms": arms,
                              "estimated_arms": read, "arm_error": float(np.mean([abs(read[s] - arms) for s in read])),
                              "turned": estimate.turned(prior), "seconds": seconds})
@@ -139,7 +128,7 @@ def main(argv=None) -> int:
                         "t_copies_turned": sum(bool(r["turned"]) for r in of(setting, "T")),
                         "t_limbs_turned_beyond_reference": extra_turned})
     within = [s for s in summary if s["arm_error_A_vs_reference"]["interval"][1] <= ARM_MARGIN_DEGREES]
-    if args.round in ("sweep", "t_test"):  # the fewest T-posed copies turned; a tie keeps the reference
+    if args.round == "sweep":  # the fewest T-posed copies turned; a tie keeps the reference
         chosen = min(within, key=lambda s: s["t_copies_turned"])
     else:
         chosen = min([s for s in within if s["t_limbs_turned_beyond_reference"] == 0], key=lambda s: s["seconds"])
@@ -148,21 +137,20 @@ def main(argv=None) -> int:
         "characters": args.characters, "round": args.round,
         "reference": dict(zip(KEYS, reference)),
         "rule": ("the setting that turns the fewest T-posed copies (a tie keeps the reference)"
-                 if args.round in ("sweep", "t_test")
+                 if args.round == "sweep"
                  else "the fastest setting that turns no limb on a T-posed copy beyond the reference's")
                 + f", among those whose paired A-posed arm-angle error against the reference has its upper end "
                   f"<= +{ARM_MARGIN_DEGREES:g} degree",
         "summary": summary, "chosen": {k: chosen[k] for k in KEYS}, "rows": rows})
-    print(f"{'limbs':>9s} {'steps':>5s} {'samples':>7s} {'race':>4s} {'T test':>6s} {'seconds':>7s}  {'A arm error':>11s}  "
-          "vs reference [interval]  T arm error  T copies turned")
+    print(f"{'limbs':>9s} {'steps':>5s} {'samples':>7s} {'race':>4s} {'seconds':>7s}  {'A arm error':>11s}  vs reference [interval]  "
+          "T arm error  T copies turned")
     for s in summary:
         low, high = s["arm_error_A_vs_reference"]["interval"]
-        print(f"{s['limbs']:>9s} {s['steps']:5d} {s['points']:7d} {str(s['race'] or '-'):>4s} {str(s['t_test'] or '-'):>6s} "
-              f"{s['seconds']:7.2f}  {s['arm_error_A']:11.2f}  "
+        print(f"{s['limbs']:>9s} {s['steps']:5d} {s['points']:7d} {str(s['race'] or '-'):>4s} {s['seconds']:7.2f}  {s['arm_error_A']:11.2f}  "
               f"{s['arm_error_A_vs_reference']['mean']:+.2f} [{low:+.2f}, {high:+.2f}]  {s['arm_error_T']:11.2f}  "
               f"{s['t_copies_turned']:d}")
     print(f"chosen: {chosen['steps']} steps, {chosen['points']} samples, race {chosen['race']}, limbs "
-          f"{chosen['limbs']}, T-pose test {chosen['t_test']}; written {written}")
+          f"{chosen['limbs']}; written {written}")
     return 0
 
 

@@ -206,21 +206,3 @@ def test_arms_read_in_the_side_plane_keep_only_how_far_they_hang(models):
     assert prior.config.joint_names.index("LeftArm") not in turned
     assert prior.config.joint_names.index("RightArm") in turned
 
-
-
-def test_the_t_pose_test_keeps_a_real_a_pose_and_can_overrule_it(bodies, models):
-    """The T-pose test (``t_test``) refits with the upper arms held at our T-pose: on an A-posed body
-    that fit is measurably farther, so a small margin keeps the A-pose; a margin no fit can miss reads
-    the body as T-posed (nothing turned), and without the test the reading is the plain estimate's."""
-    body = bodies[-1]
-    prior = models.prior
-    mesh = _rested(body, prior.config.joint_names, 45.0)
-
-    def turned(t_test):
-        estimate = R.estimate_rest(mesh, body.faces, models.driving_body, prior, cache=False, t_test=t_test)
-        return R.RestEstimate(estimate.code, estimate.bones, estimate.directions, estimate.chamfer,
-                              R.T_POSE_DEGREES).turned(prior)
-
-    assert {"LeftArm", "RightArm"} <= set(turned(None))
-    assert turned(0.0) == turned(None)
-    assert turned(100.0) == []

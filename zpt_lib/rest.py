@@ -167,35 +167,25 @@ REST_STEPS = 100
 #: mech was read with arms). Turning it on needs a validation pool that spans such rests.
 REST_RACE = None
 
-#: A T-pose test (None: off): when the estimate turns the arms, the fit is run again from the T-pose
-#: start with the upper arms held there (:data:`HOLD_ARMS`), everything else free; if that fit ends
-#: within this fraction of the estimate's chamfer distance, the character is read as T-posed. Meant
-#: for capes and wings, which can pull a T-posed character's fitted arms down or back (a caped
-#: validation character read 37-39 degrees down: ``benchmarks/rest_starts.py``). Measured on the
-#: validation pool: ``benchmarks/rest_estimate_speed.py --round t_test``.
-REST_T_TEST = None
-#: The weight of the hold: 1 - cos of each upper arm's angle to its T-pose direction, summed (a
-#: 10-degree drift costs 0.15, three times a whole fit's chamfer distance).
-HOLD_ARMS = 10.0
-
 #: Not here, measured and dropped: a chamfer that leaves the mesh's samples farthest from the body
 #: out of the fit, meant for capes (``rest_estimate_trim.json``, run at commit 5090e17): leaving out
 #: 10-30% turned 3-5 of 40 T-posed validation copies instead of 2, a T-posed character's own arms
-#: then being among the samples left out.
+#: then being among the samples left out. And a T-pose test (``rest_estimate_t_test.json``, run at
+#: commit 52f074d): when the arms are read turned, refit with the upper arms held at our T-pose and
+#: read a T-pose if that fit ends within a margin of the estimate's distance; no margin up to 10%
+#: changed any of the 80 readings (the caped T-posed copy's held fit is more than 10% farther).
 
 
 def estimate_rest(vertices, faces, driving_body, prior, steps: int = REST_STEPS, points: int = 2000,
                   lr: float = 0.03, w_code: float = 1e-4, seed: int = 0, starts=START_ARMS, cache: bool = True,
-                  limbs: str = REST_LIMBS, race: int | None = REST_RACE,
-                  t_test: float | None = REST_T_TEST) -> RestEstimate:
+                  limbs: str = REST_LIMBS, race: int | None = REST_RACE) -> RestEstimate:
     """Fit the driving body (a :class:`zpt_lib.ttt.Subject` with its rig) to the mesh (normalised
     frame): a pose code, a scale per axis and a shift, ``steps`` Adam steps on the symmetric chamfer
     distance between ``points`` surface samples of each, from each of ``starts`` (upper-arm angles;
     the codes held near their start by ``w_code``), all at once (after ``race`` steps, only the one
     closest so far goes on: :data:`REST_RACE`); the closest fit is kept, and any
     limb outside what a rest can be (:func:`plausible`) is put back to our rest; ``limbs="arms"``
-    keeps only the upper arms (:func:`arms_only`), ``"arms_side"`` only how far they hang down;
-    ``t_test``: the T-pose test of :data:`REST_T_TEST`. Deterministic for a given ``seed``; cached on
+    keeps only the upper arms (:func:`arms_only`), ``"arms_side"`` only how far they hang down. Deterministic for a given ``seed``; cached on
     disk by mesh, body and settings (``.cache/rest_estimates``), since it runs once per character
     (about 5 s on 2 cores)."""
     import hashlib
@@ -205,32 +195,24 @@ def estimate_rest(vertices, faces, driving_body, prior, steps: int = REST_STEPS,
 
     if limbs not in LIMB_CHOICES:
         raise ValueError(f"limbs must be one of {LIMB_CHOICES}, got {limbs!r}")
-    def fit(starts, race, hold_arms=0.0) -> RestEstimate:
-        held = (hold_arms,) if hold_arms else ()  # the keys of fits without a hold as they always were
-        settings = repr((steps, points, lr, w_code, seed, tuple(starts), race, *held,
-                         mesh_hash(driving_body.vertices, driving_body.faces), model_hash(prior)))
-        key = f"{mesh_hash(vertices, faces)}-{hashlib.sha1(settings.encode()).hexdigest()[:16]}"
-        path = cache_dir("rest_estimates") / f"{key}.npz"
-        if cache and path.is_file():
-            with np.load(path) as z:
-                return RestEstimate(z["code"], limb_bones(prior), z["directions"], float(z["chamfer"]))
-        fitted = _fit_rest(vertices, faces, driving_body, prior, steps, points, lr, w_code, seed, starts, race,
-                           hold_arms)
+    settings = repr((steps, points, lr, w_code, seed, tuple(starts), race, mesh_hash(driving_body.vertices, driving_body.faces),
+                     model_hash(prior)))
+    key = f"{mesh_hash(vertices, faces)}-{hashlib.sha1(settings.encode()).hexdigest()[:16]}"
+    path = cache_dir("rest_estimates") / f"{key}.npz"
+    if cache and path.is_file():
+        with np.load(path) as z:
+            fitted = RestEstimate(z["code"], limb_bones(prior), z["directions"], float(z["chamfer"]))
+    else:
+        fitted = _fit_rest(vertices, faces, driving_body, prior, steps, points, lr, w_code, seed, starts, race)
         if cache:
             from zpt_lib.io import atomic_path
 
             with atomic_path(path) as tmp:
                 with open(tmp, "wb") as fh:
                     np.savez(fh, code=fitted.code, directions=fitted.directions, chamfer=fitted.chamfer)
-        return fitted
-
-    fitted = fit(starts, race)
     directions = plausible(prior, fitted.bones, fitted.directions)
     if limbs != "all":
         directions = arms_only(prior, fitted.bones, directions, sweep=limbs == "arms")
-    if t_test is not None and turned_limbs(prior, fitted.bones, directions, T_POSE_DEGREES):
-        if fit((0.0,), None, HOLD_ARMS).chamfer <= (1.0 + t_test) * fitted.chamfer:
-            directions = t_pose_directions(prior, fitted.bones)  # as close with the arms at a T-pose: read it so
     return replace(fitted, directions=directions)
 
 
@@ -303,8 +285,7 @@ def _kept_rows(optimiser, params, rows):
     return alone, kept
 
 
-def _fit_rest(vertices, faces, driving_body, prior, steps, points, lr, w_code, seed, starts, race,
-              hold_arms=0.0) -> RestEstimate:
+def _fit_rest(vertices, faces, driving_body, prior, steps, points, lr, w_code, seed, starts, race) -> RestEstimate:
     import torch
     from scipy.spatial import cKDTree
 
@@ -327,24 +308,18 @@ def _fit_rest(vertices, faces, driving_body, prior, steps, points, lr, w_code, s
     log_scale = torch.zeros(len(starts), 1, 3, requires_grad=True)
     shift = torch.zeros(len(starts), 1, 3, requires_grad=True)
     optimiser = torch.optim.Adam([code, log_scale, shift], lr=lr)  # per-element steps: the starts stay independent
-    arm_bones = [bone for bone in limb_bones(prior) if bone[0] in ("LeftArm", "RightArm")]
-    arm_t_pose = torch.as_tensor(t_pose_directions(prior, arm_bones), dtype=torch.float32)
     for step in range(steps + 1):
         if step == race and len(start) > 1:
             keep = chamfers.argmin(keepdim=True)  # the closest start so far goes on alone, as it would have
             optimiser, (code, log_scale, shift) = _kept_rows(optimiser, [code, log_scale, shift], keep)
             start = start[keep]
-        rotations = prior.decode(code)
-        posed, _ = lbs(body_points, weights, rotations, driving_body.rig_joints, driving_body.rig_parents)
+        posed, _ = lbs(body_points, weights, prior.decode(code), driving_body.rig_joints, driving_body.rig_parents)
         posed = posed * log_scale.exp() + shift
         chamfers = torch.stack([symmetric_chamfer(p, target, target_tree) for p in posed])
         if step == steps:  # the final fits' distances, no step after them
             break
         optimiser.zero_grad()
-        loss = chamfers.sum() + w_code * (code - start).pow(2).sum()
-        if hold_arms:  # the upper arms held at our T-pose: 1 - cos of their angle to it
-            loss = loss + hold_arms * (1 - (bone_directions(prior, rotations, arm_bones) * arm_t_pose).sum(-1)).sum()
-        loss.backward()
+        (chamfers.sum() + w_code * (code - start).pow(2).sum()).backward()
         optimiser.step()
     best = int(chamfers.argmin())
     bones = limb_bones(prior)
