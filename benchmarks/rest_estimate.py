@@ -51,6 +51,16 @@ RANGES = {"arms": (0.0, 60.0), "elbows": (0.0, 15.0), "thighs": (0.0, 10.0), "kn
 T_POSE_MARGIN = 0.01  # share of ours' PMD a threshold may cost on T-posed characters
 
 
+def drawn_rests(characters):
+    """(character, kind, angles) for each character at a rest drawn from :data:`RANGES` ("A") and at
+    its T-pose ("T"): one seeded sequence of draws, so every rest benchmark reads the same copies."""
+    rng = np.random.default_rng(2026)
+    for character in characters:
+        drawn = {k: float(rng.uniform(*r)) for k, r in RANGES.items()}
+        for kind, angles in (("A", drawn), ("T", dict.fromkeys(RANGES, 0.0))):
+            yield character, kind, angles
+
+
 def rested_copy(character, rotations, name: str):
     """The character posed by its rig into ``rotations`` (J, 3, 3), normalised as a file is, bare;
     and the similarity that normalised it (applied to the GT too)."""
@@ -97,29 +107,26 @@ def main(argv=None) -> int:
     bones = limb_bones(prior)
     characters, rotations = validation_pairs(args.characters, args.frames)
     codes = encode(prior, rotations)
-    rng = np.random.default_rng(2026)
     rows = []
-    for character in tqdm(characters, desc="characters"):
-        drawn = {k: float(rng.uniform(*r)) for k, r in RANGES.items()}
-        for kind, angles in (("A", drawn), ("T", dict.fromkeys(RANGES, 0.0))):
-            rest = rest_rotations(names, **angles)
-            bare, transform = rested_copy(character, rest, f"{character.name}_{kind}")
-            truth = transform.to_normalised(pose_character(character, rotations).reshape(-1, 3)).reshape(
-                len(rotations), -1, 3)
-            ready = prepare(bare, models, rest="t-pose")  # "ours": the rest read as a T-pose
-            start = time.perf_counter()
-            estimate = estimate_rest(bare.vertices, bare.faces, models.driving_body, prior, limbs="all")
-            seconds = time.perf_counter() - start
-            known = bone_directions(prior, rest[None], bones)[0].double().numpy()
-            variants = {"ours_rest_estimated": codes_relative_to_rest(prior, codes, bones, estimate.directions,
-                                                                      T_POSE_DEGREES),
-                        "ours_rest_estimated_arms": codes_relative_to_rest(
-                            prior, codes, bones, arms_only(prior, bones, estimate.directions), T_POSE_DEGREES)}
-            variants["ours_rest_known"] = codes_relative_to_rest(prior, codes, bones, known)
-            scores = score_methods(models, ready, codes, truth, bare.faces, variants)
-            rows.append({"character": character.name, "rest": kind, "angles": angles,
-                         "estimated_arms": estimate.upper_arm_degrees(), "estimate_seconds": seconds,
-                         "chamfer": estimate.chamfer, "scores": scores})
+    for character, kind, angles in tqdm(drawn_rests(characters), total=2 * len(characters), desc="rested copies"):
+        rest = rest_rotations(names, **angles)
+        bare, transform = rested_copy(character, rest, f"{character.name}_{kind}")
+        truth = transform.to_normalised(pose_character(character, rotations).reshape(-1, 3)).reshape(
+            len(rotations), -1, 3)
+        ready = prepare(bare, models, rest="t-pose")  # "ours": the rest read as a T-pose
+        start = time.perf_counter()
+        estimate = estimate_rest(bare.vertices, bare.faces, models.driving_body, prior, limbs="all")
+        seconds = time.perf_counter() - start
+        known = bone_directions(prior, rest[None], bones)[0].double().numpy()
+        variants = {"ours_rest_estimated": codes_relative_to_rest(prior, codes, bones, estimate.directions,
+                                                                  T_POSE_DEGREES),
+                    "ours_rest_estimated_arms": codes_relative_to_rest(
+                        prior, codes, bones, arms_only(prior, bones, estimate.directions), T_POSE_DEGREES)}
+        variants["ours_rest_known"] = codes_relative_to_rest(prior, codes, bones, known)
+        scores = score_methods(models, ready, codes, truth, bare.faces, variants)
+        rows.append({"character": character.name, "rest": kind, "angles": angles,
+                     "estimated_arms": estimate.upper_arm_degrees(), "estimate_seconds": seconds,
+                     "chamfer": estimate.chamfer, "scores": scores})
     methods = list(rows[0]["scores"])
     summary = {}
     for kind in ("A", "T"):

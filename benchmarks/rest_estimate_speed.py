@@ -53,7 +53,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 import numpy as np  # noqa: E402
 
 from benchmarks._record import record  # noqa: E402
-from benchmarks.rest_estimate import RANGES, rested_copy  # noqa: E402
+from benchmarks.rest_estimate import drawn_rests, rested_copy  # noqa: E402
 
 #: Each round's settings (steps, samples each side, race: the step after which only the closest start
 #: goes on, None for never; limbs); the first of a round is the setting it was run against (the reference).
@@ -88,13 +88,10 @@ def main(argv=None) -> int:
     models = load_models()
     prior, names = models.prior, models.prior.config.joint_names
     characters, _ = validation_pairs(args.characters, 1)
-    rng = np.random.default_rng(2026)  # the same draws, in the same order, as rest_estimate.py
     copies = []
-    for character in characters:
-        drawn = {k: float(rng.uniform(*r)) for k, r in RANGES.items()}
-        for kind, angles in (("A", drawn), ("T", dict.fromkeys(RANGES, 0.0))):
-            bare, _ = rested_copy(character, rest_rotations(names, **angles), f"{character.name}_{kind}")
-            copies.append((character.name, kind, angles["arms"], bare))
+    for character, kind, angles in drawn_rests(characters):  # the same copies as rest_estimate.py
+        bare, _ = rested_copy(character, rest_rotations(names, **angles), f"{character.name}_{kind}")
+        copies.append((character.name, kind, angles["arms"], bare))
     rows = []
     with tqdm(total=len(SETTINGS) * len(copies), desc="rest estimates", unit="fit") as bar:
         for steps, points, race, limbs in SETTINGS:

@@ -23,10 +23,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-import numpy as np  # noqa: E402
 
 from benchmarks._record import record  # noqa: E402
-from benchmarks.rest_estimate import RANGES, rested_copy  # noqa: E402
+from benchmarks.rest_estimate import drawn_rests, rested_copy  # noqa: E402
 
 SWEEP_RECORD = Path(__file__).resolve().parent / "results" / "rest_estimate_sweep.json"
 
@@ -50,14 +49,11 @@ def main(argv=None) -> int:
     models = load_models()
     prior, names = models.prior, models.prior.config.joint_names
     characters, _ = validation_pairs(count, 1)
-    rng = np.random.default_rng(2026)  # the same draws, in the same order, as rest_estimate.py
     rows = []
-    for character in characters:
-        for low_high in RANGES.values():  # the A-pose draws, kept in step though unused here
-            rng.uniform(*low_high)
-        if character.name not in wanted:
+    for character, kind, angles in drawn_rests(characters):  # the copies of rest_estimate_speed.py
+        if kind != "T" or character.name not in wanted:
             continue
-        bare, _ = rested_copy(character, rest_rotations(names, **dict.fromkeys(RANGES, 0.0)), f"{character.name}_T")
+        bare, _ = rested_copy(character, rest_rotations(names, **angles), f"{character.name}_T")
         for arms in START_ARMS:
             fit = estimate_rest(bare.vertices, bare.faces, models.driving_body, prior, starts=(arms,), cache=False)
             rows.append({"character": character.name, "start_arms": arms, "chamfer": fit.chamfer,

@@ -73,10 +73,10 @@ def main(argv=None) -> int:
     truth, codes = real_frames(character, clip, times, models.prior)  # GT: the file's own skinning
     bare = without_rig(character)  # what the method is given: the mesh, nothing else
     prepared = {"ours": prepare(bare, models)}
-    fit = prepared["ours"]
-    print("shape code and parts: " + (f"from the cache (the fit took {fit.seconds:.1f} s when first run)"
-                                      if fit.meta.get("cached") else f"fitted in {fit.seconds:.1f} s"))
-    print(describe_rest(prepared["ours"].rest, models.prior))  # the Knight rests with its arms hanging
+    ours = prepared["ours"]
+    print("shape code and parts: " + (f"from the cache (the fit took {ours.seconds:.1f} s when first run)"
+                                      if ours.meta.get("cached") else f"fitted in {ours.seconds:.1f} s"))
+    print(describe_rest(ours.rest, models.prior))  # the Knight rests with its arms hanging
     posed = posed_by_methods(ctx, bare, codes, tuple(METHODS), prepared)
     scores = score(posed, truth, character.faces)
 
