@@ -6,6 +6,8 @@ import argparse
 import sys
 import time
 
+from data_gen.build import SHOW_CHOICES
+
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m data_gen",
@@ -22,7 +24,7 @@ def main(argv=None) -> int:
     s.add_argument("--data", required=True, help="a folder written by 'build'")
     s.add_argument("--out", default="out/dataset.png", help="PNG to write (default out/dataset.png)")
     s.add_argument("--what", default="bodies",
-                   choices=["bodies", "stylized-train", "stylized-test", "clothed-test"],
+                   choices=SHOW_CHOICES,
                    help="what to draw (default: bodies at rest and posed)")
     args = parser.parse_args(argv)
     if args.command == "show":

@@ -343,12 +343,14 @@ def summary(manifest: dict, out) -> str:
     return "\n".join(lines)
 
 
-SHOW_CHOICES = ("bodies", "stylized-train", "stylized-test", "clothed-test")
+SHOW_CHOICES = ("bodies", "stylized-train", "stylized-test", "clothed-test", "game-train", "game-validation",
+                "game-test")
 
 
 def show(data, out, what: str = "bodies") -> str:
     """Render part of a built dataset to the PNG ``out``: ``bodies`` (some at rest and in clip
-    poses), or 12 characters of a pool (``stylized-train``, ``stylized-test``, ``clothed-test``)."""
+    poses), or 12 characters of a pool (``stylized-train``, ``stylized-test``, ``clothed-test``; the
+    game-like pools, ``game-train``, ``game-validation`` and ``game-test``, are made on the spot)."""
     from zpt_lib import viz
 
     data = Path(data)
@@ -359,7 +361,15 @@ def show(data, out, what: str = "bodies") -> str:
     if what not in SHOW_CHOICES:
         raise ValueError(f"what must be one of {', '.join(SHOW_CHOICES)}, got {what!r}")
     manifest = json.loads(manifest_path.read_text())
-    if what == "bodies":
+    if what.startswith("game-"):
+        from data_gen import game
+
+        pool = what.split("-")[1]
+        chars = [game.make_game(game.sample_game_recipe(s, pool)) for s in game.pool_seeds(pool, 12)]
+        titles = [", ".join([c.meta["recipe"]["style"] + (" faceted" if c.meta["recipe"]["faceted"] else "")]
+                            + [a["kind"] for a in c.meta["recipe"]["accessories"]]) for c in chars]
+        viz.gallery([(c.vertices, c.faces, c.parts) for c in chars], out, titles=titles, columns=6)
+    elif what == "bodies":
         entries = manifest["bodies"]["train"][:4] + manifest["bodies"].get("validation", [])[:2]
         _preview(Path(out), [load_character_file(data / e["file"]) for e in entries])
     else:

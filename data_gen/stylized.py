@@ -477,11 +477,12 @@ def make_stylized(recipe: Recipe, name: str | None = None) -> Character:
               "accessories": [p.kind for p in pieces], "component_sizes": sizes})
 
 
-def pool_seeds(pool: str, count: int) -> list[int]:
-    """Seeds of the first ``count`` characters of ``pool``: disjoint ranges for train, validation and test."""
-    if pool not in POOL_SEEDS:
-        raise ValueError(f"pool must be one of {', '.join(POOL_SEEDS)}, got {pool!r}")
-    if count > POOL_SIZE:
-        raise ValueError(f"a pool holds at most {POOL_SIZE} characters, asked for {count}")
-    return list(range(POOL_SEEDS[pool], POOL_SEEDS[pool] + count))
+def pool_seeds(pool: str, count: int, starts: dict = POOL_SEEDS, size: int = POOL_SIZE) -> list[int]:
+    """Seeds of the first ``count`` characters of ``pool``: disjoint ranges for train, validation and
+    test (``starts``: each pool's first seed, of this generator or another's)."""
+    if pool not in starts:
+        raise ValueError(f"pool must be one of {', '.join(starts)}, got {pool!r}")
+    if count > size:
+        raise ValueError(f"a pool holds at most {size} characters, asked for {count}")
+    return list(range(starts[pool], starts[pool] + count))
 

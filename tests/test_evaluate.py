@@ -111,8 +111,9 @@ def test_zpt_eval_quick(tmp_path):
     record = json.loads((tmp_path / "eval.json").read_text())
     assert {"command", "commit", "machine", "date"} <= set(record)
     suites = record["metrics"]["suites"]
-    for suite in ("stylized", "clothed", "ablation"):
+    for suite in ("stylized", "clothed", "game", "ablation"):
         assert suites[suite]["ours"]["pairs"] > 0
+    assert set(suites["game"]) == set(E.MAIN_METHODS) and 0 < suites["parts"]["game"]["ours"] <= 100
     stylized = suites["stylized"]
     assert set(stylized) == set(E.MAIN_METHODS)
     assert stylized["ours"]["pmd"] < stylized["do_nothing"]["pmd"]

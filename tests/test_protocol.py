@@ -27,7 +27,7 @@ class TestDataRead(AssertionError):
 @contextlib.contextmanager
 def forbid_test_data(monkeypatch):
     """Within the block, any read of test data raises :class:`TestDataRead` naming it."""
-    from data_gen import clothed, poses, quadruped_poses, quadrupeds, stylized, stylized_quadrupeds
+    from data_gen import clothed, game, poses, quadruped_poses, quadrupeds, stylized, stylized_quadrupeds
     from zpt_lib import evaluate, io
     from zpt_lib.config import REALDATA
 
@@ -52,6 +52,8 @@ def forbid_test_data(monkeypatch):
         refuse_pool(module, "clip_seeds", 0)
     refuse_pool(stylized, "pool_seeds", 0)
     refuse_pool(stylized, "sample_recipe", 1)
+    refuse_pool(game, "pool_seeds", 0)
+    refuse_pool(game, "sample_game_recipe", 1)
     refuse_pool(quadrupeds, "quadruped_pool_seeds", 0)
     refuse_pool(quadrupeds, "sample_quadruped_params", 1)
     refuse_pool(stylized_quadrupeds, "quadruped_recipe_seeds", 0)
@@ -120,7 +122,7 @@ def test_training_and_watching_it_read_no_test_data(tiny_data, monkeypatch, tmp_
     data_dir = tiny_data
     assert (data_dir / "stylized" / "test").is_dir()  # there to be read by mistake
     with forbid_test_data(monkeypatch):
-        data = load_shape_data(data_dir, surface_points=1000, occupancy_points=1000)
+        data = load_shape_data(data_dir, surface_points=1000, occupancy_points=1000, game_copies=1)
         config = ShapeConfig(code_dim=8, hidden=32, embed_dim=16, layers=2, n_frequencies=2, n_parts=len(data.part_names))
         train_shape(data, config, ShapeTrainConfig(steps=3, characters_per_step=2, occupancy_points=128,
                                                    surface_points=64, checkpoint_every=10_000, proportion_copies=0),
@@ -129,6 +131,7 @@ def test_training_and_watching_it_read_no_test_data(tiny_data, monkeypatch, tmp_
                                  progress=False)["prior"]
         shape_model, _, _ = load_shape(tmp_path / "shape.pt")
         pose_data = load_pose_data(data_dir, tmp_path / "shape.pt", prior, profile_name="quick")
+        assert any(name.endswith("#game0") for name in pose_data.names)  # rebuilt from the train pool's recipes
         eval_set = pose_eval_set(data_dir, shape_model, prior, n_bodies=1, frame_stride=80, n_vertices=100)
         field_config = PoseFieldConfig(prior=prior.config.to_dict(), shape=shape_model.config.to_dict(), hidden=16,
                                        weight_layers=1, residual_layers=1, joint_hidden=8)
@@ -146,13 +149,15 @@ def test_choosing_settings_reads_no_test_data(monkeypatch):
     from zpt_lib.config import REPO_ROOT
 
     monkeypatch.syspath_prepend(str(REPO_ROOT))
-    from benchmarks import clip_tuning, pose_code_fit, shape_fit, ttt_sweep
+    from benchmarks import clip_tuning, game_training, pose_code_fit, shape_fit, ttt_sweep
     from zpt_lib.pipeline import load_models
 
     models = load_models()
     with forbid_test_data(monkeypatch):
         characters, rotations = ttt_sweep.validation_pairs(1, 2)
         assert characters[0].name.startswith("stylized_validation") and rotations.shape[0] == 2
+        pools, rotations = game_training.validation_pools(1, 2)
+        assert pools["game"][0].name.startswith("game_validation") and rotations.shape[0] == 2
         assert shape_fit.validation_poses(models)[0].shape[0] == 4
         hippos, rotations = ttt_sweep.validation_pairs(1, 2, "quadruped")  # the animals' own validation pool
         assert hippos[0].name.startswith("stylized_quadruped_validation") and rotations.shape[0] == 2

@@ -110,6 +110,10 @@ def test_train_shape_on_a_tiny_dataset(tmp_path):
     assert more.labelled.tolist() == [True, True, True, True, False, False]
     assert more.names[1].endswith("#proportions0") and (more.surface_parts[1] >= 0).all()
     assert 0.05 < more.occupancy_inside[1].mean() < 0.6
+    games = load_shape_data(tmp_path / "data", surface_points=500, game_copies=1, occupancy_points=2000)
+    assert games.labelled.tolist() == [True, True, True, True, False, False]
+    assert games.names[3] == "bodies/train/body_001.npz#game0" and (games.surface_parts[3] >= 0).all()
+    assert 0.02 < games.occupancy_inside[3].mean() < 0.6
     cfg = ShapeTrainConfig(steps=30, characters_per_step=4, occupancy_points=256, surface_points=128, log_every=5)
     record = train_shape(data, TINY, cfg, out=tmp_path / "ck" / "shape.pt", progress=False)
     assert record["losses"][-1]["total"] < record["losses"][0]["total"]

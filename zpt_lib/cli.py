@@ -384,8 +384,10 @@ def _train_shape(args) -> int:
         cfg = replace(cfg, steps=args.steps)
     if args.proportion_copies is not None:
         cfg = replace(cfg, proportion_copies=args.proportion_copies)
+    if args.game_copies is not None:
+        cfg = replace(cfg, game_copies=args.game_copies)
     try:
-        data = load_shape_data(data_dir, proportion_copies=cfg.proportion_copies)
+        data = load_shape_data(data_dir, proportion_copies=cfg.proportion_copies, game_copies=cfg.game_copies)
     except (FileNotFoundError, ValueError) as err:
         print(f"zpt: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -593,6 +595,9 @@ def main(argv=None) -> int:
     shape.add_argument("--threads", type=int, default=None, help="torch CPU threads")
     shape.add_argument("--proportion-copies", type=int, default=None,
                        help="labelled copies of each body with cartoon proportions (default: the profile's)")
+    shape.add_argument("--game-copies", type=int, default=None,
+                       help="labelled game-like copies of each body: chibi, blocky, mech, low-poly, weapons "
+                            "(data_gen.game; default: the profile's)")
     shape.set_defaults(func=_train_shape)
 
     prior = train_sub.add_parser("prior", help="the VPoser-style pose prior (a VAE over joint rotations)")

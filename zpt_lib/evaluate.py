@@ -81,6 +81,8 @@ MAIN_METHODS = ("do_nothing", "ours", "ours_no_ttt", "skinning_transfer", "rig_e
 SUITE_METHODS = {
     "stylized": MAIN_METHODS,
     "clothed": MAIN_METHODS,
+    # game-like test characters (data_gen.game: chibi, blocky, mech, low-poly, weapons), unseen kinds included
+    "game": MAIN_METHODS,
     "ablation": ("ours", "ours_no_ttt", "ours_no_inverse", "ours_no_volume", "ours_no_edge", "ours_no_driving"),
     # ours_t_pose_rest: ours with the character's rest read as a T-pose (no rest estimate), as the paper does
     "real": MAIN_METHODS + ("ours_t_pose_rest",) + REAL_REFERENCES,
@@ -115,12 +117,13 @@ class EvalProfile:
     hippo: int = 0  # hippo test bodies
     stylized_hippo: int = 0  # stylized hippo test characters
     real_humanoids: int | None = None  # the first this many of REAL_HUMANOIDS (None: all of them)
+    game: int = 0  # game-like test characters
 
 
 PROFILES = {"quick": EvalProfile(stylized=2, clothed=1, poses=2, real_clips=1, real_frames=2, hippo=1, stylized_hippo=1,
-                                  real_humanoids=4),
+                                  real_humanoids=4, game=1),
             "full": EvalProfile(stylized=20, clothed=10, poses=8, real_clips=None, real_frames=4, hippo=10,
-                                stylized_hippo=10)}
+                                stylized_hippo=10, game=20)}
 
 
 @dataclass
@@ -239,14 +242,16 @@ def score(posed: dict, truth, faces) -> dict:
 
 def evaluation_characters(kind: str, count: int) -> list:
     """The first ``count`` characters of a test pool (never seen in training): ``stylized``,
-    ``clothed``, ``hippo`` (the hippo test bodies) or ``stylized-hippo``."""
-    from data_gen import clothed, quadrupeds, stylized, stylized_quadrupeds
+    ``clothed``, ``game``, ``hippo`` (the hippo test bodies) or ``stylized-hippo``."""
+    from data_gen import clothed, game, quadrupeds, stylized, stylized_quadrupeds
 
     if kind == "stylized":
         return [stylized.make_stylized(stylized.sample_recipe(s, "test")) for s in stylized.pool_seeds("test", count)]
     if kind == "hippo":
         return [quadrupeds.make_quadruped(quadrupeds.sample_quadruped_params(s, "test"), f"hippo_{s}")
                 for s in quadrupeds.quadruped_pool_seeds("test", count)]
+    if kind == "game":
+        return [game.make_game(game.sample_game_recipe(s, "test")) for s in game.pool_seeds("test", count)]
     if kind == "stylized-hippo":
         return [stylized_quadrupeds.make_stylized_quadruped(stylized_quadrupeds.sample_quadruped_recipe(s, "test"))
                 for s in stylized_quadrupeds.quadruped_recipe_seeds("test", count)]
@@ -582,6 +587,7 @@ def evaluate(profile_name: str = "quick", folder=None, progress: bool = True, lo
     if quad is not None:
         generated += [("hippo", c, quad) for c in evaluation_characters("hippo", prof.hippo)] + \
                      [("stylized-hippo", c, quad) for c in evaluation_characters("stylized-hippo", prof.stylized_hippo)]
+    generated += [("game", c, ctx) for c in evaluation_characters("game", prof.game)]  # last: the others keep their salts
     real = _real_cases(prof, ctx, quad)
     total = len(generated) + sum(1 + len(clips) for _, _, _, clips, _ in real)
     with tqdm(total=total, desc="evaluating", unit="case", disable=not progress) as bar:
@@ -712,7 +718,7 @@ def summarise(rows: dict, profile_name: str, ctx: Context) -> dict:
         if any("pose_code_error_degrees" in r for r in rows[suite]):
             metrics.setdefault("pose_code_error_degrees", {})[suite] = pose_code_error_summary(rows[suite])
     parts = {}
-    for suite in ("stylized", "clothed", "real", *QUADRUPED_SUITES):
+    for suite in ("stylized", "clothed", "game", "real", *QUADRUPED_SUITES):
         hits = [r for r in rows["parts"] if r["suite"] == suite]
         parts[suite] = {m: float(np.mean([r[m] for r in hits])) for m in ("ours", "ours_no_inverse")
                         if hits and all(m in r for r in hits)}
@@ -862,7 +868,7 @@ def markdown(metrics: dict, record: dict) -> str:
                      f"{'yes' if g['met'] else 'no'} | {short} |")
     lines += real_character_tables(metrics)
     lines += ["", "## per character", ""]
-    for suite in ("stylized", "clothed", "real", *QUADRUPED_SUITES):
+    for suite in ("stylized", "clothed", "game", "real", *QUADRUPED_SUITES):
         for r in metrics["per_character"].get(suite, []):
             cells = ", ".join(f"{m} {v['pmd']:.2f}/{v['els']:.3f}" for m, v in r.items() if isinstance(v, dict))
             lines.append(f"- {suite} {r['character']}{' ' + r['clip'] if 'clip' in r else ''} ({r['pairs']} pairs): {cells}")

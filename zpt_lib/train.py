@@ -31,6 +31,9 @@ class ShapeTrainConfig:
     #: With bodies at human proportions only, parts reach about 60% on the stylized test pool
     #: (checkpoints/bodies_only); see the README and benchmarks/results/parts.json.
     proportion_copies: int = 4
+    #: extra labelled game-like copies of each training body (``data_gen.game``: chibi, blocky, mech,
+    #: low-poly, weapons; 0: none, the shipped decoder's setting)
+    game_copies: int = 0
 
 
 QUICK_TRAIN = ShapeTrainConfig(steps=300, characters_per_step=6, occupancy_points=1024, surface_points=512,
@@ -53,8 +56,15 @@ def shape_train_config(profile_name: str, category: str = "human") -> ShapeTrain
         return replace(ShapeTrainConfig(), steps=QUADRUPED_SHAPE_STEPS, proportion_copies=0)
     return ShapeTrainConfig()
 
-#: Seeds of the proportion-augmented copies (disjoint from every dataset pool).
+#: Seeds of the proportion-augmented copies (disjoint from every dataset pool), and of the game copies'
+#: occupancy samples (their recipes have seeds of their own, ``data_gen.game.GAME_COPY_SEED``).
 PROPORTION_SEED = 60_000
+GAME_OCCUPANCY_SEED = 61_000
+
+
+def body_index(manifest: dict, file: str) -> int:
+    """The position of a training body in the dataset's manifest (what its game copies are seeded by)."""
+    return [e["file"] for e in manifest["bodies"]["train"]].index(file)
 
 
 @dataclass
@@ -82,14 +92,16 @@ def _surface_with_parts(character, n, rng, labelled: bool):
 
 
 def load_shape_data(data_dir, surface_points: int = 20_000, seed: int = 0, proportion_copies: int = 0,
-                    occupancy_points: int = 20_000) -> ShapeData:
+                    occupancy_points: int = 20_000, game_copies: int = 0) -> ShapeData:
     """Read the labelled training bodies and the unlabelled stylized training pool of a dataset.
 
     ``proportion_copies`` adds, per training body, that many labelled copies with cartoon
     proportions (bones scaled as in ``data_gen.stylized``; no accessories): labelled human bodies
-    over a wider range of proportions. The stylized characters' own labels are never read.
+    over a wider range of proportions. ``game_copies`` adds that many labelled game-like copies
+    (:func:`data_gen.game.game_copy`). The stylized characters' own labels are never read.
     """
     from data_gen.build import load_character_file
+    from data_gen.game import game_copy
     from data_gen.stylized import proportioned_body, random_proportions
     from zpt_lib.geometry import sample_occupancy
 
@@ -99,9 +111,9 @@ def load_shape_data(data_dir, surface_points: int = 20_000, seed: int = 0, propo
         raise FileNotFoundError(f"{data_dir}: no manifest.json; build the data first: "
                                 f"python -m data_gen build --out {data_dir}")
     manifest = json.loads(manifest_path.read_text())
-    if proportion_copies and manifest.get("category", "human") != "human":
-        raise ValueError(f"{data_dir}: proportion copies are made of human bodies; this dataset holds "
-                         f"{manifest['category']}s (use proportion_copies=0)")
+    if (proportion_copies or game_copies) and manifest.get("category", "human") != "human":
+        raise ValueError(f"{data_dir}: proportion and game copies are made of human bodies; this dataset holds "
+                         f"{manifest['category']}s (use proportion_copies=0, game_copies=0)")
     entries = [(e["file"], True) for e in manifest["bodies"]["train"]]
     entries += [(e["file"], False) for e in manifest.get("stylized", {}).get("train", [])]
     rng = np.random.default_rng(seed)
@@ -125,6 +137,12 @@ def load_shape_data(data_dir, surface_points: int = 20_000, seed: int = 0, propo
                 copy = proportioned_body(c, random_proportions(aug_rng))
                 pts, inside = sample_occupancy(copy.vertices, copy.faces, occupancy_points, aug_rng)
                 add(f"{file}#proportions{k}", copy, pts, inside, True)
+                labelled_flags.append(True)
+            for k in range(game_copies):
+                copy = game_copy(c, body_index(manifest, file), k)
+                aug_rng = np.random.default_rng([GAME_OCCUPANCY_SEED, len(data.names), k])
+                pts, inside = sample_occupancy(copy.vertices, copy.faces, occupancy_points, aug_rng)
+                add(f"{file}#game{k}", copy, pts, inside, True)
                 labelled_flags.append(True)
     data.labelled = np.asarray(labelled_flags, bool)
     return data
@@ -418,6 +436,7 @@ def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full"
     dataset's category (its manifest's ``category``: humans or quadrupeds).
     """
     from data_gen.build import load_character_file
+    from data_gen.game import game_copy
     from data_gen.poses import euler_to_rotmat
     from data_gen.stylized import proportioned_body, random_proportions
     from zpt_lib.prior import encode
@@ -436,6 +455,10 @@ def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full"
             if "#proportions" in name:
                 k = int(name.split("#proportions")[1])
                 body = proportioned_body(base, random_proportions(np.random.default_rng([PROPORTION_SEED, i, k])))
+            elif "#game" in name:
+                file, k = name.split("#game")
+                manifest = json.loads((data_dir / "manifest.json").read_text())
+                body = game_copy(base, body_index(manifest, file), int(k))
             else:
                 body = base = load_character_file(data_dir / name)
             bodies.append(body)

@@ -1,0 +1,120 @@
+"""Do game-like training characters help? The shipped models against a candidate folder, on the validation pools.
+
+A candidate is a folder with ``shape_human.pt``, ``pose_human.pt`` and ``driving_body_human.npz``
+trained another way (first: the shape decoder with ``--game-copies 2``, ``data_gen.game``, and a pose
+field on its features). Both folders pose the same pairs with the whole method, as ``zpt eval`` does
+(shape fit, rest estimate, pose field, test-time training; ``evaluate.posed_by_methods``):
+
+* ``game``: game-like *validation* characters (``data_gen.game.pool_seeds("validation")``: the
+  training kinds, unseen seeds), the pool the change is meant for;
+* ``stylized``: stylized validation characters (``benchmarks.shape_fit.validation_characters``),
+  where it must not cost;
+
+each x frames of validation clips (``benchmarks.ttt_sweep.validation_pairs``). Per character: PMD,
+ELS and part accuracy; per pool, the paired difference candidate - shipped with its 95% bootstrap
+interval over characters. The test pools and the real suite are not read.
+
+The rule, fixed before the run: the candidate is better when on the game pool its PMD difference
+interval lies below 0, on the stylized pool the interval of its PMD difference stays below +2% of
+the shipped PMD, and on neither pool is its part accuracy measurably lower (interval above -1 point).
+
+    python benchmarks/game_training.py --candidate checkpoints/experiments/game [--characters 12] [--frames 4]
+
+Result: ``benchmarks/results/game_training.json`` (``--record`` another name).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+import numpy as np  # noqa: E402
+from tqdm.auto import tqdm  # noqa: E402
+
+from benchmarks._record import record  # noqa: E402
+
+METHODS = ("ours", "ours_no_ttt")
+RULE = {"game_pmd_below": 0.0, "stylized_pmd_share_below": 0.02, "parts_points_above": -1.0}
+
+
+def validation_pools(characters: int, frames: int) -> tuple[dict, np.ndarray]:
+    from benchmarks.ttt_sweep import validation_pairs
+    from data_gen import game
+
+    stylized_chars, rotations = validation_pairs(characters, frames)
+    game_chars = [game.make_game(game.sample_game_recipe(s, "validation")) for s in game.pool_seeds("validation", characters)]
+    return {"game": game_chars, "stylized": stylized_chars}, rotations
+
+
+def measure(ctx, character, rotations) -> dict:
+    """PMD and ELS of each method and the part accuracy, for one character and one folder's models."""
+    from zpt_lib import evaluate as E
+    from zpt_lib.prior import encode
+    from zpt_lib.skeleton import pose_character
+
+    bare = E.without_rig(character)
+    prepared = E.prepare_for(ctx, bare)
+    codes = encode(ctx.models.prior, rotations)
+    scores = E.score(E.posed_by_methods(ctx, bare, codes, METHODS, prepared), pose_character(character, rotations),
+                     character.faces)
+    return {**scores, "parts": 100 * E._part_accuracy(E.predicted_parts(ctx, bare, prepared), character.parts)["ours"]}
+
+
+def paired(rows: list, key: str, method: str | None) -> dict:
+    from zpt_lib.metrics import paired_difference
+
+    value = (lambda r, f: r[f][method][key]) if method else (lambda r, f: r[f][key])
+    diff = paired_difference([value(r, "candidate") for r in rows], [value(r, "shipped") for r in rows])
+    return {**diff, "shipped": float(np.mean([value(r, "shipped") for r in rows])),
+            "candidate": float(np.mean([value(r, "candidate") for r in rows]))}
+
+
+def main(argv=None) -> int:
+    from zpt_lib.evaluate import Context
+    from zpt_lib.pipeline import DEFAULT_CHECKPOINTS
+
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--candidate", required=True, help="a folder of human checkpoints trained another way")
+    parser.add_argument("--characters", type=int, default=12, help="validation characters per pool")
+    parser.add_argument("--frames", type=int, default=4, help="validation clip frames per character")
+    parser.add_argument("--record", default="game_training", help="results/NAME.json")
+    args = parser.parse_args(argv)
+    folders = {"shipped": Path(DEFAULT_CHECKPOINTS), "candidate": Path(args.candidate)}
+    contexts = {name: Context.load(folder) for name, folder in folders.items()}
+    pools, rotations = validation_pools(args.characters, args.frames)
+    rows = {pool: [] for pool in pools}
+    with tqdm(total=sum(map(len, pools.values())), desc="validation characters") as bar:
+        for pool, characters in pools.items():
+            for character in characters:
+                rows[pool].append({"character": character.name,
+                                   **{name: measure(ctx, character, rotations) for name, ctx in contexts.items()}})
+                bar.update()
+    summary = {pool: {"pmd": {m: paired(r, "pmd", m) for m in METHODS}, "els": {m: paired(r, "els", m) for m in METHODS},
+                      "parts": paired(r, "parts", None)} for pool, r in rows.items()}
+    game_pmd, sty_pmd = summary["game"]["pmd"]["ours"], summary["stylized"]["pmd"]["ours"]
+    verdict = {"game PMD lower": game_pmd["interval"][1] < RULE["game_pmd_below"],
+               "stylized PMD within +2%": sty_pmd["interval"][1] < RULE["stylized_pmd_share_below"] * sty_pmd["shipped"],
+               "parts not lower": all(summary[p]["parts"]["interval"][0] > RULE["parts_points_above"] for p in pools)}
+    verdict["candidate better"] = all(verdict.values())
+    for pool, s in summary.items():
+        for key in ("pmd", "els"):
+            d = s[key]["ours"]
+            print(f"{pool:9s} {key}: shipped {d['shipped']:.3f}, candidate {d['candidate']:.3f}, "
+                  f"difference {d['mean']:+.3f} [{d['interval'][0]:+.3f}, {d['interval'][1]:+.3f}]")
+        d = s["parts"]
+        print(f"{pool:9s} parts: shipped {d['shipped']:.1f}%, candidate {d['candidate']:.1f}%, "
+              f"difference {d['mean']:+.1f} [{d['interval'][0]:+.1f}, {d['interval'][1]:+.1f}]")
+    print(verdict)
+    path = record(args.record, {"folders": {k: str(v) for k, v in folders.items()}, "rule": RULE,
+                                "pools": f"{args.characters} game-like and {args.characters} stylized validation "
+                                         f"characters x {args.frames} validation clip frames",
+                                "summary": summary, "verdict": verdict, "rows": rows})
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
