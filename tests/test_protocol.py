@@ -30,6 +30,7 @@ def forbid_test_data(monkeypatch):
     from data_gen import clothed, game, poses, quadruped_poses, quadrupeds, stylized, stylized_quadrupeds
     from zpt_lib import evaluate, io
     from zpt_lib.config import REALDATA
+    from zpt_lib.train import REAL_SHAPE_TRAINING
 
     def refuse_pool(module, name, position):
         original = getattr(module, name)
@@ -67,7 +68,9 @@ def forbid_test_data(monkeypatch):
 
         def guarded(path, *args, **kwargs):
             where = Path(str(path)).resolve()
-            if REALDATA.resolve() in where.parents or "test" in where.parent.parts[-2:] or where.name == "test.npz":
+            kept_for_training = {(REALDATA / name).resolve() for name in REAL_SHAPE_TRAINING}
+            if ((REALDATA.resolve() in where.parents and where not in kept_for_training)
+                    or "test" in where.parent.parts[-2:] or where.name == "test.npz"):
                 raise TestDataRead(f"{module.__name__}.{name}({path})")
             return original(path, *args, **kwargs)
 
@@ -109,6 +112,7 @@ def test_training_and_watching_it_read_no_test_data(tiny_data, monkeypatch, tmp_
     from zpt_lib.prior import PriorTrainConfig
     from zpt_lib.shape import ShapeConfig, load_shape
     from zpt_lib.train import (
+        REAL_SHAPE_TRAINING,
         PoseTrainConfig,
         ShapeTrainConfig,
         load_pose_data,
@@ -122,7 +126,9 @@ def test_training_and_watching_it_read_no_test_data(tiny_data, monkeypatch, tmp_
     data_dir = tiny_data
     assert (data_dir / "stylized" / "test").is_dir()  # there to be read by mistake
     with forbid_test_data(monkeypatch):
-        data = load_shape_data(data_dir, surface_points=1000, occupancy_points=1000, game_copies=1)
+        data = load_shape_data(data_dir, surface_points=1000, occupancy_points=1000, game_copies=1,
+                               real_characters=REAL_SHAPE_TRAINING)  # the real ones kept for training, no other
+        assert data.names[-1] == "realdata/" + REAL_SHAPE_TRAINING[-1] and not data.labelled[-1]
         config = ShapeConfig(code_dim=8, hidden=32, embed_dim=16, layers=2, n_frequencies=2, n_parts=len(data.part_names))
         train_shape(data, config, ShapeTrainConfig(steps=3, characters_per_step=2, occupancy_points=128,
                                                    surface_points=64, checkpoint_every=10_000, proportion_copies=0),
@@ -166,3 +172,22 @@ def test_choosing_settings_reads_no_test_data(monkeypatch):
         (character, motion, clip), = clip_tuning.clips(1, frames=3)
         assert character.name.startswith("stylized_validation") and clip.shape[0] == 3
         assert len(pose_code_fit.validation_poses("quadruped", 1, 2)) == 2 * len(sys.modules["data_gen.quadruped_poses"].MOTIONS)
+
+
+def test_real_characters_in_training_leave_the_real_suite():
+    from dataclasses import replace
+
+    from zpt_lib import evaluate as E
+    from zpt_lib.pipeline import load_models
+    from zpt_lib.train import REAL_SHAPE_TRAINING, real_shape_character
+
+    assert set(REAL_SHAPE_TRAINING) <= set(E.REAL_HUMANOIDS)
+    for name in REAL_SHAPE_TRAINING:  # no clips: the real suite keeps every pair without them
+        assert not E.real_characters([name])[0].meta["clips"]
+        assert real_shape_character(name).skin_weights is None  # the rig is not read
+    shipped = load_models()
+    assert E.real_suite(shipped) == E.REAL_HUMANOIDS  # the shipped decoder saw none of them
+    trained = replace(shipped, shape_training=shipped.shape_training + tuple(f"realdata/{n}" for n in REAL_SHAPE_TRAINING))
+    assert not set(E.real_suite(trained)) & set(REAL_SHAPE_TRAINING)
+    with pytest.raises(ValueError, match="real suite"):
+        real_shape_character("quaternius/KnightCharacter.glb")

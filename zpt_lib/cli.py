@@ -373,7 +373,7 @@ def _train_shape(args) -> int:
 
     from zpt_lib.config import default_data_dir, profile
     from zpt_lib.shape import ShapeConfig
-    from zpt_lib.train import dataset_category, load_shape_data, shape_train_config, train_shape
+    from zpt_lib.train import REAL_SHAPE_TRAINING, dataset_category, load_shape_data, shape_train_config, train_shape
 
     _set_threads(args.threads)
     name = profile(args.profile)
@@ -386,8 +386,11 @@ def _train_shape(args) -> int:
         cfg = replace(cfg, proportion_copies=args.proportion_copies)
     if args.game_copies is not None:
         cfg = replace(cfg, game_copies=args.game_copies)
+    if args.real_characters:
+        cfg = replace(cfg, real_characters=REAL_SHAPE_TRAINING)
     try:
-        data = load_shape_data(data_dir, proportion_copies=cfg.proportion_copies, game_copies=cfg.game_copies)
+        data = load_shape_data(data_dir, proportion_copies=cfg.proportion_copies, game_copies=cfg.game_copies,
+                               real_characters=cfg.real_characters)
     except (FileNotFoundError, ValueError) as err:
         print(f"zpt: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -598,6 +601,9 @@ def main(argv=None) -> int:
     shape.add_argument("--game-copies", type=int, default=None,
                        help="labelled game-like copies of each body: chibi, blocky, mech, low-poly, weapons "
                             "(data_gen.game; default: the profile's)")
+    shape.add_argument("--real-characters", action="store_true",
+                       help="add the developer set's real characters kept for training (zpt_lib.train."
+                            "REAL_SHAPE_TRAINING) as unlabelled shape data")
     shape.set_defaults(func=_train_shape)
 
     prior = train_sub.add_parser("prior", help="the VPoser-style pose prior (a VAE over joint rotations)")

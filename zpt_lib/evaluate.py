@@ -49,7 +49,9 @@ from zpt_lib.config import REALDATA, REPO_ROOT
 from zpt_lib.geometry import turn_about_y
 
 #: The `real` suite: every rigged humanoid of the developer set (examples/realdata/PROVENANCE.md). Those with
-#: clips give (character, frame) pairs, GT their own skinning; all of them give parts. None is in any training set.
+#: clips give (character, frame) pairs, GT their own skinning; all of them give parts. None is in the shipped
+#: models' training sets; a shape decoder trained on some (``zpt_lib.train.REAL_SHAPE_TRAINING``) is evaluated
+#: without them (:func:`real_suite`).
 REAL_HUMANOIDS = ["quaternius/KnightCharacter.glb", "quaternius/Adventurer_male.glb",
                   "quaternius/Witch_female.glb", "khronos/CesiumMan.glb",
                   "quaternius/Cyberpunk_Enemy_2Legs.glb", "quaternius/Cyberpunk_Enemy_Large.glb",
@@ -456,10 +458,17 @@ def quadruped_context(folder=None):
     return Context.load(folder, "quadruped") if all((folder / n).is_file() for n in needed) else None
 
 
+def real_suite(models) -> list:
+    """:data:`REAL_HUMANOIDS` less any real character the models' shape decoder was trained on
+    (``zpt train shape --real-characters``): a character seen in training is no test of it."""
+    seen = {name.removeprefix("realdata/") for name in models.shape_training if name.startswith("realdata/")}
+    return [name for name in REAL_HUMANOIDS if name not in seen]
+
+
 def _real_cases(prof: EvalProfile, ctx: Context, quad: Context | None) -> list:
     """(suite, character, context, clips, source rig or None) of every realdata character there is."""
     cases = [("real", c, ctx, list(c.meta.get("clips", []))[:prof.real_clips], None)
-             for c in real_characters(REAL_HUMANOIDS[:prof.real_humanoids])]
+             for c in real_characters(real_suite(ctx.models)[:prof.real_humanoids])]
     if quad is not None:
         animals = {name: real_characters([name], "quadruped") for name in REAL_QUADRUPEDS}  # each file read once
         for name, source_name in REAL_QUADRUPEDS.items():

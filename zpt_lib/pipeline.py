@@ -37,6 +37,9 @@ class Models:
     driving_body: object  # a zpt_lib.ttt.Subject with its rig
     folder: Path
     category: str = "human"
+    #: the shape decoder's training characters (its checkpoint's names: dataset files, their copies,
+    #: ``realdata/<file>`` for a real character it was trained on)
+    shape_training: tuple = ()
 
 
 _LOADED: dict = {}
@@ -54,10 +57,11 @@ def load_models(folder=DEFAULT_CHECKPOINTS, shape=None, category: str = "human")
         from zpt_lib.shape import load_shape
         from zpt_lib.ttt import load_driving_body
 
-        shape_model, codes, _ = load_shape(shape)
+        shape_model, codes, info = load_shape(shape)
         field_, _ = load_pose_field(folder / f"pose_{category}.pt")
         body = load_driving_body(field_, folder / f"driving_body_{category}.npz")
-        _LOADED[key] = Models(shape_model, codes, field_.prior, field_, body, folder, category)
+        _LOADED[key] = Models(shape_model, codes, field_.prior, field_, body, folder, category,
+                              tuple(info.get("data", {}).get("characters", ())))
     return _LOADED[key]
 
 

@@ -34,6 +34,10 @@ class ShapeTrainConfig:
     #: extra labelled game-like copies of each training body (``data_gen.game``: chibi, blocky, mech,
     #: low-poly, weapons; 0: none, the shipped decoder's setting)
     game_copies: int = 0
+    #: real characters of the developer set added as unlabelled shape data (occupancy only, as the
+    #: paper adds RigNet's and Mixamo's characters): :data:`REAL_SHAPE_TRAINING` or none, the shipped
+    #: decoder's setting. They are kept out of the ``real`` suite (``zpt_lib.evaluate.REAL_HUMANOIDS``).
+    real_characters: tuple = ()
 
 
 QUICK_TRAIN = ShapeTrainConfig(steps=300, characters_per_step=6, occupancy_points=1024, surface_points=512,
@@ -60,6 +64,15 @@ def shape_train_config(profile_name: str, category: str = "human") -> ShapeTrain
 #: occupancy samples (their recipes have seeds of their own, ``data_gen.game.GAME_COPY_SEED``).
 PROPORTION_SEED = 60_000
 GAME_OCCUPANCY_SEED = 61_000
+
+
+#: The developer set's characters that may train the shape decoder, unlabelled (their rigs and
+#: parts are never read): the two humanoids without clips, so the ``real`` suite keeps every pair
+#: (a written list; ``zpt_lib.evaluate.REAL_HUMANOIDS`` holds the rest, a test keeps them apart).
+#: The four astronauts share one body and one skeleton: none of them is here, or the other three
+#: would be all but seen.
+REAL_SHAPE_TRAINING = ("quaternius/Adventurer_male.glb", "quaternius/Witch_female.glb")
+REAL_OCCUPANCY_SEED = 62_000
 
 
 def body_index(manifest: dict, file: str) -> int:
@@ -92,13 +105,15 @@ def _surface_with_parts(character, n, rng, labelled: bool):
 
 
 def load_shape_data(data_dir, surface_points: int = 20_000, seed: int = 0, proportion_copies: int = 0,
-                    occupancy_points: int = 20_000, game_copies: int = 0) -> ShapeData:
+                    occupancy_points: int = 20_000, game_copies: int = 0, real_characters=()) -> ShapeData:
     """Read the labelled training bodies and the unlabelled stylized training pool of a dataset.
 
     ``proportion_copies`` adds, per training body, that many labelled copies with cartoon
     proportions (bones scaled as in ``data_gen.stylized``; no accessories): labelled human bodies
     over a wider range of proportions. ``game_copies`` adds that many labelled game-like copies
-    (:func:`data_gen.game.game_copy`). The stylized characters' own labels are never read.
+    (:func:`data_gen.game.game_copy`). ``real_characters`` (paths under ``examples/realdata``, of
+    :data:`REAL_SHAPE_TRAINING` only) adds those meshes unlabelled. The stylized characters' own
+    labels are never read, nor the real characters' rigs.
     """
     from data_gen.build import load_character_file
     from data_gen.game import game_copy
@@ -144,8 +159,28 @@ def load_shape_data(data_dir, surface_points: int = 20_000, seed: int = 0, propo
                 pts, inside = sample_occupancy(copy.vertices, copy.faces, occupancy_points, aug_rng)
                 add(f"{file}#game{k}", copy, pts, inside, True)
                 labelled_flags.append(True)
+    for k, name in enumerate(real_characters):
+        c = real_shape_character(name)
+        pts, inside = sample_occupancy(c.vertices, c.faces, occupancy_points,
+                                       np.random.default_rng([REAL_OCCUPANCY_SEED, k]))
+        add(f"realdata/{name}", c, pts, inside, False)
+        labelled_flags.append(False)
     data.labelled = np.asarray(labelled_flags, bool)
     return data
+
+
+def real_shape_character(name: str):
+    """A developer-set character of :data:`REAL_SHAPE_TRAINING` as shape data: its mesh in the
+    normalised frame, the rig dropped. Any other name is refused (it belongs to the ``real`` suite)."""
+    from zpt_lib.character import Character
+    from zpt_lib.config import REALDATA
+    from zpt_lib.io import load_character
+
+    if name not in REAL_SHAPE_TRAINING:
+        raise ValueError(f"{name}: not one of the real characters kept for shape training "
+                         f"({', '.join(REAL_SHAPE_TRAINING)}); the others are the real suite's")
+    c = load_character(REALDATA / name)
+    return Character(c.vertices, c.faces, name=c.name)
 
 
 def _batch(data: ShapeData, rng, cfg: ShapeTrainConfig):
