@@ -11,7 +11,7 @@ body, each with its GT rig:
   a box fitted to that segment's vertices), ``mech`` (a box torso, head and feet, cylinder limbs);
   a primitive segment is skinned rigidly to its bone, as a robot's plates are;
 * **mitten hands**: the fingers pulled into the palm and the hand covered by one rounded mitt;
-* **low-poly, faceted**: 500-8,000 vertices; half of the characters flat-shaded, each face with
+* **low-poly, faceted**: about 400-10,000 vertices; half of the characters flat-shaded, each face with
   its own three vertices (how a faceted model comes out of a glTF exporter);
 * **held weapons, shields and helmets**: a great sword or an axe in the right hand, a round shield
   on the left forearm, a helmet that hides the neck, and some of the stylized pool's accessories.
