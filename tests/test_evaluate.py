@@ -148,6 +148,19 @@ def test_zpt_eval_quick(tmp_path):
     assert resumed["metrics"]["suites"] == record["metrics"]["suites"] and resumed["command"].endswith("--resume")
 
 
+def test_zpt_eval_runs_the_suites_asked_for(tmp_path):
+    from zpt_lib.cli import main
+
+    assert main(["eval", "--profile", "quick", "--suites", "game", "--out", str(tmp_path)]) == 0
+    record = json.loads((tmp_path / "eval.json").read_text())
+    suites = record["metrics"]["suites"]
+    assert suites["game"]["ours"]["pairs"] > 0 and not suites["stylized"] and not suites["real"]
+    assert record["command"] == "zpt eval --profile quick --suites game"
+    from zpt_lib.errors import EXIT_BAD_INPUT
+
+    assert main(["eval", "--profile", "quick", "--suites", "gme", "--out", str(tmp_path)]) == EXIT_BAD_INPUT
+
+
 def test_row_log_resumes_only_its_own_rows(tmp_path):
     path, calls = tmp_path / "rows.jsonl", []
 

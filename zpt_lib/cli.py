@@ -357,12 +357,22 @@ def _eval(args) -> int:
     _set_threads(args.threads)
     name = profile(args.profile)
     # the full report is the recorded one; a quick run goes beside the other outputs
-    out = Path(args.out or (REPO_ROOT / ("benchmarks/results" if name == "full" else "out/eval_quick")))
+    # (a run of some suites only, or of other models, goes beside the other outputs too)
+    partial = args.suites or Path(args.checkpoints).resolve() != _default_checkpoints().resolve()
+    recorded = name == "full" and not partial
+    out = Path(args.out or (REPO_ROOT / ("benchmarks/results" if recorded else f"out/eval_{name}")))
+    suites = args.suites.split(",") if args.suites else None
     try:
-        metrics = evaluate(name, folder=args.checkpoints, log=out / "eval_rows.jsonl", resume=args.resume)
+        metrics = evaluate(name, folder=args.checkpoints, log=out / "eval_rows.jsonl", resume=args.resume,
+                           suites=suites)
     except FileNotFoundError as err:
         return _error(err, EXIT_NO_MODELS)
-    paths = write_report(metrics, out, command=f"zpt eval --profile {name}" + (" --resume" if args.resume else ""))
+    except ValueError as err:
+        return _error(err, EXIT_BAD_INPUT)
+    command = (f"zpt eval --profile {name}" + (f" --suites {args.suites}" if args.suites else "")
+               + (f" --checkpoints {args.checkpoints}" if partial and not args.suites else "")
+               + (" --resume" if args.resume else ""))
+    paths = write_report(metrics, out, command=command)
     print(Path(paths["markdown"]).read_text().split("## per character")[0].rstrip())
     print("wrote", ", ".join(str(p) for p in paths.values()))
     return 0
@@ -581,6 +591,9 @@ def main(argv=None) -> int:
                                                   "out/eval_quick for quick)")
     ev.add_argument("--checkpoints", default=str(_default_checkpoints()), help="folder of the shipped models")
     ev.add_argument("--threads", type=int, default=None, help="torch CPU threads")
+    ev.add_argument("--suites", default=None,
+                    help="comma-separated suites to run, e.g. game,real (default: all; a partial run "
+                         "writes to out/eval_<profile>/, not to the recorded report)")
     ev.add_argument("--resume", action="store_true",
                     help="go on from the cases OUT/eval_rows.jsonl holds (each case's rows are written there as it "
                          "ends), when the same code, models and profile wrote them; without it the run starts afresh")

@@ -575,16 +575,27 @@ def _json_or_none(line: str):
         return None
 
 
+#: the suites a run can be limited to (``evaluate(suites=...)``, ``zpt eval --suites``): the ablation
+#: comes with the stylized suite, the parts with every suite
+RUNNABLE_SUITES = ("stylized", "clothed", "game", "real", *QUADRUPED_SUITES)
+
+
 def evaluate(profile_name: str = "quick", folder=None, progress: bool = True, log=None,
-             resume: bool = False) -> dict:
-    """Run every suite of the profile; returns the report's metrics (see :func:`write_report`).
-    The quadruped suites run when the quadruped checkpoints are in ``folder``. ``log``: a
-    :class:`RowLog` path that every case's rows are written to as it ends; ``resume``: go on from
-    the cases it already holds (the same code, models and profile only)."""
+             resume: bool = False, suites=None) -> dict:
+    """Run every suite of the profile (``suites``: only those of :data:`RUNNABLE_SUITES`); returns
+    the report's metrics (see :func:`write_report`). The quadruped suites run when the quadruped
+    checkpoints are in ``folder``. ``log``: a :class:`RowLog` path that every case's rows are
+    written to as it ends; ``resume``: go on from the cases it already holds (the same code, models
+    and profile only)."""
     from tqdm.auto import tqdm
 
+    chosen = set(RUNNABLE_SUITES if suites is None else suites)
+    if chosen - set(RUNNABLE_SUITES):
+        raise ValueError(f"unknown suite(s) {', '.join(sorted(chosen - set(RUNNABLE_SUITES)))}: "
+                         f"choose among {', '.join(RUNNABLE_SUITES)}")
     prof = PROFILES[profile_name]
-    ctx, quad = Context.load(folder), quadruped_context(folder)
+    ctx = Context.load(folder)
+    quad = quadruped_context(folder) if chosen & set(QUADRUPED_SUITES) else None
     rows = {suite: [] for suite in (*SUITE_METHODS, "parts")}
     row_log = RowLog(log, profile_name, folder, resume)
 
@@ -597,7 +608,8 @@ def evaluate(profile_name: str = "quick", folder=None, progress: bool = True, lo
         generated += [("hippo", c, quad) for c in evaluation_characters("hippo", prof.hippo)] + \
                      [("stylized-hippo", c, quad) for c in evaluation_characters("stylized-hippo", prof.stylized_hippo)]
     generated += [("game", c, ctx) for c in evaluation_characters("game", prof.game)]  # last: the others keep their salts
-    real = _real_cases(prof, ctx, quad)
+    generated = [case for case in generated if case[0] in chosen]
+    real = [case for case in _real_cases(prof, ctx, quad) if case[0] in chosen]
     total = len(generated) + sum(1 + len(clips) for _, _, _, clips, _ in real)
     with tqdm(total=total, desc="evaluating", unit="case", disable=not progress) as bar:
         for i, (suite, character, c) in enumerate(generated):
