@@ -60,7 +60,7 @@ def measure(ctx, character, rotations) -> dict:
     codes = encode(ctx.models.prior, rotations)
     scores = E.score(E.posed_by_methods(ctx, bare, codes, METHODS, prepared), pose_character(character, rotations),
                      character.faces)
-    return {**scores, "parts": 100 * E._part_accuracy(E.predicted_parts(ctx, bare, prepared), character.parts)["ours"]}
+    return {**scores, "parts": E._part_accuracy(E.predicted_parts(ctx, bare, prepared), character.parts)["ours"]}
 
 
 def paired(rows: list, key: str, method: str | None) -> dict:
