@@ -127,7 +127,7 @@ def load_shape_data(data_dir, surface_points: int = 20_000, seed: int = 0, propo
                                 f"python -m data_gen build --out {data_dir}")
     manifest = json.loads(manifest_path.read_text())
     if (proportion_copies or game_copies) and manifest.get("category", "human") != "human":
-        raise ValueError(f"{data_dir}: proportion and game copies are made of human bodies; this dataset holds "
+        raise ValueError(f"{data_dir}: proportion copies and game copies are made of human bodies; this dataset holds "
                          f"{manifest['category']}s (use proportion_copies=0, game_copies=0)")
     entries = [(e["file"], True) for e in manifest["bodies"]["train"]]
     entries += [(e["file"], False) for e in manifest.get("stylized", {}).get("train", [])]
