@@ -358,8 +358,8 @@ def _eval(args) -> int:
     name = profile(args.profile)
     # the full report is the recorded one; a quick run goes beside the other outputs
     # (a run of some suites only, or of other models, goes beside the other outputs too)
-    partial = args.suites or Path(args.checkpoints).resolve() != _default_checkpoints().resolve()
-    recorded = name == "full" and not partial
+    other_models = Path(args.checkpoints).resolve() != _default_checkpoints().resolve()
+    recorded = name == "full" and not args.suites and not other_models
     out = Path(args.out or (REPO_ROOT / ("benchmarks/results" if recorded else f"out/eval_{name}")))
     suites = args.suites.split(",") if args.suites else None
     try:
@@ -370,7 +370,7 @@ def _eval(args) -> int:
     except ValueError as err:
         return _error(err, EXIT_BAD_INPUT)
     command = (f"zpt eval --profile {name}" + (f" --suites {args.suites}" if args.suites else "")
-               + (f" --checkpoints {args.checkpoints}" if partial and not args.suites else "")
+               + (f" --checkpoints {args.checkpoints}" if other_models else "")
                + (" --resume" if args.resume else ""))
     paths = write_report(metrics, out, command=command)
     print(Path(paths["markdown"]).read_text().split("## per character")[0].rstrip())
@@ -407,7 +407,7 @@ def _train_shape(args) -> int:
     shape_cfg = ShapeConfig(n_parts=len(data.part_names), w_inverse=0.0 if args.no_inverse else 1.0)
     out = args.out or f"checkpoints/shape_{category}.pt"
     print(f"training the shape decoder ({category}s) on {int(data.labelled.sum())} labelled bodies and "
-          f"{int((~data.labelled).sum())} unlabelled stylized characters for {cfg.steps} steps")
+          f"{int((~data.labelled).sum())} unlabelled characters (stylized, real) for {cfg.steps} steps")
     record = train_shape(data, shape_cfg, cfg, out=out)
     print(f"wrote {out} ({record['seconds']:.0f} s): {record['metrics']}")
     return 0

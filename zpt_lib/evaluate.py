@@ -95,6 +95,9 @@ SUITE_METHODS = {
 }
 #: the suites run with the quadruped models
 QUADRUPED_SUITES = ("hippo", "stylized-hippo", "real-quadruped")
+#: the suites a run can be limited to (``evaluate(suites=...)``, ``zpt eval --suites``): the ablation
+#: comes with the stylized suite, the parts with every suite
+RUNNABLE_SUITES = ("stylized", "clothed", "game", "real", *QUADRUPED_SUITES)
 
 #: The paper's figures (Tables 1-4): PMD x100, ELS, part accuracy in %.
 PAPER = {
@@ -465,11 +468,12 @@ def real_suite(models) -> list:
     return [name for name in REAL_HUMANOIDS if name not in seen]
 
 
-def _real_cases(prof: EvalProfile, ctx: Context, quad: Context | None) -> list:
-    """(suite, character, context, clips, source rig or None) of every realdata character there is."""
+def _real_cases(prof: EvalProfile, ctx: Context, quad: Context | None, chosen=RUNNABLE_SUITES) -> list:
+    """(suite, character, context, clips, source rig or None) of every realdata character there is,
+    of the ``chosen`` suites."""
     cases = [("real", c, ctx, list(c.meta.get("clips", []))[:prof.real_clips], None)
-             for c in real_characters(real_suite(ctx.models)[:prof.real_humanoids])]
-    if quad is not None:
+             for c in real_characters(real_suite(ctx.models)[:prof.real_humanoids])] if "real" in chosen else []
+    if quad is not None and "real-quadruped" in chosen:
         animals = {name: real_characters([name], "quadruped") for name in REAL_QUADRUPEDS}  # each file read once
         for name, source_name in REAL_QUADRUPEDS.items():
             found, source = animals[name], animals[source_name] if source_name else animals[name]
@@ -575,11 +579,6 @@ def _json_or_none(line: str):
         return None
 
 
-#: the suites a run can be limited to (``evaluate(suites=...)``, ``zpt eval --suites``): the ablation
-#: comes with the stylized suite, the parts with every suite
-RUNNABLE_SUITES = ("stylized", "clothed", "game", "real", *QUADRUPED_SUITES)
-
-
 def evaluate(profile_name: str = "quick", folder=None, progress: bool = True, log=None,
              resume: bool = False, suites=None) -> dict:
     """Run every suite of the profile (``suites``: only those of :data:`RUNNABLE_SUITES`); returns
@@ -602,19 +601,21 @@ def evaluate(profile_name: str = "quick", folder=None, progress: bool = True, lo
     def add(found: dict):
         for suite, suite_rows in found.items():
             rows[suite].extend(suite_rows)
-    generated = [("stylized", c, ctx) for c in evaluation_characters("stylized", prof.stylized)] + \
-                [("clothed", c, ctx) for c in evaluation_characters("clothed", prof.clothed)]
-    if quad is not None:
-        generated += [("hippo", c, quad) for c in evaluation_characters("hippo", prof.hippo)] + \
-                     [("stylized-hippo", c, quad) for c in evaluation_characters("stylized-hippo", prof.stylized_hippo)]
-    generated += [("game", c, ctx) for c in evaluation_characters("game", prof.game)]  # last: the others keep their salts
-    generated = [case for case in generated if case[0] in chosen]
-    real = [case for case in _real_cases(prof, ctx, quad) if case[0] in chosen]
+    # the generated suites in a fixed order: a character's salt (which frames it sees) is its place in it,
+    # whichever suites run
+    order = [("stylized", prof.stylized, ctx), ("clothed", prof.clothed, ctx), ("hippo", prof.hippo, quad),
+             ("stylized-hippo", prof.stylized_hippo, quad), ("game", prof.game, ctx)]
+    generated, start = [], 0
+    for suite, count, c in order:
+        if suite in chosen and c is not None:
+            generated += [(suite, character, c, start + k) for k, character in enumerate(evaluation_characters(suite, count))]
+        start += count
+    real = _real_cases(prof, ctx, quad, chosen)
     total = len(generated) + sum(1 + len(clips) for _, _, _, clips, _ in real)
     with tqdm(total=total, desc="evaluating", unit="case", disable=not progress) as bar:
-        for i, (suite, character, c) in enumerate(generated):
+        for suite, character, c, salt in generated:
             add(row_log.case(f"{suite}/{character.name}",
-                             lambda: _generated_case_rows(suite, character, c, prof.poses, salt=i)))
+                             lambda: _generated_case_rows(suite, character, c, prof.poses, salt=salt)))
             bar.update()
         for suite, character, c, clips, source in real:
             bare, prepared = without_rig(character), {}

@@ -36,7 +36,7 @@ class ShapeTrainConfig:
     game_copies: int = 0
     #: real characters of the developer set added as unlabelled shape data (occupancy only, as the
     #: paper adds RigNet's and Mixamo's characters): :data:`REAL_SHAPE_TRAINING` or none, the shipped
-    #: decoder's setting. They are kept out of the ``real`` suite (``zpt_lib.evaluate.REAL_HUMANOIDS``).
+    #: decoder's setting. ``zpt eval`` leaves them out of the ``real`` suite (``zpt_lib.evaluate.real_suite``).
     real_characters: tuple = ()
 
 
@@ -68,7 +68,7 @@ GAME_OCCUPANCY_SEED = 61_000
 
 #: The developer set's characters that may train the shape decoder, unlabelled (their rigs and
 #: parts are never read): the two humanoids without clips, so the ``real`` suite keeps every pair
-#: (a written list; ``zpt_lib.evaluate.REAL_HUMANOIDS`` holds the rest, a test keeps them apart).
+#: (a written list; ``zpt_lib.evaluate.real_suite`` leaves them out of the suite, a test checks it).
 #: The four astronauts share one body and one skeleton: none of them is here, or the other three
 #: would be all but seen.
 REAL_SHAPE_TRAINING = ("quaternius/Adventurer_male.glb", "quaternius/Witch_female.glb")
@@ -484,6 +484,7 @@ def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full"
     body_files = [n for n, is_body in zip(names, labelled) if is_body and "#" not in n]
     bodies, body_codes, kept, base = [], [], [], None
     if all((data_dir / f).is_file() for f in body_files):
+        manifest = json.loads((data_dir / "manifest.json").read_text())  # the game copies' seeds
         for i, (name, is_body) in enumerate(zip(names, labelled)):
             if not is_body:
                 continue
@@ -492,7 +493,6 @@ def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full"
                 body = proportioned_body(base, random_proportions(np.random.default_rng([PROPORTION_SEED, i, k])))
             elif "#game" in name:
                 file, k = name.split("#game")
-                manifest = json.loads((data_dir / "manifest.json").read_text())
                 body = game_copy(base, body_index(manifest, file), int(k))
             else:
                 body = base = load_character_file(data_dir / name)
