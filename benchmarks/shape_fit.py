@@ -98,12 +98,18 @@ def validation_poses(models, frames: int = 4, category: str = "human"):
 
 
 def validation_characters(count: int, category: str = "human") -> list:
-    """Stylized validation characters: humans, or (``category="quadruped"``) stylized hippos."""
+    """Stylized validation characters: humans, (``category="quadruped"``) stylized hippos, or
+    (``"clothed"``) clothed humans of the clothed validation pool."""
     if category == "human":
         from data_gen import stylized
 
         return [stylized.make_stylized(stylized.sample_recipe(s, "validation"))
                 for s in stylized.pool_seeds("validation", count)]
+    if category == "clothed":
+        from data_gen import clothed
+
+        return [clothed.make_clothed(clothed.sample_clothed_recipe(s), f"clothed_validation_{s}")
+                for s in clothed.clothed_pool_seeds("validation", count)]
     from data_gen import stylized_quadrupeds as SQ
 
     return [SQ.make_stylized_quadruped(SQ.sample_quadruped_recipe(s, "validation"))

@@ -12,7 +12,7 @@ current PMD and that of its ELS difference above -0.002. The chosen setting is t
 that is as good. Each setting is a JSON object of TTTConfig fields over the current defaults;
 with none given, the candidates below are run.
 
-    python benchmarks/ttt_sweep.py [--characters 12] [--record NAME] [--category human|quadruped] ['{"steps": 6}' ...]
+    python benchmarks/ttt_sweep.py [--characters 12] [--skip 0] [--record NAME] [--category human|quadruped|clothed] ['{"steps": 6}' ...]
 
 Result: ``benchmarks/results/ttt_sweep.json`` (``--record``: another name, as for the speed
 candidates measured and not taken, ``ttt_sweep_rings.json``, ``_steps``, ``_layers``, and the animals'
@@ -44,7 +44,7 @@ def validation_pairs(characters: int, frames: int, category: str = "human"):
     from benchmarks.shape_fit import validation_characters
     from data_gen import poses, quadruped_poses
 
-    generator = poses if category == "human" else quadruped_poses
+    generator = quadruped_poses if category == "quadruped" else poses
     seed = poses.clip_seeds("validation", 2)[1]  # not the clip the shape-fit benchmark uses
     motions = list(generator.MOTIONS)
     rotations = np.stack([poses.euler_to_rotmat(generator.make_clip(motions[(2 * i + 1) % len(motions)], seed).euler[30])
@@ -80,11 +80,15 @@ def run_setting(change: dict | None, models, prepared, characters, rotations, co
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--characters", type=int, default=12)
+    parser.add_argument("--skip", type=int, default=0,
+                        help="leave out the pool's first SKIP characters (a confirmation on characters a first run "
+                             "did not see)")
     parser.add_argument("--frames", type=int, default=6)
     parser.add_argument("settings", nargs="*", help="JSON objects of TTTConfig fields")
     parser.add_argument("--record", default="ttt_sweep", help="the record's name under benchmarks/results/")
-    parser.add_argument("--category", default="human", choices=["human", "quadruped"],
-                        help="stylized validation humans (default) or hippos, with the shipped models of that kind")
+    parser.add_argument("--category", default="human", choices=["human", "quadruped", "clothed"],
+                        help="stylized validation humans (default), hippos or clothed humans, with the shipped "
+                             "models of that kind (clothed: the human ones)")
     args = parser.parse_args(argv)
     import torch
     from tqdm.auto import tqdm
@@ -98,8 +102,9 @@ def main(argv=None) -> int:
     settings = [json.loads(s) for s in args.settings] or CANDIDATES
     if {} not in settings:
         settings = [{}] + settings  # the current defaults are the reference
-    models = load_models(category=args.category)
-    characters, rotations = validation_pairs(args.characters, args.frames, args.category)
+    models = load_models(category="quadruped" if args.category == "quadruped" else "human")
+    characters, rotations = validation_pairs(args.skip + args.characters, args.frames, args.category)
+    characters = characters[args.skip:]
     codes = encode(models.prior, rotations)
     prepared = [prepare(without_rig(c), models) for c in tqdm(characters, desc="shape fits")]
     run_setting({}, models, prepared[:1], characters[:1], rotations[:1], codes[:1])  # warm up
@@ -116,8 +121,9 @@ def main(argv=None) -> int:
         summary[name] = {"mean": mean, "vs_current": diff, "as_good": bool(good)}
     chosen = min((k for k, s in summary.items() if s["as_good"]), key=lambda k: summary[k]["mean"]["seconds"])
     written = record(args.record, {
-        "pool": f"stylized validation {'characters' if args.category == 'human' else 'hippos'} x validation clip frames",
-        "category": args.category, "characters": args.characters,
+        "pool": {"human": "stylized validation characters", "quadruped": "stylized validation hippos",
+                 "clothed": "clothed validation humans"}[args.category] + " x validation clip frames",
+        "category": args.category, "characters": args.characters, "skipped": args.skip,
         "frames": args.frames, "torch_threads": torch.get_num_threads(), "margins": MARGINS,
         "current": asdict(TTTConfig()), "summary": summary, "chosen": chosen, "per_character": rows})
     print(f"{'setting':58s} {'PMD':>6s} {'ELS':>7s} {'s/pair':>7s}   vs current: PMD, ELS")

@@ -1,4 +1,6 @@
-"""Clothed humans (the paper's MGN role): Anny bodies with garment layers, a test-only pool.
+"""Clothed humans (the paper's MGN role): Anny bodies with garment layers, in a test pool (read
+by ``zpt eval`` only) and a validation pool (for choosing settings: ``benchmarks/ttt_sweep.py
+--category clothed``). No clothed human trains anything.
 
 Garments are offset surfaces of body regions (shirt, trousers, coat, hood) or a flared tube
 (skirt), skinned from the body: a garment vertex takes the skin weights and part of the body
@@ -38,8 +40,24 @@ GARMENTS = {
 OUTFITS = [["shirt", "trousers"], ["long_shirt", "shorts"], ["shirt", "skirt"], ["coat", "trousers"],
            ["coat", "hood", "trousers"], ["long_shirt", "skirt", "hood"]]
 
-#: Seeds of the clothed test pool (disjoint from every other pool).
+#: Seeds of the clothed pools (disjoint from every other pool): test from 50,000, validation from 55,000.
 CLOTHED_SEED = 50_000
+CLOTHED_POOL_SEEDS = {"validation": 55_000, "test": CLOTHED_SEED}
+CLOTHED_POOL_SIZE = 5_000
+
+
+def clothed_pool_seeds(pool: str, count: int) -> list:
+    """The first ``count`` seeds of the clothed ``pool`` ("validation" or "test")."""
+    if pool not in CLOTHED_POOL_SEEDS:
+        raise ValueError(f"pool must be one of {', '.join(CLOTHED_POOL_SEEDS)}, got {pool!r}")
+    if count > CLOTHED_POOL_SIZE:
+        raise ValueError(f"a clothed pool has {CLOTHED_POOL_SIZE} seeds, asked for {count}")
+    return [CLOTHED_POOL_SEEDS[pool] + i for i in range(count)]
+
+
+def clothed_pool_of(seed: int) -> str | None:
+    """The clothed pool ``seed`` belongs to, or None."""
+    return next((pool for pool, start in CLOTHED_POOL_SEEDS.items() if start <= seed < start + CLOTHED_POOL_SIZE), None)
 
 
 @dataclass

@@ -59,7 +59,15 @@ def forbid_test_data(monkeypatch):
     refuse_pool(quadrupeds, "sample_quadruped_params", 1)
     refuse_pool(stylized_quadrupeds, "quadruped_recipe_seeds", 0)
     refuse_pool(stylized_quadrupeds, "sample_quadruped_recipe", 1)
-    refuse(clothed, "sample_clothed_recipe")  # the clothed pool is a test pool only
+    refuse_pool(clothed, "clothed_pool_seeds", 0)
+    original_recipe = clothed.sample_clothed_recipe
+
+    def clothed_recipe(seed, *args, **kwargs):  # a test seed, however it was come by
+        if clothed.clothed_pool_of(seed) == "test":
+            raise TestDataRead(f"data_gen.clothed.sample_clothed_recipe({seed})")
+        return original_recipe(seed, *args, **kwargs)
+
+    monkeypatch.setattr(clothed, "sample_clothed_recipe", clothed_recipe)
     for name in ("evaluation_characters", "evaluation_poses", "real_characters", "evaluate"):
         refuse(evaluate, name)
 
@@ -105,6 +113,11 @@ def test_the_guard_catches_the_evaluation(monkeypatch):
             held_out_clip_poses(1)  # the test clips, as zpt eval reads them
         with pytest.raises(TestDataRead, match="realdata"):
             load_character(REALDATA / "quaternius" / "KnightCharacter.glb")
+        from data_gen import clothed
+
+        with pytest.raises(TestDataRead, match="sample_clothed_recipe"):
+            clothed.sample_clothed_recipe(clothed.CLOTHED_SEED + 3)  # a test seed, however it was come by
+        clothed.sample_clothed_recipe(clothed.clothed_pool_seeds("validation", 1)[0])
 
 
 def test_training_and_watching_it_read_no_test_data(tiny_data, monkeypatch, tmp_path):
@@ -168,6 +181,8 @@ def test_choosing_settings_reads_no_test_data(monkeypatch):
         hippos, rotations = ttt_sweep.validation_pairs(1, 2, "quadruped")  # the animals' own validation pool
         assert hippos[0].name.startswith("stylized_quadruped_validation") and rotations.shape[0] == 2
         assert shape_fit.validation_characters(1, "quadruped")[0].name == hippos[0].name
+        dressed, _ = ttt_sweep.validation_pairs(1, 2, "clothed")  # the clothed validation pool
+        assert dressed[0].name.startswith("clothed_validation") and dressed[0].meta["kind"] == "clothed"
         assert shape_fit.validation_poses(load_models(category="quadruped"), category="quadruped")[0].shape[0] == 3
         (character, motion, clip), = clip_tuning.clips(1, frames=3)
         assert character.name.startswith("stylized_validation") and clip.shape[0] == 3

@@ -51,6 +51,21 @@ def test_terms_switch_off(setup):
     assert all(torch.equal(untouched[k], start[k].detach()) for k in start)  # nothing to minimise, nothing moves
 
 
+def test_the_driving_body_can_be_skinned_about_its_own_rig_joints(setup):
+    field, body, character, codes = setup
+    rig = T.TTTConfig(steps=2)  # the default: the rig's joints
+    predicted = T.TTTConfig(steps=2, driving_joints="predicted")
+    driving = lambda b, cfg: np.stack([h["driving"] for h in T.fine_tune(field, character, b, codes[:1], cfg)[1]])
+    by_rig = driving(body, rig)
+    elsewhere = replace(body, joints=body.joints + 0.05)  # M's joints found elsewhere on the body
+    assert np.allclose(driving(elsewhere, rig), by_rig)  # the rig's joints are used, not M's
+    assert not np.allclose(driving(elsewhere, predicted), by_rig)
+    at_rig = replace(body, joints=torch.as_tensor(body.rig_joints, dtype=torch.float32)[None])
+    assert np.allclose(driving(at_rig, predicted), by_rig, atol=1e-6)
+    with pytest.raises(ValueError, match="driving_joints"):
+        T.fine_tune(field, character, body, codes[:1], T.TTTConfig(steps=1, driving_joints="mean"))
+
+
 def test_only_the_last_layers_are_tuned(setup):
     field, body, character, codes = setup
     cfg = T.TTTConfig(steps=5, layers=1)

@@ -260,7 +260,8 @@ def evaluation_characters(kind: str, count: int) -> list:
     if kind == "stylized-hippo":
         return [stylized_quadrupeds.make_stylized_quadruped(stylized_quadrupeds.sample_quadruped_recipe(s, "test"))
                 for s in stylized_quadrupeds.quadruped_recipe_seeds("test", count)]
-    return [clothed.make_clothed(clothed.sample_clothed_recipe(clothed.CLOTHED_SEED + i)) for i in range(count)]
+    return [clothed.make_clothed(clothed.sample_clothed_recipe(seed))
+            for seed in clothed.clothed_pool_seeds("test", count)]
 
 
 def evaluation_poses(count: int, salt: int, category: str = "human") -> np.ndarray:

@@ -52,6 +52,16 @@ class TTTConfig:
       as 8 (PMD 0.05 lower, interval [-0.10, -0.00]; ELS within 0.002) and a quarter faster, while
       5 steps, or fewer samples, lower ELS measurably. ``steps=20`` gives the paper's schedule.
 
+    The driving body is skinned about its own rig's joints (``driving_joints="rig"``), not the ones
+    M's joint head finds on it: with those, M's error on the driving body is mostly the joint head's
+    (0.83 against 0.08 with the rig's joints on a validation run pose), which the tuned heads W and R
+    then learned to make up for, and carried onto characters that do not share it (on clothed
+    validation humans, whose bodies are the driving body's kind, TTT bent the lower legs of run and
+    squat frames 3-4 points away from GT). On the validation pools (``benchmarks/ttt_sweep.py``,
+    records ``ttt_sweep_driving_joints*.json``): stylized PMD -0.09 [-0.20, +0.04] on 12 characters
+    and -0.14 [-0.20, -0.07] on 24 others, ELS +0.004; clothed -0.20 [-0.31, -0.08]; hippos no
+    measurable difference.
+
     ``layers``: how many of each tuned head's last linear layers are tuned (None: all); tuning
     only the last 2 is faster but gains much less (the sweep). The sample counts keep one pair
     under a second on 2 CPU cores (benchmarks/ttt.py).
@@ -74,6 +84,9 @@ class TTTConfig:
     edge_faces: int = 1500
     driving_points: int = 300
     face_rings: bool = False
+    #: The joints the driving body is skinned about in the driving term: "rig" (its own rig's,
+    #: which it has) or "predicted" (M's joint head on it, as on the character; before 2026-12-21).
+    driving_joints: str = "rig"
     seed: int = 0
 
 
@@ -229,11 +242,16 @@ class _Pair:
         self.targets = driving_targets(field.prior, body, pose_codes, samples.driving)
         self.rest_edges = torch.as_tensor(samples.rest_edges, dtype=torch.float32)
         self.starts = first_tuned_layers(field, cfg.heads, cfg.layers)
+        if cfg.driving_joints not in ("predicted", "rig"):
+            raise ValueError(f"driving_joints must be 'predicted' or 'rig', got {cfg.driving_joints!r}")
+        body_joints = torch.as_tensor(np.asarray(body.rig_joints, np.float32))[None] \
+            if cfg.driving_joints == "rig" else body.joints
         self.sides = []
-        for subject, index in ((character, samples.points), (body, samples.driving)):
+        for subject, index, joints in ((character, samples.points, character.joints),
+                                       (body, samples.driving, body_joints)):
             x = torch.as_tensor(subject.vertices[index])[None].expand(B, -1, -1)
             feats = subject.features[index][None].expand(B, -1, -1)
-            joints = subject.joints.expand(B, -1, -1)
+            joints = joints.expand(B, -1, -1)
             with torch.no_grad():  # neither the joints' motions nor the frozen layers change per step
                 motions = field.joint_motions(self.m, joints)
                 w_in = field.head("W", feats, stop=self.starts["W"])
