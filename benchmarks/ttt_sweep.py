@@ -15,8 +15,9 @@ with none given, the candidates below are run.
     python benchmarks/ttt_sweep.py [--characters 12] [--skip 0] [--record NAME] [--category human|quadruped|clothed] ['{"steps": 6}' ...]
 
 Result: ``benchmarks/results/ttt_sweep.json`` (``--record``: another name, as for the speed
-candidates measured and not taken, ``ttt_sweep_rings.json``, ``_steps``, ``_layers``, and the animals'
-first sweep, ``ttt_sweep_quadruped.json``; the older, test-pool sweeps that set the defaults
+candidates measured and not taken, ``ttt_sweep_rings.json``, ``_steps``, ``_layers``, the animals'
+first sweep, ``ttt_sweep_quadruped.json``, the clothed humans' terms, ``ttt_sweep_clothed.json``, and the driving
+body's joints, ``ttt_sweep_driving_joints{,_confirm,_clothed,_quadruped}.json``, taken by its own rule: README); the older, test-pool sweeps that set the defaults
 before the validation pool existed are in ``benchmarks/results/ttt_sweep.txt``).
 """
 
