@@ -19,7 +19,7 @@ import numpy as np
 
 from data_gen import bodies as body_lib
 from data_gen.poses import JOINT_NAMES
-from data_gen.stylized import Anatomy, _cloth_accessory, _concat
+from data_gen.stylized import Anatomy, _cloth_accessory, _concat, pool_seeds
 from zpt_lib.character import Character
 from zpt_lib.geometry import normalise
 from zpt_lib.parts import PART_NAMES
@@ -48,11 +48,7 @@ CLOTHED_POOL_SIZE = 5_000
 
 def clothed_pool_seeds(pool: str, count: int) -> list:
     """The first ``count`` seeds of the clothed ``pool`` ("validation" or "test")."""
-    if pool not in CLOTHED_POOL_SEEDS:
-        raise ValueError(f"pool must be one of {', '.join(CLOTHED_POOL_SEEDS)}, got {pool!r}")
-    if count > CLOTHED_POOL_SIZE:
-        raise ValueError(f"a clothed pool has {CLOTHED_POOL_SIZE} seeds, asked for {count}")
-    return [CLOTHED_POOL_SEEDS[pool] + i for i in range(count)]
+    return pool_seeds(pool, count, CLOTHED_POOL_SEEDS, CLOTHED_POOL_SIZE)
 
 
 def clothed_pool_of(seed: int) -> str | None:

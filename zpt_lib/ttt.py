@@ -54,10 +54,10 @@ class TTTConfig:
 
     The driving body is skinned about its own rig's joints (``driving_joints="rig"``), not the ones
     M's joint head finds on it: with those, M's error on the driving body is mostly the joint head's
-    (0.83 against 0.08 with the rig's joints on a validation run pose), which the tuned heads W and R
-    then learned to make up for, and carried onto characters that do not share it (on clothed
-    validation humans, whose bodies are the driving body's kind, TTT bent the lower legs of run and
-    squat frames 3-4 points away from GT). On the validation pools (``benchmarks/ttt_sweep.py``,
+    (0.83 against 0.08 with the rig's joints on a validation run pose, ``benchmarks/ttt_edges.py``),
+    which the tuned heads W and R then learned to make up for, and carried onto characters that do
+    not share it (on clothed validation humans, whose bodies are the driving body's kind, TTT cost
+    PMD, most of it on the lower legs of run and squat frames). On the validation pools (``benchmarks/ttt_sweep.py``,
     records ``ttt_sweep_driving_joints*.json``): stylized PMD -0.09 [-0.20, +0.04] on 12 characters
     and -0.14 [-0.20, -0.07] on 24 others, ELS +0.004; clothed -0.20 [-0.31, -0.08]; hippos no
     measurable difference.
