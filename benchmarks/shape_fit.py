@@ -98,8 +98,9 @@ def validation_poses(models, frames: int = 4, category: str = "human"):
 
 
 def validation_characters(count: int, category: str = "human") -> list:
-    """Stylized validation characters: humans, (``category="quadruped"``) stylized hippos, or
-    (``"clothed"``) clothed humans of the clothed validation pool."""
+    """Validation characters: stylized humans, (``category="quadruped"``) stylized hippos,
+    (``"hippo"``) plain hippo bodies of the animals' validation pool, or (``"clothed"``) clothed
+    humans of the clothed validation pool."""
     if category == "human":
         from data_gen import stylized
 
@@ -110,6 +111,11 @@ def validation_characters(count: int, category: str = "human") -> list:
 
         return [clothed.make_clothed(clothed.sample_clothed_recipe(s), f"clothed_validation_{s}")
                 for s in clothed.clothed_pool_seeds("validation", count)]
+    if category == "hippo":
+        from data_gen import quadrupeds
+
+        return [quadrupeds.make_quadruped(quadrupeds.sample_quadruped_params(s, "validation"), f"hippo_validation_{s}")
+                for s in quadrupeds.quadruped_pool_seeds("validation", count)]
     from data_gen import stylized_quadrupeds as SQ
 
     return [SQ.make_stylized_quadruped(SQ.sample_quadruped_recipe(s, "validation"))

@@ -12,12 +12,13 @@ current PMD and that of its ELS difference above -0.002. The chosen setting is t
 that is as good. Each setting is a JSON object of TTTConfig fields over the current defaults;
 with none given, the candidates below are run.
 
-    python benchmarks/ttt_sweep.py [--characters 12] [--skip 0] [--record NAME] [--category human|quadruped|clothed] ['{"steps": 6}' ...]
+    python benchmarks/ttt_sweep.py [--characters 12] [--skip 0] [--record NAME] [--category human|quadruped|hippo|clothed] ['{"steps": 6}' ...]
 
 Result: ``benchmarks/results/ttt_sweep.json`` (``--record``: another name, as for the speed
 candidates measured and not taken, ``ttt_sweep_rings.json``, ``_steps``, ``_layers``, the animals'
 first sweep, ``ttt_sweep_quadruped.json``, the clothed humans' terms, ``ttt_sweep_clothed.json``, and the driving
-body's joints, ``ttt_sweep_driving_joints{,_confirm,_clothed,_quadruped}.json``, taken by its own rule: README); the older, test-pool sweeps that set the defaults
+body's joints, ``ttt_sweep_driving_joints{,_confirm,_clothed,_quadruped,_hippo}.json``, taken by its own rule: README; the plain
+hippos' terms and weights, ``ttt_sweep_hippo_terms.json``, ``ttt_sweep_hippo_weights{,_stylized}.json``); the older, test-pool sweeps that set the defaults
 before the validation pool existed are in ``benchmarks/results/ttt_sweep.txt``).
 """
 
@@ -45,7 +46,7 @@ def validation_pairs(characters: int, frames: int, category: str = "human"):
     from benchmarks.shape_fit import validation_characters
     from data_gen import poses, quadruped_poses
 
-    generator = quadruped_poses if category == "quadruped" else poses
+    generator = quadruped_poses if category in ("quadruped", "hippo") else poses
     seed = poses.clip_seeds("validation", 2)[1]  # not the clip the shape-fit benchmark uses
     motions = list(generator.MOTIONS)
     rotations = np.stack([poses.euler_to_rotmat(generator.make_clip(motions[(2 * i + 1) % len(motions)], seed).euler[30])
@@ -87,8 +88,8 @@ def main(argv=None) -> int:
     parser.add_argument("--frames", type=int, default=6)
     parser.add_argument("settings", nargs="*", help="JSON objects of TTTConfig fields")
     parser.add_argument("--record", default="ttt_sweep", help="the record's name under benchmarks/results/")
-    parser.add_argument("--category", default="human", choices=["human", "quadruped", "clothed"],
-                        help="stylized validation humans (default), hippos or clothed humans, with the shipped "
+    parser.add_argument("--category", default="human", choices=["human", "quadruped", "hippo", "clothed"],
+                        help="stylized validation humans (default), stylized hippos, plain hippos or clothed humans, with the shipped "
                              "models of that kind (clothed: the human ones)")
     args = parser.parse_args(argv)
     import torch
@@ -103,7 +104,7 @@ def main(argv=None) -> int:
     settings = [json.loads(s) for s in args.settings] or CANDIDATES
     if {} not in settings:
         settings = [{}] + settings  # the current defaults are the reference
-    models = load_models(category="quadruped" if args.category == "quadruped" else "human")
+    models = load_models(category="quadruped" if args.category in ("quadruped", "hippo") else "human")
     characters, rotations = validation_pairs(args.skip + args.characters, args.frames, args.category)
     characters = characters[args.skip:]
     codes = encode(models.prior, rotations)
@@ -123,6 +124,7 @@ def main(argv=None) -> int:
     chosen = min((k for k, s in summary.items() if s["as_good"]), key=lambda k: summary[k]["mean"]["seconds"])
     written = record(args.record, {
         "pool": {"human": "stylized validation characters", "quadruped": "stylized validation hippos",
+                 "hippo": "plain validation hippos",
                  "clothed": "clothed validation humans"}[args.category] + " x validation clip frames",
         "category": args.category, "characters": args.characters, "skipped": args.skip,
         "frames": args.frames, "torch_threads": torch.get_num_threads(), "margins": MARGINS,

@@ -181,6 +181,8 @@ def test_choosing_settings_reads_no_test_data(monkeypatch):
         hippos, rotations = ttt_sweep.validation_pairs(1, 2, "quadruped")  # the animals' own validation pool
         assert hippos[0].name.startswith("stylized_quadruped_validation") and rotations.shape[0] == 2
         assert shape_fit.validation_characters(1, "quadruped")[0].name == hippos[0].name
+        plain, _ = ttt_sweep.validation_pairs(1, 2, "hippo")  # plain hippo bodies of the animals' validation pool
+        assert plain[0].name == f"hippo_validation_{sys.modules['data_gen.quadrupeds'].QUADRUPED_SEEDS['validation']}"
         dressed, _ = ttt_sweep.validation_pairs(1, 2, "clothed")  # the clothed validation pool
         assert dressed[0].name.startswith("clothed_validation") and dressed[0].meta["kind"] == "clothed"
         assert shape_fit.validation_poses(load_models(category="quadruped"), category="quadruped")[0].shape[0] == 3

@@ -15,6 +15,7 @@ checkpoints are loaded by default (:func:`load_models`), so no training is neede
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -98,8 +99,10 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
             on_stage=None) -> Prepared:
     """Fit the character's shape code and parts (cached on disk by mesh hash), compute the pose
     field's features and joints for its vertices, and (``rest="estimate"``, humans) estimate how it
-    rests, so that poses are given relative to that rest. ``progress``: a progress bar over the fit.
-    ``on_stage``: called with the name of each stage as it ends (the command line times them)."""
+    rests, so that poses are given relative to that rest; the rest estimate runs beside the fit, in a
+    thread (the same results, about 1.5 s sooner on 2 cores: ``benchmarks/prepare_overlap.py``).
+    ``progress``: a progress bar over the fit. ``on_stage``: called with the name of each stage as
+    it ends (the command line times them; "read the rest" is then what is left of it after the fit)."""
     from zpt_lib.rest import estimate_rest
     from zpt_lib.shape import fit_character
     from zpt_lib.ttt import make_subject
@@ -107,14 +110,20 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
     if rest not in REST_CHOICES:
         raise ValueError(f"rest must be one of {REST_CHOICES}, got {rest!r}")
     models = models or load_models()
-    fit = fit_character(models.shape, character, init=models.shape_codes, progress=progress)
-    subject = make_subject(models.field, character.vertices, character.faces, fit.code, parts=fit.parts)
     on_stage = on_stage or (lambda stage: None)
-    on_stage("fit the shape code and parts" + (" (cached)" if fit.meta.get("cached") else ""))
-    estimate = None
-    if rest == "estimate" and models.category == "human":
-        estimate = estimate_rest(character.vertices, character.faces, models.driving_body, models.prior)
-        on_stage("read the rest")
+    # The rest estimate needs nothing from the shape fit, and both are loops of small tensor steps
+    # that leave a core partly idle, so it runs in a thread beside the fit (benchmarks/prepare_overlap.py).
+    with ThreadPoolExecutor(max_workers=1) as beside:
+        estimate = None
+        if rest == "estimate" and models.category == "human":
+            estimate = beside.submit(estimate_rest, character.vertices, character.faces, models.driving_body,
+                                     models.prior)
+        fit = fit_character(models.shape, character, init=models.shape_codes, progress=progress)
+        subject = make_subject(models.field, character.vertices, character.faces, fit.code, parts=fit.parts)
+        on_stage("fit the shape code and parts" + (" (cached)" if fit.meta.get("cached") else ""))
+        if estimate is not None:
+            estimate = estimate.result()
+            on_stage("read the rest")
     return Prepared(character, fit.code, fit.parts, subject, fit.seconds, {"cached": fit.meta.get("cached", False)},
                     estimate)
 
