@@ -51,11 +51,18 @@ def overlapped(character, models):
 
 def timed(run, character, models):
     """Seconds of one run in a new, empty cache folder, and what it returned."""
+    saved = os.environ.get("ZPT_CACHE_DIR")
     with tempfile.TemporaryDirectory() as cache:
         os.environ["ZPT_CACHE_DIR"] = cache
-        start = time.perf_counter()
-        out = run(character, models)
-        return time.perf_counter() - start, out
+        try:
+            start = time.perf_counter()
+            out = run(character, models)
+            return time.perf_counter() - start, out
+        finally:
+            if saved is None:
+                os.environ.pop("ZPT_CACHE_DIR")
+            else:
+                os.environ["ZPT_CACHE_DIR"] = saved
 
 
 def main(argv=None) -> int:
@@ -72,29 +79,22 @@ def main(argv=None) -> int:
 
     models = load_models()
     characters = [without_rig(c) for c in validation_characters(args.characters)]
-    saved_cache = os.environ.get("ZPT_CACHE_DIR")
     timed(overlapped, characters[0], models)  # warm up: first calls, lazy imports
     rows = []
-    try:
-        for character in characters:
-            seconds = {"one_after_the_other": [], "overlapped": []}
-            for _ in range(args.repeats):
-                (s_ref, ref), (s_new, new) = (timed(one_after_the_other, character, models),
-                                              timed(overlapped, character, models))
-                seconds["one_after_the_other"].append(s_ref)
-                seconds["overlapped"].append(s_new)
-            same = {"code": float(np.abs(ref[0] - new[0]).max()), "parts": float((ref[1] != new[1]).mean()),
-                    "rest_directions": float(np.abs(ref[2].directions - new[2].directions).max())}
-            rows.append({"character": character.name, "vertices": character.n_vertices, "seconds": seconds,
-                         "median": {k: statistics.median(v) for k, v in seconds.items()}, "largest_difference": same})
-            print(f"{character.name} ({character.n_vertices} vertices): one after the other "
-                  f"{rows[-1]['median']['one_after_the_other']:.2f} s, overlapped {rows[-1]['median']['overlapped']:.2f} s; "
-                  f"largest differences {same}")
-    finally:
-        if saved_cache is None:
-            os.environ.pop("ZPT_CACHE_DIR", None)
-        else:
-            os.environ["ZPT_CACHE_DIR"] = saved_cache
+    for character in characters:
+        seconds = {"one_after_the_other": [], "overlapped": []}
+        for _ in range(args.repeats):
+            (s_ref, ref), (s_new, new) = (timed(one_after_the_other, character, models),
+                                          timed(overlapped, character, models))
+            seconds["one_after_the_other"].append(s_ref)
+            seconds["overlapped"].append(s_new)
+        same = {"code": float(np.abs(ref[0] - new[0]).max()), "parts": float((ref[1] != new[1]).mean()),
+                "rest_directions": float(np.abs(ref[2].directions - new[2].directions).max())}
+        rows.append({"character": character.name, "vertices": character.n_vertices, "seconds": seconds,
+                     "median": {k: statistics.median(v) for k, v in seconds.items()}, "largest_difference": same})
+        print(f"{character.name} ({character.n_vertices} vertices): one after the other "
+              f"{rows[-1]['median']['one_after_the_other']:.2f} s, overlapped {rows[-1]['median']['overlapped']:.2f} s; "
+              f"largest differences {same}")
     saved = paired_difference([r["median"]["overlapped"] for r in rows], [r["median"]["one_after_the_other"] for r in rows])
     written = record("prepare_overlap", {
         "pool": "stylized validation characters, rigs removed", "characters": args.characters, "repeats": args.repeats,

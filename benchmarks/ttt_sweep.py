@@ -38,6 +38,8 @@ import numpy as np  # noqa: E402
 from benchmarks._record import record  # noqa: E402
 
 MARGINS = {"pmd_share": 0.01, "els": -0.002}
+#: The categories posed with the animals' models and clips; the others are posed with the humans'.
+ANIMALS = ("quadruped", "hippo")
 CANDIDATES = [{}, {"steps": 6}, {"steps": 5}, {"edge_faces": 1000, "volume_pairs": 2000},
               {"edge_faces": 1000, "volume_pairs": 2000, "steps": 6}]
 
@@ -46,7 +48,7 @@ def validation_pairs(characters: int, frames: int, category: str = "human"):
     from benchmarks.shape_fit import validation_characters
     from data_gen import poses, quadruped_poses
 
-    generator = quadruped_poses if category in ("quadruped", "hippo") else poses
+    generator = quadruped_poses if category in ANIMALS else poses
     seed = poses.clip_seeds("validation", 2)[1]  # not the clip the shape-fit benchmark uses
     motions = list(generator.MOTIONS)
     rotations = np.stack([poses.euler_to_rotmat(generator.make_clip(motions[(2 * i + 1) % len(motions)], seed).euler[30])
@@ -104,7 +106,7 @@ def main(argv=None) -> int:
     settings = [json.loads(s) for s in args.settings] or CANDIDATES
     if {} not in settings:
         settings = [{}] + settings  # the current defaults are the reference
-    models = load_models(category="quadruped" if args.category in ("quadruped", "hippo") else "human")
+    models = load_models(category="quadruped" if args.category in ANIMALS else "human")
     characters, rotations = validation_pairs(args.skip + args.characters, args.frames, args.category)
     characters = characters[args.skip:]
     codes = encode(models.prior, rotations)
