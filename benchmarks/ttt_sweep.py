@@ -6,11 +6,11 @@ are read only by ``zpt eval``. Each pair is tuned on its own (one pose, as ``zpt
 the seconds are that call's: TTT and the deformation of every vertex, this machine's threads).
 Per character: mean PMD and ELS over its frames.
 
-The rule, fixed before the run: a setting is *as good as* the current one (``TTTConfig()``) when
-the 95% paired bootstrap interval (over characters) of its PMD difference stays below +1% of the
-current PMD and that of its ELS difference above -0.002. The chosen setting is the fastest one
-that is as good. Each setting is a JSON object of TTTConfig fields over the current defaults;
-with none given, the candidates below are run.
+The rule, fixed before the run: a setting is *as good as* the current one (the category's defaults,
+``TTTConfig.for_category``) when the 95% paired bootstrap interval (over characters) of its PMD
+difference stays below +1% of the current PMD and that of its ELS difference above -0.002. The
+chosen setting is the fastest one that is as good. Each setting is a JSON object of TTTConfig
+fields over the category's current defaults; with none given, the candidates below are run.
 
     python benchmarks/ttt_sweep.py [--characters 12] [--skip 0] [--record NAME] [--category human|quadruped|hippo|clothed] ['{"steps": 6}' ...]
 
@@ -28,7 +28,7 @@ import argparse
 import json
 import sys
 import time
-from dataclasses import asdict, replace
+from dataclasses import asdict
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
@@ -62,8 +62,8 @@ def run_setting(change: dict | None, models, prepared, characters, rotations, co
     from zpt_lib.metrics import els, pmd
     from zpt_lib.skeleton import pose_character
 
-    cfg = None if change is None else replace(T.TTTConfig(), **{k: tuple(v) if isinstance(v, list) else v
-                                                               for k, v in change.items()})
+    cfg = None if change is None else T.TTTConfig.for_category(
+        models.category, **{k: tuple(v) if isinstance(v, list) else v for k, v in change.items()})
     rows = []
     for character, ready in zip(characters, prepared):
         truth = pose_character(character, rotations)
@@ -130,7 +130,7 @@ def main(argv=None) -> int:
                  "clothed": "clothed validation humans"}[args.category] + " x validation clip frames",
         "category": args.category, "characters": args.characters, "skipped": args.skip,
         "frames": args.frames, "torch_threads": torch.get_num_threads(), "margins": MARGINS,
-        "current": asdict(TTTConfig()), "summary": summary, "chosen": chosen, "per_character": rows})
+        "current": asdict(TTTConfig.for_category(models.category)), "summary": summary, "chosen": chosen, "per_character": rows})
     print(f"{'setting':58s} {'PMD':>6s} {'ELS':>7s} {'s/pair':>7s}   vs current: PMD, ELS")
     for name, s in summary.items():
         m, d = s["mean"], s["vs_current"]

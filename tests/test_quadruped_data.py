@@ -110,7 +110,10 @@ def test_a_quadruped_pose_field_trains_on_animals(tiny_models):
     assert len(record["curve"]["pmd"]) == 2 and np.isfinite(record["curve"]["pmd"]).all()
 
 
-def test_a_quadruped_is_posed_by_the_quadruped_models(quadruped_data, tiny_models):
+def test_a_quadruped_is_posed_by_the_quadruped_models(quadruped_data, tiny_models, monkeypatch):
+    from dataclasses import replace
+
+    from zpt_lib import ttt as T
     from zpt_lib.pipeline import load_models, prepare, transfer
     from zpt_lib.ttt import TTTConfig
 
@@ -123,6 +126,10 @@ def test_a_quadruped_is_posed_by_the_quadruped_models(quadruped_data, tiny_model
     assert prepared.parts.shape == (hippo.n_vertices,) and prepared.parts.max() < len(QUADRUPED_PART_NAMES)
     posed = transfer(prepared, np.zeros((2, 32), np.float32), models=models, ttt_config=TTTConfig(steps=2))
     assert posed.shape == (2, hippo.n_vertices, 3) and np.isfinite(posed).all()
+    tuned_with, fine_tune = [], T.fine_tune  # with no config given, the animals' own TTT defaults
+    monkeypatch.setattr(T, "fine_tune", lambda *a: tuned_with.append(a[4]) or fine_tune(*a[:4], replace(a[4], steps=1)))
+    transfer(prepared, np.zeros((1, 32), np.float32), models=models)
+    assert tuned_with == [TTTConfig.for_category("quadruped")] and tuned_with[0] != TTTConfig()
     from zpt_lib.checkpoints import CheckpointError
 
     with pytest.raises(CheckpointError, match="shape_human.pt"):

@@ -66,6 +66,14 @@ def test_the_driving_body_can_be_skinned_about_its_own_rig_joints(setup):
         T.fine_tune(field, character, body, codes[:1], T.TTTConfig(steps=1, driving_joints="mean"))
 
 
+def test_each_category_has_its_defaults():
+    assert T.TTTConfig.for_category("human") == T.TTTConfig()
+    animals = T.TTTConfig.for_category("quadruped", steps=2)
+    assert animals.steps == 2 and animals.w_driving == T.CATEGORY_TTT["quadruped"]["w_driving"] != T.TTTConfig().w_driving
+    with pytest.raises(ValueError, match="bird"):
+        T.TTTConfig.for_category("bird")
+
+
 def test_only_the_last_layers_are_tuned(setup):
     field, body, character, codes = setup
     cfg = T.TTTConfig(steps=5, layers=1)

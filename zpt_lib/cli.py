@@ -197,7 +197,7 @@ def _transfer(args) -> int:
     prepared = prepare(character, models, progress=True, rest=args.rest, on_stage=stages.done)
     print("  " + describe_rest(prepared.rest, models.prior))
     once = args.all_frames and len(codes) > 1 and not args.ttt_every_frame
-    ttt_config = None if args.ttt_steps is None else TTTConfig(steps=args.ttt_steps)  # None: the default steps
+    ttt_config = None if args.ttt_steps is None else TTTConfig.for_category(models.category, steps=args.ttt_steps)
     frames = transfer_clip(prepared, codes, ttt=not args.no_ttt, batch=args.batch, models=models, ttt_config=ttt_config,
                            ttt_once=once)
     stages.done("pose field" + ("" if args.no_ttt else " and test-time training" + (" (once for the clip)" if once else "")))

@@ -40,7 +40,7 @@ alone; ``field_comparisons`` in the report). Every method gets the same pose cod
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -222,7 +222,7 @@ def posed_by_methods(ctx: Context, character, codes, methods, prepared: dict | N
             codes = absolute if name == "ours_t_pose_rest" else field_codes(key)
             params = None
             if name != "ours_no_ttt":
-                cfg = replace(TTTConfig(), **TTT_CHANGES[name])
+                cfg = TTTConfig.for_category(models.category, **TTT_CHANGES[name])
                 params, _ = fine_tune(models.field, subject, models.driving_body, codes, cfg)
             posed[name] = deform_with(models.field, subject, codes, params)
     return posed

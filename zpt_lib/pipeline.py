@@ -161,7 +161,8 @@ def _posed(prepared: Prepared, codes, ttt: bool, models: Models, ttt_config, fra
 
     params = None
     if ttt:
-        params, _ = fine_tune(models.field, prepared.subject, models.driving_body, codes, ttt_config or TTTConfig())
+        params, _ = fine_tune(models.field, prepared.subject, models.driving_body, codes,
+                              ttt_config or TTTConfig.for_category(models.category))
     return _in_frame(prepared, deform_with(models.field, prepared.subject, codes, params), frame)
 
 
@@ -214,7 +215,7 @@ def tune_in_batches(models: Models, prepared: Prepared, codes, ttt_config=None, 
     from zpt_lib.ttt import TTTConfig, fine_tune
 
     copies = [fine_tune(models.field, prepared.subject, models.driving_body, codes[a:a + batch],
-                        ttt_config or TTTConfig())[0] for a in range(0, len(codes), batch)]
+                        ttt_config or TTTConfig.for_category(models.category))[0] for a in range(0, len(codes), batch)]
     return {k: torch.cat([c[k] for c in copies]) for k in copies[0]}
 
 

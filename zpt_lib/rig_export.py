@@ -75,6 +75,9 @@ def character_rig(models, subject, parts, tuning_codes=None, ttt_config=None, na
     """The rig of a character as M sees it (a :class:`zpt_lib.ttt.Subject`, its predicted ``parts``),
     in the normalised frame, without clips: M's joints; its weights, tuned by test-time training on
     ``tuning_codes`` when given, rigid pieces bound to one joint, the 4 largest kept."""
+    from zpt_lib.ttt import TTTConfig
+
+    ttt_config = ttt_config or TTTConfig.for_category(models.category)
     weights = skinning_weights(models.field, subject, models.driving_body, tuning_codes, ttt_config)
     weights, _ = bind_rigid_pieces(weights, mesh_pieces(subject.vertices, subject.faces), parts)
     prior = models.prior

@@ -89,6 +89,22 @@ class TTTConfig:
     driving_joints: str = "rig"
     seed: int = 0
 
+    @classmethod
+    def for_category(cls, category: str = "human", **changes) -> "TTTConfig":
+        """The defaults of a model category (:data:`CATEGORY_TTT`), with ``changes`` over them."""
+        if category not in CATEGORY_TTT:
+            raise ValueError(f"no TTT defaults for category {category!r}: choose among {', '.join(CATEGORY_TTT)}")
+        return cls(**{**CATEGORY_TTT[category], **changes})
+
+
+#: Each category's changes to the defaults above. Animals: driving weight 6. On plain validation
+#: hippos TTT cost PMD (+0.095 [+0.065, +0.120] against none), from the edge term's pull to rest
+#: edge lengths that the skinned GT does not keep; a stronger driving term lowers PMD on plain
+#: (-0.015 [-0.025, -0.005]) and stylized (-0.024 [-0.041, -0.007]) validation hippos with ELS
+#: within 0.002 (the rule written before the run; records ``ttt_sweep_hippo_weights*.json``);
+#: weight 10 lowers ELS by more.
+CATEGORY_TTT = {"human": {}, "quadruped": {"w_driving": 6.0}}
+
 
 @dataclass
 class Subject:
