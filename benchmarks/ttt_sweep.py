@@ -18,7 +18,8 @@ Result: ``benchmarks/results/ttt_sweep.json`` (``--record``: another name, as fo
 candidates measured and not taken, ``ttt_sweep_rings.json``, ``_steps``, ``_layers``, the animals'
 first sweep, ``ttt_sweep_quadruped.json``, the clothed humans' terms, ``ttt_sweep_clothed.json``, and the driving
 body's joints, ``ttt_sweep_driving_joints{,_confirm,_clothed,_quadruped,_hippo}.json``, taken by its own rule: README; the plain
-hippos' terms and weights, ``ttt_sweep_hippo_terms.json``, ``ttt_sweep_hippo_weights{,_stylized}.json``); the older, test-pool sweeps that set the defaults
+hippos' terms and weights, ``ttt_sweep_hippo_terms.json``, ``ttt_sweep_hippo_weights{,_stylized}.json``; one tuned head alone,
+``ttt_sweep_heads.json``; the edge term's slack, ``ttt_sweep_slack_{clothed,hippo}.json``); the older, test-pool sweeps that set the defaults
 before the validation pool existed are in ``benchmarks/results/ttt_sweep.txt``).
 """
 

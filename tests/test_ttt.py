@@ -66,6 +66,13 @@ def test_the_driving_body_can_be_skinned_about_its_own_rig_joints(setup):
         T.fine_tune(field, character, body, codes[:1], T.TTTConfig(steps=1, driving_joints="mean"))
 
 
+def test_the_edge_slack_leaves_small_changes_unpenalised(setup):
+    field, body, character, codes = setup
+    edge = lambda slack: float(T.ttt_losses(field, T.tuning_pair(field, character, body, codes[:1],  # noqa: E731
+                                                                 T.TTTConfig(edge_slack=slack)), None)["edge"][0])
+    assert edge(1e9) == 0.0 < edge(0.05) < edge(0.0)  # M alone stretches some edges by more than 5%, not all
+
+
 def test_each_category_has_its_defaults():
     assert T.TTTConfig.for_category("human") == T.TTTConfig()
     animals = T.TTTConfig.for_category("quadruped", steps=2)

@@ -3,19 +3,20 @@
 For each (character, target pose) pair, a copy of the pose field M is fine-tuned for a few Adam
 steps (the paper: about 20 at lr 5e-3; ours: 6 at 1e-3, see :class:`TTTConfig`) on
 
-    L_T = 0.05 L_v + 0.01 L_e + 3 L_dr      (the paper: 1 L_dr, on bodies about 1.7 m tall)
+    L_T = 0.05 L_v + 0.01 L_e + 3 L_dr      (the paper: 1 L_dr, on bodies about 1.7 m tall;
+                                             animals: 6 L_dr, :data:`CATEGORY_TTT`)
 
 * ``L_v`` (volume): pairs of the character's vertices drawn within one *predicted* part
   (the shape module's P) keep their distance: ``(|xi - xj| - |yi - yj|)^2``;
 * ``L_e`` (edge): on the character's own mesh, the relative change of every edge's length,
   ``| |e'| / |e| - 1 |`` summed over a face's three edges, averaged over faces (the 3D-CODED /
-  Neural Pose Transfer form);
+  Neural Pose Transfer form; ``TTTConfig.edge_slack`` lets each edge change that much unpenalised);
 * ``L_dr`` (driving): the source body, rest -> target pose, with its GT offsets (LBS), so that M
   keeps understanding the pose while it adapts to the character.
 
 Each term has a weight in :class:`TTTConfig` (0 switches it off, for the ablations). What is
 fine-tuned is M's skinning-weight head ``W`` and residual head ``R`` (``heads``; ``("R",)`` alone
-is about twice as fast and gains less): the joints M found on the character (its attention head)
+is 42% faster and gains nothing measurable, ``ttt_sweep_heads.json``): the joints M found on the character (its attention head)
 stay as they are. Several poses of one character are fine-tuned in one pass:
 every pair has its own copy of the heads (stacked), the objective is the *sum* of the pairs'
 objectives, and Adam works elementwise, so batched and one-by-one runs give the same result.
@@ -71,7 +72,11 @@ class TTTConfig:
     whole one-rings (``face_rings``: half the points for as many faces, 40% faster, but ELS 0.016
     lower and PMD 0.18 higher: the tuning fits the patches it sees at the rest's expense, as with
     too few faces), 4 or 5 steps with a larger step size, tuning the last 3 layers (25% faster, PMD
-    up to +0.07), and 1,200 faces with 2,400 pairs (12% faster, PMD interval reaching +0.037)."""
+    up to +0.07), and 1,200 faces with 2,400 pairs (12% faster, PMD interval reaching +0.037). Nor
+    one head alone (``heads``, record ``ttt_sweep_heads.json``): R alone (42% faster) is no better
+    than no TTT (PMD +0.10 [-0.03, +0.27], ELS -0.010 against both heads), W alone (20% faster) keeps
+    the PMD (-0.015 [-0.030, -0.000]) but lowers ELS by 0.003 [0.002, 0.0035]: W's weights carry
+    TTT's gain, R the rest of its smoothing."""
 
     steps: int = 6
     lr: float = 1e-3
@@ -84,6 +89,11 @@ class TTTConfig:
     edge_faces: int = 1500
     driving_points: int = 300
     face_rings: bool = False
+    #: How much an edge may stretch or shrink (a share of its rest length) before the edge term
+    #: counts it: 0, the paper's term, pulls every edge towards its rest length, which a skinned
+    #: body does not keep where limbs bend (1.8-2.7% on average on clothed validation humans,
+    #: ``ttt_edges_clothed.json``); with a slack only the change beyond it is penalised.
+    edge_slack: float = 0.0
     #: The joints the driving body is skinned about in the driving term: "rig" (its own rig's,
     #: which it has) or "predicted" (M's joint head on it, as on the character; before 2026-12-21).
     driving_joints: str = "rig"
@@ -257,6 +267,7 @@ class _Pair:
         self.samples = samples
         self.targets = driving_targets(field.prior, body, pose_codes, samples.driving)
         self.rest_edges = torch.as_tensor(samples.rest_edges, dtype=torch.float32)
+        self.edge_slack = cfg.edge_slack
         self.starts = first_tuned_layers(field, cfg.heads, cfg.layers)
         if cfg.driving_joints not in ("predicted", "rig"):
             raise ValueError(f"driving_joints must be 'predicted' or 'rig', got {cfg.driving_joints!r}")
@@ -303,7 +314,7 @@ def ttt_losses(field, pair: _Pair, params) -> dict:
     volume = ((rest_d - new_d) ** 2).mean(-1)
     f = torch.as_tensor(s.faces)
     edges = torch.stack([(y[:, f[:, (k + 1) % 3]] - y[:, f[:, k]]).norm(dim=-1) for k in range(3)], -1)
-    edge = (edges / pair.rest_edges - 1).abs().sum(-1).mean(-1)
+    edge = ((edges / pair.rest_edges - 1).abs() - pair.edge_slack).clamp(min=0).sum(-1).mean(-1)
     driving = ((pair.offsets(field, 1, params) - pair.targets) ** 2).sum(-1).mean(-1)
     return {"volume": volume, "edge": edge, "driving": driving}
 
