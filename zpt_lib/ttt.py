@@ -92,7 +92,10 @@ class TTTConfig:
     #: How much an edge may stretch or shrink (a share of its rest length) before the edge term
     #: counts it: 0, the paper's term, pulls every edge towards its rest length, which a skinned
     #: body does not keep where limbs bend (1.8-2.7% on average on clothed validation humans,
-    #: ``ttt_edges_clothed.json``); with a slack only the change beyond it is penalised.
+    #: ``ttt_edges_clothed.json``); with a slack only the change beyond it is penalised. Measured on
+    #: the validation pools and not taken (``ttt_sweep_slack_{clothed,hippo}.json``): on clothed
+    #: humans 0.03 lowers PMD (-0.033 [-0.058, -0.008]) and ELS too (lower end -0.0022), on plain
+    #: hippos no slack makes a measurable difference.
     edge_slack: float = 0.0
     #: The joints the driving body is skinned about in the driving term: "rig" (its own rig's,
     #: which it has) or "predicted" (M's joint head on it, as on the character; before 2026-12-21).
