@@ -47,29 +47,30 @@ import numpy as np  # noqa: E402
 
 from benchmarks._record import record  # noqa: E402
 
-RANGES = {"arms": (0.0, 60.0), "elbows": (0.0, 15.0), "thighs": (0.0, 10.0), "knees": (0.0, 10.0)}
+from data_gen.rests import REST_RANGES as RANGES  # noqa: E402
 T_POSE_MARGIN = 0.01  # share of ours' PMD a threshold may cost on T-posed characters
 
 
 def drawn_rests(characters):
     """(character, kind, angles) for each character at a rest drawn from :data:`RANGES` ("A") and at
     its T-pose ("T"): one seeded sequence of draws, so every rest benchmark reads the same copies."""
+    from data_gen.rests import draw_rest
+
     rng = np.random.default_rng(2026)
     for character in characters:
-        drawn = {k: float(rng.uniform(*r)) for k, r in RANGES.items()}
+        drawn = draw_rest(rng)
         for kind, angles in (("A", drawn), ("T", dict.fromkeys(RANGES, 0.0))):
             yield character, kind, angles
 
 
-def rested_copy(character, rotations, name: str):
-    """The character posed by its rig into ``rotations`` (J, 3, 3), normalised as a file is, bare;
+def rested_copy(character, angles: dict, name: str):
+    """The character posed by its rig into the rest ``angles``, normalised as a file is, bare;
     and the similarity that normalised it (applied to the GT too)."""
+    from data_gen.rests import rested_body
     from zpt_lib.character import Character
-    from zpt_lib.geometry import normalise
-    from zpt_lib.skeleton import pose_character
 
-    vertices, transform = normalise(pose_character(character, rotations))
-    return Character(vertices, character.faces, name=name), transform
+    rested = rested_body(character, angles, name)
+    return Character(rested.body.vertices, character.faces, name=name), rested.transform
 
 
 def score_methods(models, prepared, codes, truth, faces, variants: dict) -> dict:
@@ -110,7 +111,7 @@ def main(argv=None) -> int:
     rows = []
     for character, kind, angles in tqdm(drawn_rests(characters), total=2 * len(characters), desc="rested copies"):
         rest = rest_rotations(names, **angles)
-        bare, transform = rested_copy(character, rest, f"{character.name}_{kind}")
+        bare, transform = rested_copy(character, angles, f"{character.name}_{kind}")
         truth = transform.to_normalised(pose_character(character, rotations).reshape(-1, 3)).reshape(
             len(rotations), -1, 3)
         ready = prepare(bare, models, rest="t-pose")  # "ours": the rest read as a T-pose

@@ -83,14 +83,14 @@ def main(argv=None) -> int:
     from benchmarks.ttt_sweep import validation_pairs
     from zpt_lib.metrics import bootstrap_interval, paired_difference
     from zpt_lib.pipeline import load_models
-    from zpt_lib.rest import estimate_rest, rest_rotations
+    from zpt_lib.rest import estimate_rest
 
     models = load_models()
-    prior, names = models.prior, models.prior.config.joint_names
+    prior = models.prior
     characters, _ = validation_pairs(args.characters, 1)
     copies = []
     for character, kind, angles in drawn_rests(characters):  # the same copies as rest_estimate.py
-        bare, _ = rested_copy(character, rest_rotations(names, **angles), f"{character.name}_{kind}")
+        bare, _ = rested_copy(character, angles, f"{character.name}_{kind}")
         copies.append((character.name, kind, angles["arms"], bare))
     rows = []
     with tqdm(total=len(SETTINGS) * len(copies), desc="rest estimates", unit="fit") as bar:

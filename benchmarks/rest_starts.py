@@ -43,17 +43,17 @@ def misread_t_copies() -> tuple[int, list]:
 def main(argv=None) -> int:
     from benchmarks.ttt_sweep import validation_pairs
     from zpt_lib.pipeline import load_models
-    from zpt_lib.rest import REST_LIMBS, START_ARMS, estimate_rest, rest_rotations
+    from zpt_lib.rest import REST_LIMBS, START_ARMS, estimate_rest
 
     count, wanted = misread_t_copies()
     models = load_models()
-    prior, names = models.prior, models.prior.config.joint_names
+    prior = models.prior
     characters, _ = validation_pairs(count, 1)
     rows = []
     for character, kind, angles in drawn_rests(characters):  # the copies of rest_estimate_speed.py
         if kind != "T" or character.name not in wanted:
             continue
-        bare, _ = rested_copy(character, rest_rotations(names, **angles), f"{character.name}_T")
+        bare, _ = rested_copy(character, angles, f"{character.name}_T")
         for arms in START_ARMS:
             fit = estimate_rest(bare.vertices, bare.faces, models.driving_body, prior, starts=(arms,), cache=False)
             rows.append({"character": character.name, "start_arms": arms, "chamfer": fit.chamfer,

@@ -149,8 +149,10 @@ def test_training_and_watching_it_read_no_test_data(tiny_data, monkeypatch, tmp_
         prior = train_pose_prior(data_dir, PriorTrainConfig(steps=3, batch=16), profile_name="quick",
                                  progress=False)["prior"]
         shape_model, _, _ = load_shape(tmp_path / "shape.pt")
-        pose_data = load_pose_data(data_dir, tmp_path / "shape.pt", prior, profile_name="quick")
+        pose_data = load_pose_data(data_dir, tmp_path / "shape.pt", prior, profile_name="quick", rest_copies=1,
+                                   progress=False)
         assert any(name.endswith("#game0") for name in pose_data.names)  # rebuilt from the train pool's recipes
+        assert any(name.endswith("#rest0") for name in pose_data.names)  # and the drawn rests made from them
         eval_set = pose_eval_set(data_dir, shape_model, prior, n_bodies=1, frame_stride=80, n_vertices=100)
         field_config = PoseFieldConfig(prior=prior.config.to_dict(), shape=shape_model.config.to_dict(), hidden=16,
                                        weight_layers=1, residual_layers=1, joint_hidden=8)

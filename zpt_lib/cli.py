@@ -462,7 +462,7 @@ def _train_pose(args) -> int:
     try:
         prior, _ = load_prior(args.prior or f"checkpoints/pose_prior_{category}.pt")
         shape_model, _, _ = load_shape(shape_path)
-        data = load_pose_data(data_dir, shape_path, prior, profile_name=name)
+        data = load_pose_data(data_dir, shape_path, prior, profile_name=name, rest_copies=args.rest_copies)
     except (CheckpointError, FileNotFoundError) as err:
         print(f"zpt: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -642,6 +642,10 @@ def main(argv=None) -> int:
                            "plain MLP [x, s, m] -> dx, trained on the same pairs for comparison")
     pose.add_argument("--steps", type=int, default=None, help="training steps (default: the profile's)")
     pose.add_argument("--threads", type=int, default=None, help="torch CPU threads per process")
+    pose.add_argument("--rest-copies", type=int, default=0,
+                      help="copies of each body at a rest drawn from the range real characters rest in (arms 0-60 "
+                           "degrees down, elbows and knees bent; data_gen.rests), codes fitted; the target pose "
+                           "stays absolute (default 0: every body rests in its T-pose)")
     pose.set_defaults(func=_train_pose)
     args = parser.parse_args(argv)
     try:

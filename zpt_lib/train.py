@@ -64,6 +64,8 @@ def shape_train_config(profile_name: str, category: str = "human") -> ShapeTrain
 #: occupancy samples (their recipes have seeds of their own, ``data_gen.game.GAME_COPY_SEED``).
 PROPORTION_SEED = 60_000
 GAME_OCCUPANCY_SEED = 61_000
+#: Seeds of the pose field's drawn-rest copies (``load_pose_data(rest_copies=...)``).
+REST_COPY_SEED = 62_000
 
 
 #: The developer set's characters that may train the shape decoder, unlabelled (their rigs and
@@ -453,15 +455,24 @@ QUICK_POSE_TRAIN = PoseTrainConfig(steps=150, pairs_per_step=8, points_per_pair=
 
 @dataclass
 class PoseTrainData:
-    """Rigged bodies (with their shape codes from the shape checkpoint) and pose-library codes."""
+    """Rigged bodies (with their shape codes from the shape checkpoint) and pose-library codes.
+
+    ``bodies`` are T-posed: a target pose is applied to them. ``rests`` (when given) holds each
+    body's rest, the mesh the field sees (with its joints there): the body itself, or the body at a
+    drawn rest (:func:`data_gen.rests.rested_body`) whose target pose is still absolute."""
 
     names: list
     bodies: list
     shape_codes: np.ndarray
     library_codes: np.ndarray
+    rests: list | None = None
+
+    def rest_of(self, b: int):
+        return self.bodies[b] if self.rests is None else self.rests[b]
 
 
-def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full", seed: int = 0) -> PoseTrainData:
+def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full", seed: int = 0,
+                   rest_copies: int = 0, progress: bool = True) -> PoseTrainData:
     """Rigged training bodies with their shape codes, and the pose library encoded by ``prior``.
 
     When ``data_dir`` holds every body the shape checkpoint was trained on (the full dataset), the
@@ -469,6 +480,10 @@ def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full"
     learnt for them. Otherwise (the quick dataset) they are the dataset's own training bodies with
     codes fitted by the shape module, as for any new character. The poses are the library of the
     dataset's category (its manifest's ``category``: humans or quadrupeds).
+
+    ``rest_copies`` adds, per body, that many copies at a rest drawn from the range real characters
+    rest in (:mod:`data_gen.rests`), each with a code fitted by the shape module as for a new
+    character (#18 item 2: the field learns to read the rest off the mesh).
     """
     from data_gen.build import load_character_file
     from data_gen.game import game_copy
@@ -509,24 +524,53 @@ def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full"
             bodies.append(body)
             body_codes.append(fit_character(shape_model, body, init=codes).code)
             kept.append(entry["file"])
+    rests = None
+    if rest_copies:
+        rests = list(bodies)
+        copies = _rest_copies(shape_model, codes, bodies, kept, rest_copies, progress)
+        for name, rested, code in copies:
+            kept.append(name)
+            bodies.append(rested.t_pose)
+            rests.append(rested.body)
+            body_codes.append(code)
     euler = pose_library(data_dir, PRIOR_CLIPS_PER_MOTION[profile_name], seed, category)
     rotations = euler_to_rotmat(euler).float().numpy()
     library_codes = np.concatenate([encode(prior, rotations[a:a + 8192]) for a in range(0, len(rotations), 8192)])
-    return PoseTrainData(kept, bodies, np.stack(body_codes).astype(np.float32), library_codes.astype(np.float32))
+    return PoseTrainData(kept, bodies, np.stack(body_codes).astype(np.float32), library_codes.astype(np.float32),
+                         rests)
+
+
+def _rest_copies(shape_model, codes, bodies, names, copies: int, progress: bool):
+    """[(name, :class:`data_gen.rests.RestedBody`, fitted code)], ``copies`` per body, each rest
+    drawn from its own seed; the fits are cached on disk like any character's."""
+    from tqdm.auto import tqdm
+
+    from data_gen.rests import draw_rest, rested_body
+    from zpt_lib.shape import fit_character
+
+    out = []
+    jobs = [(i, k) for i in range(len(bodies)) for k in range(copies)]
+    for i, k in tqdm(jobs, desc="drawn-rest copies (shape fits)", disable=not progress):
+        name = f"{names[i]}#rest{k}"
+        rested = rested_body(bodies[i], draw_rest(np.random.default_rng([REST_COPY_SEED, i, k])), name)
+        out.append((name, rested, fit_character(shape_model, rested.body, init=codes).code))
+    return out
 
 
 class PairSampler:
     """Training pairs on the fly (design section 3): a body, a pose code, surface points by
     barycentric coordinates; the posed points are the same coordinates on the body posed by LBS
-    with the code's decoded rotations. Also returns each point's skinning weights and the joints."""
+    with the code's decoded rotations (from its T-pose, whatever rest the field sees it at). Also
+    returns each point's skinning weights and the joints at rest."""
 
     def __init__(self, data: PoseTrainData, prior, cfg: PoseTrainConfig, rng):
         self.data, self.prior, self.cfg, self.rng = data, prior, cfg, rng
-        self.cum_areas = []
-        for b in data.bodies:
-            from zpt_lib.geometry import face_areas
+        from zpt_lib.geometry import face_areas
 
-            a = np.cumsum(face_areas(b.vertices, b.faces))
+        self.cum_areas = []
+        for b in range(len(data.bodies)):  # points spread by area over the mesh the field sees
+            rest = data.rest_of(b)
+            a = np.cumsum(face_areas(rest.vertices, rest.faces))
             self.cum_areas.append(a / a[-1])
 
     def _points(self, b: int, n: int):
@@ -548,14 +592,16 @@ class PairSampler:
         from_prior = self.rng.random(B) < cfg.prior_sample_share
         codes = np.where(from_prior[:, None], self.rng.standard_normal((B, data.library_codes.shape[1])),
                          data.library_codes[self.rng.integers(len(data.library_codes), size=B)]).astype(np.float32)
-        corner_xyz, corner_w, bary, joints = [], [], [], []
+        corner_xyz, rest_xyz, corner_w, bary, joints, rest_joints = [], [], [], [], [], []
         for b in body_ids:
             corners, bc = self._points(b, n)
-            body = data.bodies[b]
+            body, at_rest = data.bodies[b], data.rest_of(b)  # posed from the T-pose, seen at its rest
             corner_xyz.append(body.vertices[corners])
+            rest_xyz.append(at_rest.vertices[corners])
             corner_w.append(body.skin_weights[corners])
             bary.append(bc)
             joints.append(body.joints)
+            rest_joints.append(at_rest.joints)
         corner_xyz = torch.as_tensor(np.stack(corner_xyz))  # (B, n, 3, 3)
         corner_w = torch.as_tensor(np.stack(corner_w))  # (B, n, 3, J)
         bary_t = torch.as_tensor(np.stack(bary))[..., None]  # (B, n, 3, 1)
@@ -566,12 +612,13 @@ class PairSampler:
             _, transforms = forward_kinematics(rotations, joints_t, self.prior.config.parents)
             blended = torch.einsum("bncj,bjrk->bncrk", corner_w, transforms[..., :3, :])
             posed_corners = (blended[..., :3] @ corner_xyz.unsqueeze(-1)).squeeze(-1) + blended[..., 3]
-        rest = (corner_xyz * bary_t).sum(2)
+        rest = (torch.as_tensor(np.stack(rest_xyz)) * bary_t).sum(2)
         posed = (posed_corners * bary_t).sum(2)
         weights = (corner_w * bary_t).sum(2)
         noise = cfg.code_noise * self.rng.standard_normal((B, data.shape_codes.shape[1])).astype(np.float32)
         s = torch.as_tensor(data.shape_codes[body_ids] + noise)
-        return {"x": rest, "s": s, "m": m, "offsets": posed - rest, "weights": weights, "joints": joints_t}
+        return {"x": rest, "s": s, "m": m, "offsets": posed - rest, "weights": weights,
+                "joints": torch.as_tensor(np.stack(rest_joints), dtype=torch.float32)}
 
 
 @dataclass
