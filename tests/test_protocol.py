@@ -120,6 +120,21 @@ def test_the_guard_catches_the_evaluation(monkeypatch):
         clothed.sample_clothed_recipe(clothed.clothed_pool_seeds("validation", 1)[0])
 
 
+def check_rest_copies_rebuilt(shape_data, pose_data):
+    """The pose field's data rebuilds the shape data's drawn-rest copies: the shape data's surface
+    samples of each lie on the rest the pose data made for that name, which is not the T-pose."""
+    import igl
+
+    rebuilt = {n: i for i, n in enumerate(pose_data.names) if "#rest" in n}
+    assert rebuilt and set(rebuilt) == {n for n in shape_data.names if "#rest" in n}
+    for name, i in rebuilt.items():
+        rest, t_pose = pose_data.rests[i], pose_data.bodies[i]
+        points = shape_data.surface_points[shape_data.names.index(name)].astype(np.float64)
+        d, _, _ = igl.point_mesh_squared_distance(points, rest.vertices.astype(np.float64), rest.faces)
+        assert np.sqrt(d.max()) < 1e-4, name
+        assert np.abs(rest.vertices - t_pose.vertices).max() > 0.05, name
+
+
 def test_training_and_watching_it_read_no_test_data(tiny_data, monkeypatch, tmp_path):
     from zpt_lib.pose import PoseFieldConfig
     from zpt_lib.prior import PriorTrainConfig
@@ -139,7 +154,7 @@ def test_training_and_watching_it_read_no_test_data(tiny_data, monkeypatch, tmp_
     data_dir = tiny_data
     assert (data_dir / "stylized" / "test").is_dir()  # there to be read by mistake
     with forbid_test_data(monkeypatch):
-        data = load_shape_data(data_dir, surface_points=1000, occupancy_points=1000, game_copies=1,
+        data = load_shape_data(data_dir, surface_points=1000, occupancy_points=1000, game_copies=1, rest_copies=1,
                                real_characters=REAL_SHAPE_TRAINING)  # the real ones kept for training, no other
         assert data.names[-1] == "realdata/" + REAL_SHAPE_TRAINING[-1] and not data.labelled[-1]
         config = ShapeConfig(code_dim=8, hidden=32, embed_dim=16, layers=2, n_frequencies=2, n_parts=len(data.part_names))
@@ -152,7 +167,9 @@ def test_training_and_watching_it_read_no_test_data(tiny_data, monkeypatch, tmp_
         pose_data = load_pose_data(data_dir, tmp_path / "shape.pt", prior, profile_name="quick", rest_copies=1,
                                    progress=False)
         assert any(name.endswith("#game0") for name in pose_data.names)  # rebuilt from the train pool's recipes
-        assert any(name.endswith("#rest0") for name in pose_data.names)  # and the drawn rests made from them
+        assert any(name.endswith("#game0#rest0") for name in pose_data.names)  # and the shape data's drawn rests
+        assert any(name.endswith("#fitted_rest0") for name in pose_data.names)  # and drawn rests of its own
+        check_rest_copies_rebuilt(data, pose_data)
         eval_set = pose_eval_set(data_dir, shape_model, prior, n_bodies=1, frame_stride=80, n_vertices=100)
         field_config = PoseFieldConfig(prior=prior.config.to_dict(), shape=shape_model.config.to_dict(), hidden=16,
                                        weight_layers=1, residual_layers=1, joint_hidden=8)

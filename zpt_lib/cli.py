@@ -398,9 +398,11 @@ def _train_shape(args) -> int:
         cfg = replace(cfg, game_copies=args.game_copies)
     if args.real_characters:
         cfg = replace(cfg, real_characters=REAL_SHAPE_TRAINING)
+    if args.rest_copies is not None:
+        cfg = replace(cfg, rest_copies=args.rest_copies)
     try:
         data = load_shape_data(data_dir, proportion_copies=cfg.proportion_copies, game_copies=cfg.game_copies,
-                               real_characters=cfg.real_characters)
+                               real_characters=cfg.real_characters, rest_copies=cfg.rest_copies)
     except (FileNotFoundError, ValueError) as err:
         print(f"zpt: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -617,6 +619,10 @@ def main(argv=None) -> int:
     shape.add_argument("--real-characters", action="store_true",
                        help="add the developer set's real characters kept for training (zpt_lib.train."
                             "REAL_SHAPE_TRAINING) as unlabelled shape data")
+    shape.add_argument("--rest-copies", type=int, default=None,
+                       help="labelled copies of each labelled body at a rest drawn from the range real characters "
+                            "rest in (data_gen.rests; default: the profile's, 0); 'zpt train pose' then trains on "
+                            "them too")
     shape.set_defaults(func=_train_shape)
 
     prior = train_sub.add_parser("prior", help="the VPoser-style pose prior (a VAE over joint rotations)")

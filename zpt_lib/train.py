@@ -38,6 +38,10 @@ class ShapeTrainConfig:
     #: paper adds RigNet's and Mixamo's characters): :data:`REAL_SHAPE_TRAINING` or none, the shipped
     #: decoder's setting. ``zpt eval`` leaves them out of the ``real`` suite (``zpt_lib.evaluate.real_suite``).
     real_characters: tuple = ()
+    #: extra labelled copies of each labelled body (proportioned and game-like ones too) at a rest drawn
+    #: from the range real characters rest in (``data_gen.rests``; 0: every body in its T-pose, the
+    #: shipped decoder's setting). The pose field then also learns on them, with these learnt codes.
+    rest_copies: int = 0
 
 
 QUICK_TRAIN = ShapeTrainConfig(steps=300, characters_per_step=6, occupancy_points=1024, surface_points=512,
@@ -107,13 +111,15 @@ def _surface_with_parts(character, n, rng, labelled: bool):
 
 
 def load_shape_data(data_dir, surface_points: int = 20_000, seed: int = 0, proportion_copies: int = 0,
-                    occupancy_points: int = 20_000, game_copies: int = 0, real_characters=()) -> ShapeData:
+                    occupancy_points: int = 20_000, game_copies: int = 0, real_characters=(),
+                    rest_copies: int = 0) -> ShapeData:
     """Read the labelled training bodies and the unlabelled stylized training pool of a dataset.
 
     ``proportion_copies`` adds, per training body, that many labelled copies with cartoon
     proportions (bones scaled as in ``data_gen.stylized``; no accessories): labelled human bodies
     over a wider range of proportions. ``game_copies`` adds that many labelled game-like copies
-    (:func:`data_gen.game.game_copy`). ``real_characters`` (paths under ``examples/realdata``, of
+    (:func:`data_gen.game.game_copy`). ``rest_copies`` adds, per labelled body (copies included),
+    that many labelled copies at a drawn rest (:func:`rested_copy`). ``real_characters`` (paths under ``examples/realdata``, of
     :data:`REAL_SHAPE_TRAINING` only) adds those meshes unlabelled. The stylized characters' own
     labels are never read, nor the real characters' rigs.
     """
@@ -128,9 +134,9 @@ def load_shape_data(data_dir, surface_points: int = 20_000, seed: int = 0, propo
         raise FileNotFoundError(f"{data_dir}: no manifest.json; build the data first: "
                                 f"python -m data_gen build --out {data_dir}")
     manifest = json.loads(manifest_path.read_text())
-    if (proportion_copies or game_copies) and manifest.get("category", "human") != "human":
-        raise ValueError(f"{data_dir}: proportion copies and game copies are made of human bodies; this dataset holds "
-                         f"{manifest['category']}s (use proportion_copies=0, game_copies=0)")
+    if (proportion_copies or game_copies or rest_copies) and manifest.get("category", "human") != "human":
+        raise ValueError(f"{data_dir}: proportion, game and rest copies are made of human bodies; this dataset holds "
+                         f"{manifest['category']}s (use proportion_copies=0, game_copies=0, rest_copies=0)")
     entries = [(e["file"], True) for e in manifest["bodies"]["train"]]
     entries += [(e["file"], False) for e in manifest.get("stylized", {}).get("train", [])]
     rng = np.random.default_rng(seed)
@@ -148,6 +154,7 @@ def load_shape_data(data_dir, surface_points: int = 20_000, seed: int = 0, propo
         c = load_character_file(data_dir / file)
         add(file, c, c.meta["occupancy_points"], c.meta["occupancy_inside"], labelled)
         labelled_flags.append(labelled)
+        group = [(file, c)]
         if labelled:
             for k in range(proportion_copies):
                 aug_rng = np.random.default_rng([PROPORTION_SEED, len(data.names), k])
@@ -155,12 +162,21 @@ def load_shape_data(data_dir, surface_points: int = 20_000, seed: int = 0, propo
                 pts, inside = sample_occupancy(copy.vertices, copy.faces, occupancy_points, aug_rng)
                 add(f"{file}#proportions{k}", copy, pts, inside, True)
                 labelled_flags.append(True)
+                group.append((f"{file}#proportions{k}", copy))
             for k in range(game_copies):
                 copy = game_copy(c, body_index(manifest, file), k)
                 aug_rng = np.random.default_rng([GAME_OCCUPANCY_SEED, len(data.names), k])
                 pts, inside = sample_occupancy(copy.vertices, copy.faces, occupancy_points, aug_rng)
                 add(f"{file}#game{k}", copy, pts, inside, True)
                 labelled_flags.append(True)
+                group.append((f"{file}#game{k}", copy))
+            for name, body in group:
+                for k in range(rest_copies):
+                    copy = rested_copy(body, len(data.names), k).body
+                    aug_rng = np.random.default_rng([REST_COPY_SEED, len(data.names), k])
+                    pts, inside = sample_occupancy(copy.vertices, copy.faces, occupancy_points, aug_rng)
+                    add(f"{name}#rest{k}", copy, pts, inside, True)
+                    labelled_flags.append(True)
     for k, name in enumerate(real_characters):
         c = real_shape_character(name)
         pts, inside = sample_occupancy(c.vertices, c.faces, occupancy_points,
@@ -169,6 +185,15 @@ def load_shape_data(data_dir, surface_points: int = 20_000, seed: int = 0, propo
         labelled_flags.append(False)
     data.labelled = np.asarray(labelled_flags, bool)
     return data
+
+
+def rested_copy(body, index: int, k: int):
+    """The ``k``-th drawn-rest copy (:class:`data_gen.rests.RestedBody`) of ``body``, made for entry
+    ``index`` of a training set: its rest is drawn from the seed ``[REST_COPY_SEED, index, k]``, so the
+    pose field's data rebuilds the shape data's copies from their names."""
+    from data_gen.rests import draw_rest, rested_body
+
+    return rested_body(body, draw_rest(np.random.default_rng([REST_COPY_SEED, index, k])), f"{body.name}#rest{k}")
 
 
 def real_shape_character(name: str):
@@ -481,9 +506,10 @@ def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full"
     codes fitted by the shape module, as for any new character. The poses are the library of the
     dataset's category (its manifest's ``category``: humans or quadrupeds).
 
-    ``rest_copies`` adds, per body, that many copies at a rest drawn from the range real characters
-    rest in (:mod:`data_gen.rests`), each with a code fitted by the shape module as for a new
-    character (#18 item 2: the field learns to read the rest off the mesh).
+    Drawn-rest copies (#18 item 2: the field learns to read the rest off the mesh, the target pose
+    stays absolute): those the shape checkpoint was trained on (``ShapeTrainConfig.rest_copies``)
+    come with their learnt codes; ``rest_copies`` adds, per T-posed body, that many more, each with a
+    code fitted by the shape module as for a new character (:func:`rested_copy`).
     """
     from data_gen.build import load_character_file
     from data_gen.game import game_copy
@@ -497,13 +523,18 @@ def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full"
     shape_model, codes, info = load_shape(shape_checkpoint)
     names, labelled = info["data"]["characters"], info["data"]["labelled"]
     body_files = [n for n, is_body in zip(names, labelled) if is_body and "#" not in n]
-    bodies, body_codes, kept, base = [], [], [], None
+    bodies, rests, body_codes, kept, base, by_name = [], [], [], [], None, {}
     if all((data_dir / f).is_file() for f in body_files):
         manifest = json.loads((data_dir / "manifest.json").read_text())  # the game copies' seeds
         for i, (name, is_body) in enumerate(zip(names, labelled)):
             if not is_body:
                 continue
-            if "#proportions" in name:
+            at_rest = None
+            if "#rest" in name:  # a drawn-rest copy of the entry named before it (made by load_shape_data)
+                of, k = name.rsplit("#rest", 1)
+                rested = rested_copy(by_name[of], i, int(k))
+                body, at_rest = rested.t_pose, rested.body
+            elif "#proportions" in name:
                 k = int(name.split("#proportions")[1])
                 body = proportioned_body(base, random_proportions(np.random.default_rng([PROPORTION_SEED, i, k])))
             elif "#game" in name:
@@ -511,7 +542,9 @@ def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full"
                 body = game_copy(base, body_index(manifest, file), int(k))
             else:
                 body = base = load_character_file(data_dir / name)
+            by_name[name] = body
             bodies.append(body)
+            rests.append(body if at_rest is None else at_rest)
             body_codes.append(codes[i].numpy())
             kept.append(name)
     else:
@@ -522,13 +555,12 @@ def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full"
         for entry in json.loads(manifest_path.read_text())["bodies"]["train"]:
             body = load_character_file(data_dir / entry["file"])
             bodies.append(body)
+            rests.append(body)
             body_codes.append(fit_character(shape_model, body, init=codes).code)
             kept.append(entry["file"])
-    rests = None
     if rest_copies:
-        rests = list(bodies)
-        copies = _rest_copies(shape_model, codes, bodies, kept, rest_copies, progress)
-        for name, rested, code in copies:
+        t_posed = [i for i in range(len(bodies)) if rests[i] is bodies[i]]
+        for name, rested, code in _rest_copies(shape_model, codes, bodies, kept, t_posed, rest_copies, progress):
             kept.append(name)
             bodies.append(rested.t_pose)
             rests.append(rested.body)
@@ -536,24 +568,23 @@ def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full"
     euler = pose_library(data_dir, PRIOR_CLIPS_PER_MOTION[profile_name], seed, category)
     rotations = euler_to_rotmat(euler).float().numpy()
     library_codes = np.concatenate([encode(prior, rotations[a:a + 8192]) for a in range(0, len(rotations), 8192)])
+    at_rest = None if all(r is b for r, b in zip(rests, bodies)) else rests
     return PoseTrainData(kept, bodies, np.stack(body_codes).astype(np.float32), library_codes.astype(np.float32),
-                         rests)
+                         at_rest)
 
 
-def _rest_copies(shape_model, codes, bodies, names, copies: int, progress: bool):
-    """[(name, :class:`data_gen.rests.RestedBody`, fitted code)], ``copies`` per body, each rest
-    drawn from its own seed; the fits are cached on disk like any character's."""
+def _rest_copies(shape_model, codes, bodies, names, which, copies: int, progress: bool):
+    """[(name, :class:`data_gen.rests.RestedBody`, fitted code)], ``copies`` per body of ``which``
+    (indices), each rest drawn from its own seed; the fits are cached on disk like any character's."""
     from tqdm.auto import tqdm
 
-    from data_gen.rests import draw_rest, rested_body
     from zpt_lib.shape import fit_character
 
     out = []
-    jobs = [(i, k) for i in range(len(bodies)) for k in range(copies)]
-    for i, k in tqdm(jobs, desc="drawn-rest copies (shape fits)", disable=not progress):
-        name = f"{names[i]}#rest{k}"
-        rested = rested_body(bodies[i], draw_rest(np.random.default_rng([REST_COPY_SEED, i, k])), name)
-        out.append((name, rested, fit_character(shape_model, rested.body, init=codes).code))
+    for i, k in tqdm([(i, k) for i in which for k in range(copies)], desc="drawn-rest copies (shape fits)",
+                     disable=not progress):
+        rested = rested_copy(bodies[i], i, k)
+        out.append((f"{names[i]}#fitted_rest{k}", rested, fit_character(shape_model, rested.body, init=codes).code))
     return out
 
 
