@@ -480,7 +480,8 @@ def _train_pose(args) -> int:
     eval_set = pose_eval_set(data_dir, shape_model, prior, n_bodies=3, frame_stride=40, n_vertices=2000)
     print(f"training {'the paper MLP' if paper else 'the'} pose field ({category}s) on {len(data.bodies)} bodies "
           f"and {len(data.library_codes)} library poses (plus prior samples) for {cfg.steps} steps")
-    record = train_pose(data, prior, shape_model, field_config, cfg=cfg, out=out, eval_set=eval_set)
+    record = train_pose(data, prior, shape_model, field_config, cfg=cfg, out=out, eval_set=eval_set,
+                        start_from=args.start_from)
     import torch.distributed as dist
 
     if dist.is_initialized() and dist.get_rank() != 0:
@@ -648,6 +649,9 @@ def main(argv=None) -> int:
                            "plain MLP [x, s, m] -> dx, trained on the same pairs for comparison")
     pose.add_argument("--steps", type=int, default=None, help="training steps (default: the profile's)")
     pose.add_argument("--threads", type=int, default=None, help="torch CPU threads per process")
+    pose.add_argument("--start-from", default=None,
+                      help="a pose-field checkpoint of the same configuration to start from (fine-tuning; the "
+                           "optimiser and learning-rate schedule start afresh)")
     pose.add_argument("--rest-copies", type=int, default=0,
                       help="copies of each body at a rest drawn from the range real characters rest in (arms 0-60 "
                            "degrees down, elbows and knees bent; data_gen.rests), codes fitted; the target pose "

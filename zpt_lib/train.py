@@ -733,12 +733,15 @@ def _distributed():
 
 
 def train_pose(data: PoseTrainData, prior, shape_model, field_config=None, cfg: PoseTrainConfig = PoseTrainConfig(),
-               out=None, eval_set: PoseEvalSet | None = None, progress: bool = True, resume: bool = True) -> dict:
+               out=None, eval_set: PoseEvalSet | None = None, progress: bool = True, resume: bool = True,
+               start_from=None) -> dict:
     """Train M (with the frozen ``prior`` and ``shape_model`` inside) on pairs made on the fly, or, when
     ``field_config`` is a :class:`zpt_lib.pose.PaperFieldConfig`, the paper's plain MLP on the same
     pairs; resumable from ``out + '.state'`` (written every ``checkpoint_every`` steps). Under ``torchrun`` every process draws its own pairs and
     DistributedDataParallel averages the gradients, so all processes hold the same weights; only
-    rank 0 evaluates and writes. The record has the loss curve and PMD against training time."""
+    rank 0 evaluates and writes. The record has the loss curve and PMD against training time.
+    ``start_from``: a pose-field checkpoint of the same configuration whose weights training starts
+    from (fine-tuning; the optimiser and the learning-rate schedule start afresh)."""
     import torch
 
     from zpt_lib.io import atomic_path
@@ -748,7 +751,10 @@ def train_pose(data: PoseTrainData, prior, shape_model, field_config=None, cfg: 
     rank, world, device = _distributed()
     field_config = field_config or PoseFieldConfig(prior=prior.config.to_dict(), shape=shape_model.config.to_dict())
     torch.manual_seed(cfg.seed)  # the same initial weights in every process
-    field = build_pose_field(field_config, prior, shape_model).to(device)
+    field = build_pose_field(field_config, prior, shape_model)
+    if start_from:
+        _start_from(field, field_config, start_from)
+    field = field.to(device)
     plain = is_paper_field(field)
     model = field
     if world > 1:
@@ -756,7 +762,8 @@ def train_pose(data: PoseTrainData, prior, shape_model, field_config=None, cfg: 
     params = [p for p in field.parameters() if p.requires_grad]
     opt = torch.optim.Adam(params, lr=cfg.lr)
     rng = np.random.default_rng([cfg.seed, rank])
-    record = new_record(curve={"step": [], "seconds": [], "pmd": []}, world_size=world)
+    record = new_record(curve={"step": [], "seconds": [], "pmd": []}, world_size=world,
+                        started_from=str(start_from) if start_from else None)
     state_path = Path(str(out) + ".state") if out else None
     if resume and state_path and state_path.is_file():
         state = torch.load(state_path, map_location="cpu", weights_only=False)
@@ -801,6 +808,25 @@ def train_pose(data: PoseTrainData, prior, shape_model, field_config=None, cfg: 
     return record
 
 
+def _start_from(field, field_config, path) -> None:
+    """Load the weights of the pose field at ``path`` into ``field``; its configuration must match."""
+    from zpt_lib.pose import load_pose_field
+
+    import torch
+
+    from zpt_lib.errors import ZptError
+
+    start, _ = load_pose_field(path)
+    if start.config.to_dict() != field_config.to_dict():
+        raise ZptError(f"{path}: a pose field of another configuration (layers, sizes, prior or shape decoder) "
+                       "than the one to train; fine-tuning needs the same one")
+    theirs = start.state_dict()
+    frozen = [k for k, p in field.named_parameters() if not p.requires_grad]
+    if any(not torch.equal(field.state_dict()[k], theirs[k]) for k in frozen):
+        raise ZptError(f"{path}: its frozen prior or shape decoder is not the one given; fine-tuning needs the same")
+    field.load_state_dict(theirs, strict=True)
+
+
 def _gather_rngs(rng, world):
     """Every process's data generator (so a resumed run draws the same pairs as an unbroken one)."""
     if world == 1:
@@ -821,6 +847,7 @@ def _write_pose_outputs(out, field, data, cfg, record, eval_set):
         metrics = {"held_out_pmd": record["curve"]["pmd"][-1], "do_nothing_pmd": eval_set.do_nothing_pmd(),
                    "eval_bodies": eval_set.names, "eval_poses": int(len(eval_set.pose_codes))}
     info = {"train_config": asdict(cfg), "metrics": metrics, "trained_seconds": record["seconds"],
+            "started_from": record.get("started_from"),
             "trained_on": machine_description() + f", {record['world_size']} process(es)",
             "data": {"bodies": data.names, "library_poses": int(len(data.library_codes)), "seed": cfg.seed},
             "learning_curve": record["curve"], "loss_curve": {"steps": record["steps"], "losses": record["losses"]}}
