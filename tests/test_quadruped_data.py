@@ -48,7 +48,7 @@ def test_a_quadruped_shape_decoder_trains_on_it(quadruped_data, tmp_path):
     assert record["losses"][-1]["total"] < record["losses"][0]["total"]
     model, codes, _ = load_shape(tmp_path / "shape_quadruped.pt")
     assert model.config.n_parts == 18 and codes.shape == (5, 8)
-    with pytest.raises(ValueError, match="proportion copies"):
+    with pytest.raises(ValueError, match="copies are made of human bodies"):
         load_shape_data(out, proportion_copies=1)
 
 
