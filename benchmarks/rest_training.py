@@ -21,9 +21,11 @@ copies the interval's upper end is within +1% of ``shipped_estimate``'s PMD, and
 difference's lower end is above -0.002; of the two candidate methods, the lower A-posed PMD among
 those that pass.
 
-    python benchmarks/rest_training.py --candidate out/experiments/rest_copies [--characters 12] [--frames 4]
+    python benchmarks/rest_training.py --candidate checkpoints/experiments/rest_copies [--characters 12] [--frames 4]
+        [--record rest_training]
 
-Result: ``benchmarks/results/rest_training.json``.
+Results: ``benchmarks/results/rest_training.json`` (the field trained from scratch on drawn rests, 7,000 steps) and
+``rest_training_finetuned.json`` (the shipped field trained 1,500 steps more on them, ``zpt train pose --start-from``).
 """
 
 from __future__ import annotations
@@ -84,6 +86,7 @@ def main(argv=None) -> int:
     parser.add_argument("--candidate", required=True, help="folder with pose_human.pt and driving_body_human.npz")
     parser.add_argument("--characters", type=int, default=12)
     parser.add_argument("--frames", type=int, default=4)
+    parser.add_argument("--record", default="rest_training", help="record name under benchmarks/results/")
     args = parser.parse_args(argv)
     from tqdm.auto import tqdm
 
@@ -112,7 +115,7 @@ def main(argv=None) -> int:
     summary = summarise(rows, ["do_nothing", *methods])
     passing = [m for m in CANDIDATES if passes(summary, m)]
     chosen = min(passing, key=lambda m: summary["A"][m]["pmd"]) if passing else None
-    written = record("rest_training", {
+    written = record(args.record, {
         "candidate": str(args.candidate),
         "pool": "stylized validation characters, each at a drawn rest (A) and at its T-pose (T), x validation clip frames",
         "characters": args.characters, "frames": args.frames,
