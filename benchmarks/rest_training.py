@@ -2,8 +2,9 @@
 against the shipped one, which estimates the rest and undoes it; on the validation pool.
 
 The candidate is a folder with ``pose_human.pt`` and ``driving_body_human.npz`` from ``zpt train
-pose --rest-copies 1`` (the shipped shape module; every training body also at a rest drawn from
-``data_gen.rests.REST_RANGES``, the target pose absolute). Characters: the A- and T-posed copies of
+pose --rest-copies 1`` (every training body also at a rest drawn from ``data_gen.rests.REST_RANGES``,
+the target pose absolute), and ``shape_human.pt`` when it has a shape decoder of its own (``zpt train
+shape --rest-copies 1``; else the shipped one). Characters: the A- and T-posed copies of
 ``rest_estimate.py`` (12 stylized validation characters, each at a drawn rest and at its T-pose,
 normalised as a loaded file is), posed to frames of validation clips; GT is each character's own
 rig posed from its T-pose. Methods, all with test-time training (the category's defaults):
@@ -98,7 +99,9 @@ def main(argv=None) -> int:
     from zpt_lib.skeleton import pose_character
 
     shipped = load_models()
-    candidate = load_models(args.candidate, shape=Path(DEFAULT_CHECKPOINTS) / "shape_human.pt")
+    own_shape = Path(args.candidate) / "shape_human.pt"  # a candidate trained with its own shape decoder
+    candidate = load_models(args.candidate, shape=own_shape if own_shape.is_file() else
+                            Path(DEFAULT_CHECKPOINTS) / "shape_human.pt")
     characters, rotations = validation_pairs(args.characters, args.frames)
     codes = encode(shipped.prior, rotations)
     methods = {"shipped_estimate": (shipped, "estimate"), "shipped_t_pose": (shipped, "t-pose"),
