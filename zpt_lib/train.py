@@ -68,7 +68,7 @@ def shape_train_config(profile_name: str, category: str = "human") -> ShapeTrain
 #: occupancy samples (their recipes have seeds of their own, ``data_gen.game.GAME_COPY_SEED``).
 PROPORTION_SEED = 60_000
 GAME_OCCUPANCY_SEED = 61_000
-#: Seeds of the pose field's drawn-rest copies (``load_pose_data(rest_copies=...)``).
+#: Seeds of the drawn-rest copies, the shape data's and the pose field's own (:func:`rested_copy`).
 REST_COPY_SEED = 62_000
 
 
