@@ -35,7 +35,7 @@ def test_the_dataset_is_laid_out_as_the_human_one(quadruped_data):
 
 def test_a_quadruped_shape_decoder_trains_on_it(quadruped_data, tmp_path):
     from zpt_lib.shape import ShapeConfig, load_shape
-    from zpt_lib.train import ShapeTrainConfig, load_shape_data, train_shape
+    from zpt_lib.train import ShapeTrainConfig, load_pose_data, load_shape_data, train_shape
 
     out, _ = quadruped_data
     data = load_shape_data(out, surface_points=2000, occupancy_points=2000)
@@ -50,6 +50,8 @@ def test_a_quadruped_shape_decoder_trains_on_it(quadruped_data, tmp_path):
     assert model.config.n_parts == 18 and codes.shape == (5, 8)
     with pytest.raises(ValueError, match="copies are made of human bodies"):
         load_shape_data(out, proportion_copies=1)
+    with pytest.raises(ValueError, match="drawn-rest copies are made of human bodies"):
+        load_pose_data(out, tmp_path / "shape_quadruped.pt", None, profile_name="quick", rest_copies=1)
 
 
 def test_the_full_profile_trains_animals_with_their_own_defaults():

@@ -520,6 +520,11 @@ def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full"
 
     data_dir = Path(data_dir)
     category = dataset_category(data_dir)
+    if rest_copies and category != "human":
+        from zpt_lib.errors import ZptError
+
+        raise ZptError(f"{data_dir}: drawn-rest copies are made of human bodies (arms, elbows, knees); this dataset "
+                       f"holds {category}s (use rest_copies=0)")
     shape_model, codes, info = load_shape(shape_checkpoint)
     names, labelled = info["data"]["characters"], info["data"]["labelled"]
     body_files = [n for n, is_body in zip(names, labelled) if is_body and "#" not in n]
