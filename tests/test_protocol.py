@@ -170,6 +170,9 @@ def test_training_and_watching_it_read_no_test_data(tiny_data, monkeypatch, tmp_
         assert any(name.endswith("#game0#rest0") for name in pose_data.names)  # and the shape data's drawn rests
         assert any(name.endswith("#fitted_rest0") for name in pose_data.names)  # and drawn rests of its own
         check_rest_copies_rebuilt(data, pose_data)
+        without_games = load_pose_data(data_dir, tmp_path / "shape.pt", prior, profile_name="quick", game_pairs=False,
+                                       progress=False)  # the game-like copies in the shape data only
+        assert without_games.names == [n for n in pose_data.names if "#game" not in n and "#fitted_rest" not in n]
         eval_set = pose_eval_set(data_dir, shape_model, prior, n_bodies=1, frame_stride=80, n_vertices=100)
         field_config = PoseFieldConfig(prior=prior.config.to_dict(), shape=shape_model.config.to_dict(), hidden=16,
                                        weight_layers=1, residual_layers=1, joint_hidden=8)

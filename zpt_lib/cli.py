@@ -464,7 +464,8 @@ def _train_pose(args) -> int:
     try:
         prior, _ = load_prior(args.prior or f"checkpoints/pose_prior_{category}.pt")
         shape_model, _, _ = load_shape(shape_path)
-        data = load_pose_data(data_dir, shape_path, prior, profile_name=name, rest_copies=args.rest_copies)
+        data = load_pose_data(data_dir, shape_path, prior, profile_name=name, rest_copies=args.rest_copies,
+                              game_pairs=not args.no_game_pairs)
     except (CheckpointError, FileNotFoundError) as err:
         print(f"zpt: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -656,6 +657,9 @@ def main(argv=None) -> int:
                       help="copies of each body at a rest drawn from the range real characters rest in (arms 0-60 "
                            "degrees down, elbows and knees bent; data_gen.rests), codes fitted; the target pose "
                            "stays absolute (default 0: every body rests in its T-pose)")
+    pose.add_argument("--no-game-pairs", action="store_true",
+                      help="leave out the game-like copies the shape checkpoint was trained on (zpt train shape "
+                           "--game-copies): the field trains on the other bodies, through a shape module that knows both")
     pose.set_defaults(func=_train_pose)
     args = parser.parse_args(argv)
     try:

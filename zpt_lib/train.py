@@ -497,7 +497,7 @@ class PoseTrainData:
 
 
 def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full", seed: int = 0,
-                   rest_copies: int = 0, progress: bool = True) -> PoseTrainData:
+                   rest_copies: int = 0, game_pairs: bool = True, progress: bool = True) -> PoseTrainData:
     """Rigged training bodies with their shape codes, and the pose library encoded by ``prior``.
 
     When ``data_dir`` holds every body the shape checkpoint was trained on (the full dataset), the
@@ -510,6 +510,10 @@ def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full"
     stays absolute): those the shape checkpoint was trained on (``ShapeTrainConfig.rest_copies``)
     come with their learnt codes; ``rest_copies`` adds, per T-posed body, that many more, each with a
     code fitted by the shape module as for a new character (:func:`rested_copy`).
+
+    ``game_pairs=False`` leaves out the game-like copies the shape checkpoint was trained on
+    (``ShapeTrainConfig.game_copies``): the field then trains on the other bodies alone, read through
+    a shape module that has seen game-like ones.
     """
     from data_gen.build import load_character_file
     from data_gen.game import game_copy
@@ -532,7 +536,7 @@ def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full"
     if all((data_dir / f).is_file() for f in body_files):
         manifest = json.loads((data_dir / "manifest.json").read_text())  # the game copies' seeds
         for i, (name, is_body) in enumerate(zip(names, labelled)):
-            if not is_body:
+            if not is_body or ("#game" in name and not game_pairs):
                 continue
             at_rest = None
             if "#rest" in name:  # a drawn-rest copy of the entry named before it (made by load_shape_data)
