@@ -120,6 +120,18 @@ def test_train_shape_on_a_tiny_dataset(tmp_path):
     assert (tmp_path / "ck" / "shape.json").is_file() and (tmp_path / "ck" / "shape.loss.png").is_file()
     model, codes, info = S.load_shape(tmp_path / "ck" / "shape.pt")
     assert codes.shape == (4, 8) and info["n_codes"] == 4
+    # fine-tuning it on the data with game-like copies: its decoder and its bodies' codes go on, the copies' start
+    # afresh (a step size of 0 leaves every carried value as it was)
+    from dataclasses import replace
+
+    from zpt_lib.errors import ZptError
+
+    again = train_shape(games, TINY, replace(cfg, lr=0.0, steps=2), progress=False, start_from=tmp_path / "ck" / "shape.pt")
+    assert again["started_from"]["codes_carried"] == 4 and again["started_from"]["codes_new"] == 2
+    assert all(torch.equal(a, b) for a, b in zip(model.state_dict().values(), again["model"].state_dict().values()))
+    assert torch.equal(again["codes"][[games.names.index(n) for n in data.names]], codes)
+    with pytest.raises(ZptError, match="another configuration"):
+        train_shape(games, replace(TINY, hidden=16), cfg, progress=False, start_from=tmp_path / "ck" / "shape.pt")
 
 
 def test_fit_character_is_cached(sphere, tmp_path, monkeypatch):

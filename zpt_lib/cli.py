@@ -410,7 +410,7 @@ def _train_shape(args) -> int:
     out = args.out or f"checkpoints/shape_{category}.pt"
     print(f"training the shape decoder ({category}s) on {int(data.labelled.sum())} labelled bodies and "
           f"{int((~data.labelled).sum())} unlabelled characters (stylized, real) for {cfg.steps} steps")
-    record = train_shape(data, shape_cfg, cfg, out=out)
+    record = train_shape(data, shape_cfg, cfg, out=out, start_from=args.start_from)
     print(f"wrote {out} ({record['seconds']:.0f} s): {record['metrics']}")
     return 0
 
@@ -625,6 +625,9 @@ def main(argv=None) -> int:
                        help="labelled copies of each labelled body at a rest drawn from the range real characters "
                             "rest in (data_gen.rests; default: the profile's, 0); 'zpt train pose' then trains on "
                             "them too")
+    shape.add_argument("--start-from", default=None,
+                       help="a shape checkpoint of the same configuration to start from (fine-tuning: its decoder, "
+                            "and its codes of the characters it shares with this data; added copies start afresh)")
     shape.set_defaults(func=_train_shape)
 
     prior = train_sub.add_parser("prior", help="the VPoser-style pose prior (a VAE over joint rotations)")

@@ -232,11 +232,14 @@ def _batch(data: ShapeData, rng, cfg: ShapeTrainConfig):
 
 
 def train_shape(data: ShapeData, shape_config=None, train_config: ShapeTrainConfig = ShapeTrainConfig(),
-                out=None, progress: bool = True, resume: bool = True) -> dict:
+                out=None, progress: bool = True, resume: bool = True, start_from=None) -> dict:
     """Train the shape auto-decoder; writes ``out`` (+ JSON, loss curve) when given.
 
     Resumable: with ``resume``, an ``out`` checkpoint from an unfinished run of the same config
-    continues from its step. Returns the training record (losses, metrics, seconds).
+    continues from its step. ``start_from``: a shape checkpoint of the same configuration whose
+    decoder, and whose codes of the characters it shares with ``data`` (by name), training starts
+    from (fine-tuning: new characters, such as added copies, start from fresh codes; the optimiser
+    and the learning-rate schedule start afresh). Returns the training record (losses, metrics, seconds).
     """
     import torch
 
@@ -249,8 +252,10 @@ def train_shape(data: ShapeData, shape_config=None, train_config: ShapeTrainConf
     rng = np.random.default_rng(train_config.seed)
     model = build_model(shape_config)
     codes = torch.nn.Parameter(torch.randn(len(data.names), shape_config.code_dim) * shape_config.code_init_std)
-    opt = torch.optim.Adam([{"params": model.parameters()}, {"params": [codes]}], lr=train_config.lr)
     record = new_record(start_step=0)
+    if start_from:
+        record["started_from"] = _shape_start_from(model, codes, data.names, shape_config, start_from)
+    opt = torch.optim.Adam([{"params": model.parameters()}, {"params": [codes]}], lr=train_config.lr)
     state_path = Path(str(out) + ".state") if out else None
     if resume and state_path and state_path.is_file():
         state = torch.load(state_path, map_location="cpu", weights_only=False)
@@ -281,6 +286,27 @@ def train_shape(data: ShapeData, shape_config=None, train_config: ShapeTrainConf
     return record
 
 
+def _shape_start_from(model, codes, names, shape_config, path) -> dict:
+    """Load the decoder at ``path`` into ``model`` and its codes of the characters named in ``names``
+    into ``codes`` (in place); its configuration must match. Returns what was carried over."""
+    import torch
+
+    from zpt_lib.errors import ZptError
+    from zpt_lib.shape import load_shape
+
+    start, start_codes, info = load_shape(path)
+    if start.config.to_dict() != shape_config.to_dict():
+        raise ZptError(f"{path}: a shape decoder of another configuration (sizes, parts, losses) than the one to "
+                       "train; fine-tuning needs the same one")
+    model.load_state_dict(start.state_dict(), strict=True)
+    theirs = {name: i for i, name in enumerate(info["data"]["characters"])}
+    shared = [(i, theirs[name]) for i, name in enumerate(names) if name in theirs]
+    with torch.no_grad():
+        for mine, index in shared:
+            codes[mine] = start_codes[index]
+    return {"checkpoint": str(path), "codes_carried": len(shared), "codes_new": len(names) - len(shared)}
+
+
 def training_metrics(model, codes, data: ShapeData, n: int = 8) -> dict:
     """Occupancy IoU and part accuracy on (the first ``n`` of) the training characters."""
     from zpt_lib.shape import occupancy_iou, predict
@@ -302,6 +328,7 @@ def _write_shape_outputs(out, model, codes, data, shape_config, train_config, re
     info = {"kind": "shape", "n_codes": len(data.names), "train_config": asdict(train_config),
             "data": {"characters": data.names, "labelled": data.labelled.tolist(), "seed": train_config.seed},
             "metrics": record["metrics"], "trained_seconds": record["seconds"], "trained_on": machine_description(),
+            "started_from": record.get("started_from"),
             "loss_curve": {"steps": record["steps"], "losses": record["losses"]}}
     save_shape(out, model, codes, info)
     save_loss_curve(out.with_suffix(".loss.png"), record, title=out.stem)
