@@ -132,6 +132,14 @@ def test_train_shape_on_a_tiny_dataset(tmp_path):
     assert torch.equal(again["codes"][[games.names.index(n) for n in data.names]], codes)
     with pytest.raises(ZptError, match="another configuration"):
         train_shape(games, replace(TINY, hidden=16), cfg, progress=False, start_from=tmp_path / "ck" / "shape.pt")
+    # a copy is the same body only at the same place in the list (its seed holds its place): with game-like copies
+    # added, body_001's proportioned copy moves and is another body, so its code starts afresh
+    train_shape(more, TINY, replace(cfg, steps=2), out=tmp_path / "ck2" / "shape.pt", progress=False)
+    both = load_shape_data(tmp_path / "data", surface_points=500, proportion_copies=1, game_copies=1,
+                           occupancy_points=2000)
+    assert both.names.index("bodies/train/body_001.npz#proportions0") != more.names.index("bodies/train/body_001.npz#proportions0")
+    moved = train_shape(both, TINY, replace(cfg, lr=0.0, steps=2), progress=False, start_from=tmp_path / "ck2" / "shape.pt")
+    assert moved["started_from"]["codes_carried"] == 5 and moved["started_from"]["codes_new"] == 3
 
 
 def test_fit_character_is_cached(sphere, tmp_path, monkeypatch):

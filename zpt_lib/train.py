@@ -237,9 +237,10 @@ def train_shape(data: ShapeData, shape_config=None, train_config: ShapeTrainConf
 
     Resumable: with ``resume``, an ``out`` checkpoint from an unfinished run of the same config
     continues from its step. ``start_from``: a shape checkpoint of the same configuration whose
-    decoder, and whose codes of the characters it shares with ``data`` (by name), training starts
-    from (fine-tuning: new characters, such as added copies, start from fresh codes; the optimiser
-    and the learning-rate schedule start afresh). Returns the training record (losses, metrics, seconds).
+    decoder, and whose codes of the characters it shares with ``data``, training starts from
+    (fine-tuning: new characters, such as added copies, start from fresh codes, and so do copies
+    that moved in the list, whose seeds hold their place; the optimiser and the learning-rate
+    schedule start afresh). Returns the training record (losses, metrics, seconds).
     """
     import torch
 
@@ -287,8 +288,8 @@ def train_shape(data: ShapeData, shape_config=None, train_config: ShapeTrainConf
 
 
 def _shape_start_from(model, codes, names, shape_config, path) -> dict:
-    """Load the decoder at ``path`` into ``model`` and its codes of the characters named in ``names``
-    into ``codes`` (in place); its configuration must match. Returns what was carried over."""
+    """Load the decoder at ``path`` into ``model`` and its codes of the characters of ``names`` it was
+    trained on into ``codes`` (in place); its configuration must match. Returns what was carried over."""
     import torch
 
     from zpt_lib.errors import ZptError
@@ -300,7 +301,12 @@ def _shape_start_from(model, codes, names, shape_config, path) -> dict:
                        "train; fine-tuning needs the same one")
     model.load_state_dict(start.state_dict(), strict=True)
     theirs = {name: i for i, name in enumerate(info["data"]["characters"])}
-    shared = [(i, theirs[name]) for i, name in enumerate(names) if name in theirs]
+    # A file is the same character under its name wherever it stands; a copy ("file#proportions0", ...)
+    # is drawn from a seed that holds its place in the list (load_shape_data), so under the same name
+    # it is the same body only at the same place: a copy that moved (copies of another kind added
+    # before it) starts from a fresh code.
+    shared = [(i, theirs[name]) for i, name in enumerate(names)
+              if name in theirs and ("#" not in name or theirs[name] == i)]
     with torch.no_grad():
         for mine, index in shared:
             codes[mine] = start_codes[index]
