@@ -142,6 +142,18 @@ def test_train_shape_on_a_tiny_dataset(tmp_path):
     assert moved["started_from"]["codes_carried"] == 5 and moved["started_from"]["codes_new"] == 3
 
 
+def test_a_copy_carries_its_code_only_where_it_and_its_source_stand_alike():
+    from zpt_lib.train import carried_codes
+
+    theirs = ["a", "a#proportions0", "a#proportions0#rest0", "b", "b#proportions0", "b#proportions0#rest0"]
+    # game-like copies added: b's copies move; a#game0#... are new; a's copies keep their places
+    mine = ["a", "a#proportions0", "a#proportions0#rest0", "a#game0", "b", "b#proportions0", "b#proportions0#rest0"]
+    assert carried_codes(mine, theirs) == [(0, 0), (1, 1), (2, 2), (4, 3)]
+    # a drawn-rest copy back at its old place whose source copy moved is another body
+    shifted = ["a", "x", "a#proportions0", "a#proportions0#rest0"]
+    assert carried_codes(shifted, ["a", "a#proportions0", "y", "a#proportions0#rest0"]) == [(0, 0)]
+
+
 def test_fit_character_is_cached(sphere, tmp_path, monkeypatch):
     from zpt_lib.character import Character
 

@@ -300,17 +300,28 @@ def _shape_start_from(model, codes, names, shape_config, path) -> dict:
         raise ZptError(f"{path}: a shape decoder of another configuration (sizes, parts, losses) than the one to "
                        "train; fine-tuning needs the same one")
     model.load_state_dict(start.state_dict(), strict=True)
-    theirs = {name: i for i, name in enumerate(info["data"]["characters"])}
-    # A file is the same character under its name wherever it stands; a copy ("file#proportions0", ...)
-    # is drawn from a seed that holds its place in the list (load_shape_data), so under the same name
-    # it is the same body only at the same place: a copy that moved (copies of another kind added
-    # before it) starts from a fresh code.
-    shared = [(i, theirs[name]) for i, name in enumerate(names)
-              if name in theirs and ("#" not in name or theirs[name] == i)]
+    shared = carried_codes(names, info["data"]["characters"])
     with torch.no_grad():
         for mine, index in shared:
             codes[mine] = start_codes[index]
     return {"checkpoint": str(path), "codes_carried": len(shared), "codes_new": len(names) - len(shared)}
+
+
+def carried_codes(names, their_names) -> list:
+    """``(mine, theirs)`` index pairs of the entries of ``names`` that are the same body as an entry of
+    ``their_names``. A file is the same character under its name wherever it stands; a copy
+    ("file#proportions0", "file#proportions0#rest0") is drawn from a seed that holds its place in the
+    list (:func:`load_shape_data`), so under the same name it is the same body only when it and each
+    copy it was made from stand at the same places."""
+    theirs = {name: i for i, name in enumerate(their_names)}
+    mine = {name: i for i, name in enumerate(names)}
+
+    def same_body(name):
+        pieces = name.split("#")
+        chain = ["#".join(pieces[:k]) for k in range(2, len(pieces) + 1)]
+        return name in theirs and all(c in theirs and theirs[c] == mine.get(c) for c in chain)
+
+    return [(i, theirs[name]) for i, name in enumerate(names) if same_body(name)]
 
 
 def training_metrics(model, codes, data: ShapeData, n: int = 8) -> dict:
