@@ -15,8 +15,19 @@ ELS and part accuracy; per pool, the paired difference candidate - shipped with 
 interval over characters. The test pools and the real suite are not read.
 
 The rule, fixed before the run: the candidate is better when on the game pool its PMD difference
-interval lies below 0, on the stylized pool the interval of its PMD difference stays below +2% of
-the shipped PMD, and on neither pool is its part accuracy measurably lower (interval above -1 point).
+interval lies below 0, on the stylized pool the interval of its PMD difference stays below a share
+of the shipped PMD, and on neither pool is its part accuracy lower by more than a margin (the
+interval's lower end above it).
+
+The first rule (session 15, records of the first four candidates): +2% of the stylized PMD and -1
+point. On 24 characters a paired PMD interval is about +-17% of the mean wide and a parts interval
+about +-2 points, so only a candidate measurably *better* on the stylized pool could pass it: a
+margin narrower than the noise is not a "does not cost" test but a "must win" one. The second rule
+(``RULE``, written in session 19 before the run it first judged, the fourth candidate's decoder with
+a 7,000-step field) keeps the game pool's test and makes the stylized one non-inferiority at half
+the issue's own bound for the generated suites (1.2 x today's): the interval's upper end below +10%
+of the shipped PMD, and parts not lower by more than 3 points. Under it the four candidates measured
+before would all still fail (their stylized upper ends +27% to +45% of the shipped PMD).
 
     python benchmarks/game_training.py --candidate checkpoints/experiments/game [--characters 12] [--frames 4]
 
@@ -37,7 +48,7 @@ from tqdm.auto import tqdm  # noqa: E402
 from benchmarks._record import record  # noqa: E402
 
 METHODS = ("ours", "ours_no_ttt")
-RULE = {"game_pmd_below": 0.0, "stylized_pmd_share_below": 0.02, "parts_points_above": -1.0}
+RULE = {"game_pmd_below": 0.0, "stylized_pmd_share_below": 0.10, "parts_points_above": -3.0}
 
 
 def validation_pools(characters: int, frames: int) -> tuple[dict, np.ndarray]:
@@ -96,8 +107,10 @@ def main(argv=None) -> int:
                       "parts": paired(r, "parts", None)} for pool, r in rows.items()}
     game_pmd, sty_pmd = summary["game"]["pmd"]["ours"], summary["stylized"]["pmd"]["ours"]
     verdict = {"game PMD lower": game_pmd["interval"][1] < RULE["game_pmd_below"],
-               "stylized PMD within +2%": sty_pmd["interval"][1] < RULE["stylized_pmd_share_below"] * sty_pmd["shipped"],
-               "parts not lower": all(summary[p]["parts"]["interval"][0] > RULE["parts_points_above"] for p in pools)}
+               f"stylized PMD within +{RULE['stylized_pmd_share_below']:.0%}":
+                   sty_pmd["interval"][1] < RULE["stylized_pmd_share_below"] * sty_pmd["shipped"],
+               f"parts not lower by {-RULE['parts_points_above']:g} points":
+                   all(summary[p]["parts"]["interval"][0] > RULE["parts_points_above"] for p in pools)}
     verdict["candidate better"] = all(verdict.values())
     for pool, s in summary.items():
         for key in ("pmd", "els"):
