@@ -17,7 +17,12 @@ still is) when the 95% paired bootstrap interval (over characters) of its differ
 margins: part accuracy not lower by more than 1 point, IoU by more than 0.005, PMD not higher by
 more than 1% of the current schedule's PMD. The chosen schedule is the fastest one that is as good.
 
-    python benchmarks/shape_fit.py [--characters 16] [--paper] [--round 1|2|3] [--category human|quadruped]
+    python benchmarks/shape_fit.py [--characters 16] [--paper] [--round 1|2|3|4] [--category human|quadruped]
+        [--checkpoints FOLDER] [--record NAME]
+
+Round 4 is today's schedule alone: with ``--paper`` and ``--checkpoints`` it asks whether another
+decoder (a candidate folder's) is fitted as well by the quick schedule as by the paper's slow one,
+i.e. whether a character's code is found in the basin the decoder has for it.
 
 ``--paper`` adds the paper's schedule (2,000 Adam steps of 2,000 points, one start) as a reference.
 Result: ``benchmarks/results/shape_fit.json`` (rounds 1 and 3: ``shape_fit_round1.json``,
@@ -62,6 +67,10 @@ def candidate_schedules(round_: int = 2) -> dict:
     cheapest first, to find how far they go together. Round 3 polishes on only the samples the
     code explains worst (``FitSchedule.polish_points``) or not yet well (``polish_below``), against
     round 2's choice; the script's pick is not the default until it is measured on animals too."""
+    if round_ == 4:
+        from zpt_lib.shape import FitSchedule
+
+        return {"current": FitSchedule()}
     if round_ == 3:
         hardest = {f"polish on the {n:,} hardest": replace(ROUND_2, polish_points=n) for n in (5000, 3000)}
         unexplained = {f"polish without the samples below {b:g}": replace(ROUND_2, polish_below=b) for b in (1e-4, 1e-3)}
@@ -163,18 +172,21 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--characters", type=int, default=16)
     parser.add_argument("--paper", action="store_true", help="add the paper's 2,000-step schedule")
-    parser.add_argument("--round", type=int, default=2, choices=[1, 2, 3],
-                        help="1: one change at a time; 2: the changes stacked (default); 3: a polish on fewer samples")
+    parser.add_argument("--round", type=int, default=2, choices=[1, 2, 3, 4],
+                        help="1: one change at a time; 2: the changes stacked (default); 3: a polish on fewer samples; "
+                             "4: today's schedule alone")
+    parser.add_argument("--checkpoints", default=None, help="the models' folder (default: the shipped ones)")
+    parser.add_argument("--record", default=None, help="results/NAME.json (default: by round and category)")
     parser.add_argument("--category", default="human", choices=["human", "quadruped"],
                         help="the validation characters and shipped models: stylized humans (default) or hippos")
     args = parser.parse_args(argv)
     import torch
     from tqdm.auto import tqdm
 
-    from zpt_lib.pipeline import load_models
+    from zpt_lib.pipeline import DEFAULT_CHECKPOINTS, load_models
     from zpt_lib.shape import PAPER_SCHEDULE
 
-    models = load_models(category=args.category)
+    models = load_models(args.checkpoints or DEFAULT_CHECKPOINTS, category=args.category)
     rotations, codes = validation_poses(models, category=args.category)
     characters = validation_characters(args.characters, args.category)
     schedules = candidate_schedules(args.round) | ({"paper, 2000 steps": PAPER_SCHEDULE} if args.paper else {})
@@ -194,8 +206,9 @@ def main(argv=None) -> int:
         print(f"{name:24s} {m['seconds']:8.2f} {m['part_accuracy']:8.2f} {m['iou']:7.4f} {m['pmd']:7.3f}   "
               f"{ci('part_accuracy')} {ci('iou')} {ci('pmd')}"
               + ("  <- chosen" if name == chosen else "  as good" if s["as_good"] else ""))
-    name = {1: "shape_fit_round1", 2: "shape_fit", 3: "shape_fit_round3"}[args.round]
-    print("written", record(name + ("" if args.category == "human" else f"_{args.category}"), {
+    name = {1: "shape_fit_round1", 2: "shape_fit", 3: "shape_fit_round3", 4: "shape_fit_round4"}[args.round]
+    name = args.record or name + ("" if args.category == "human" else f"_{args.category}")
+    print("written", record(name, {"checkpoints": args.checkpoints or "shipped",
         "pool": "stylized validation characters (data_gen.stylized.pool_seeds('validation'))" if args.category == "human"
         else "stylized validation hippos (data_gen.stylized_quadrupeds.quadruped_recipe_seeds('validation'))",
         "round": args.round, "characters": args.characters, "torch_threads": torch.get_num_threads(), "margins": MARGINS,
