@@ -17,12 +17,19 @@ still is) when the 95% paired bootstrap interval (over characters) of its differ
 margins: part accuracy not lower by more than 1 point, IoU by more than 0.005, PMD not higher by
 more than 1% of the current schedule's PMD. The chosen schedule is the fastest one that is as good.
 
-    python benchmarks/shape_fit.py [--characters 16] [--paper] [--round 1|2|3|4] [--category human|quadruped]
+    python benchmarks/shape_fit.py [--characters 16] [--paper] [--round 1|2|3|4|5] [--category human|quadruped]
         [--checkpoints FOLDER] [--record NAME]
 
 Round 4 is today's schedule alone: with ``--paper`` and ``--checkpoints`` it asks whether another
 decoder (a candidate folder's) is fitted as well by the quick schedule as by the paper's slow one,
 i.e. whether a character's code is found in the basin the decoder has for it.
+
+Round 5 asks whether a second fit from the zero code (``FROM_ZERO_NAME``: 150 Adam steps at the paper's
+lr 5e-3, no race, today's polish) rescues the characters that today's schedule leaves in a wrong
+basin: its rows are that fit alone and ``"lower loss of the two"``, per character the fit whose final
+occupancy loss is lower (the loss is the only thing a new character offers to choose by; its seconds
+are both fits'). Written after session 19 found the game-like candidate decoder's quick fits of
+three stylized validation characters ending in wrong basins that the paper's slow fit avoids.
 
 ``--paper`` adds the paper's schedule (2,000 Adam steps of 2,000 points, one start) as a reference.
 Result: ``benchmarks/results/shape_fit.json`` (rounds 1 and 3: ``shape_fit_round1.json``,
@@ -58,6 +65,15 @@ def _before():
 BEFORE = _before()
 #: Round 2's choice, the reference of round 3.
 ROUND_2 = replace(BEFORE, steps=30, race_steps=30, race_batch=1000, lbfgs_steps=40, candidate_points=128)
+#: Round 5's second opinion: a fit from the zero code alone, slower steps, no race.
+FROM_ZERO_NAME = "from zero, 150 steps at 5e-3"
+BEST_OF_TWO = "lower loss of the two"
+
+
+def _from_zero():
+    from zpt_lib.shape import FitSchedule
+
+    return replace(FitSchedule(), steps=150, race_steps=0, batch=2000, lr=5e-3)
 
 
 def candidate_schedules(round_: int = 2) -> dict:
@@ -67,10 +83,10 @@ def candidate_schedules(round_: int = 2) -> dict:
     cheapest first, to find how far they go together. Round 3 polishes on only the samples the
     code explains worst (``FitSchedule.polish_points``) or not yet well (``polish_below``), against
     round 2's choice; the script's pick is not the default until it is measured on animals too."""
-    if round_ == 4:
+    if round_ in (4, 5):
         from zpt_lib.shape import FitSchedule
 
-        return {"current": FitSchedule()}
+        return {"current": FitSchedule()} | ({FROM_ZERO_NAME: _from_zero()} if round_ == 5 else {})
     if round_ == 3:
         hardest = {f"polish on the {n:,} hardest": replace(ROUND_2, polish_points=n) for n in (5000, 3000)}
         unexplained = {f"polish without the samples below {b:g}": replace(ROUND_2, polish_below=b) for b in (1e-4, 1e-3)}
@@ -131,7 +147,7 @@ def validation_characters(count: int, category: str = "human") -> list:
             for s in SQ.quadruped_recipe_seeds("validation", count)]
 
 
-def measure(character, schedule, models, rotations, codes) -> dict:
+def measure(character, schedule, models, rotations, codes, from_zero: bool = False) -> dict:
     from zpt_lib.evaluate import without_rig
     from zpt_lib.geometry import sample_occupancy
     from zpt_lib.metrics import part_accuracy, pmd
@@ -141,14 +157,20 @@ def measure(character, schedule, models, rotations, codes) -> dict:
 
     bare = without_rig(character)
     start = time.perf_counter()
-    fit = fit_character(models.shape, bare, schedule, init=models.shape_codes, cache=False)
+    fit = fit_character(models.shape, bare, schedule, init=None if from_zero else models.shape_codes, cache=False)
     seconds = time.perf_counter() - start
     held_out = sample_occupancy(character.vertices, character.faces, 20_000, np.random.default_rng(1))
     subject = make_subject(models.field, character.vertices, character.faces, fit.code, parts=fit.parts)
     posed = deform_with(models.field, subject, codes)
     return {"seconds": seconds, "part_accuracy": part_accuracy(fit.parts, character.parts),
             "iou": occupancy_iou(models.shape, fit.code, *held_out),
-            "pmd": pmd(posed, pose_character(character, rotations))}
+            "pmd": pmd(posed, pose_character(character, rotations)), "final_loss": fit.final_loss}
+
+
+def lower_loss_of_two(first: list, second: list) -> list:
+    """Per character the row of the fit whose final occupancy loss is lower; seconds: both fits'."""
+    return [{**min(a, b, key=lambda r: r["final_loss"]), "seconds": a["seconds"] + b["seconds"]}
+            for a, b in zip(first, second)]
 
 
 def compare(rows: dict, reference: str = "current") -> dict:
@@ -172,9 +194,9 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--characters", type=int, default=16)
     parser.add_argument("--paper", action="store_true", help="add the paper's 2,000-step schedule")
-    parser.add_argument("--round", type=int, default=2, choices=[1, 2, 3, 4],
+    parser.add_argument("--round", type=int, default=2, choices=[1, 2, 3, 4, 5],
                         help="1: one change at a time; 2: the changes stacked (default); 3: a polish on fewer samples; "
-                             "4: today's schedule alone")
+                             "4: today's schedule alone; 5: and a second fit from the zero code")
     parser.add_argument("--checkpoints", default=None, help="the models' folder (default: the shipped ones)")
     parser.add_argument("--record", default=None, help="results/NAME.json (default: by round and category)")
     parser.add_argument("--category", default="human", choices=["human", "quadruped"],
@@ -194,25 +216,33 @@ def main(argv=None) -> int:
     rows = {name: [] for name in schedules}
     for character in tqdm(characters, desc="validation characters"):
         for name, schedule in schedules.items():  # interleaved: machine noise falls on every schedule alike
-            rows[name].append({"character": character.name, **measure(character, schedule, models, rotations, codes)})
+            rows[name].append({"character": character.name,
+                               **measure(character, schedule, models, rotations, codes, name == FROM_ZERO_NAME)})
+    rescued = []
+    if args.round == 5:
+        rows[BEST_OF_TWO] = lower_loss_of_two(rows["current"], rows[FROM_ZERO_NAME])
+        rescued = [a["character"] for a, b in zip(rows["current"], rows[FROM_ZERO_NAME]) if b["final_loss"] < a["final_loss"]]
+        print(f"the fit from zero has the lower loss on {len(rescued)} of {len(characters)}: {', '.join(rescued)}")
     summary = compare({k: [{m: r[m] for m in ("seconds", "part_accuracy", "iou", "pmd")} for r in v]
                        for k, v in rows.items()})
-    good = [k for k, s in summary.items() if s["as_good"] and k in candidate_schedules(args.round)]
+    good = [k for k, s in summary.items() if s["as_good"] and k != "paper, 2000 steps"]
     chosen = min(good, key=lambda k: summary[k]["mean"]["seconds"])
-    print(f"{'schedule':24s} {'seconds':>8s} {'parts %':>8s} {'IoU':>7s} {'PMD':>7s}   vs current: parts, IoU, PMD")
+    print(f"{'schedule':30s} {'seconds':>8s} {'parts %':>8s} {'IoU':>7s} {'PMD':>7s}   vs current: parts, IoU, PMD")
     for name, s in summary.items():
         m, d = s["mean"], s["vs_current"]
         ci = lambda k: "[{:+.3f}, {:+.3f}]".format(*d[k]["interval"])  # noqa: E731
-        print(f"{name:24s} {m['seconds']:8.2f} {m['part_accuracy']:8.2f} {m['iou']:7.4f} {m['pmd']:7.3f}   "
+        print(f"{name:30s} {m['seconds']:8.2f} {m['part_accuracy']:8.2f} {m['iou']:7.4f} {m['pmd']:7.3f}   "
               f"{ci('part_accuracy')} {ci('iou')} {ci('pmd')}"
               + ("  <- chosen" if name == chosen else "  as good" if s["as_good"] else ""))
-    name = {1: "shape_fit_round1", 2: "shape_fit", 3: "shape_fit_round3", 4: "shape_fit_round4"}[args.round]
+    name = {1: "shape_fit_round1", 2: "shape_fit", 3: "shape_fit_round3", 4: "shape_fit_round4",
+            5: "shape_fit_round5"}[args.round]
     name = args.record or name + ("" if args.category == "human" else f"_{args.category}")
     print("written", record(name, {"checkpoints": args.checkpoints or "shipped",
         "pool": "stylized validation characters (data_gen.stylized.pool_seeds('validation'))" if args.category == "human"
         else "stylized validation hippos (data_gen.stylized_quadrupeds.quadruped_recipe_seeds('validation'))",
         "round": args.round, "characters": args.characters, "torch_threads": torch.get_num_threads(), "margins": MARGINS,
         "schedules": {k: asdict(v) for k, v in schedules.items()}, "summary": summary, "chosen": chosen,
+        "from_zero_lower_loss": rescued,
         "per_character": rows}))
     return 0
 
