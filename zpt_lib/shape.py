@@ -119,6 +119,11 @@ class FitSchedule:
     polish raising the loss on every sample and being undone). ``polish_below=1e-4`` is the
     default (the notebooks re-recorded with it: three of their checks had moved past their
     tolerances, notebooks 06 and 07b).
+
+    Round 5 (``shape_fit_round5_*.json``) added a second fit from the zero code (150 steps at 5e-3)
+    and kept the one with the lower loss: no measurable difference with the shipped decoder, better
+    with a game-like candidate decoder whose quick fits land in wrong basins, at 2.5 times the
+    seconds; not the default (the README's game-like section).
     """
 
     steps: int = 30
