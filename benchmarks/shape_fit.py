@@ -68,6 +68,7 @@ ROUND_2 = replace(BEFORE, steps=30, race_steps=30, race_batch=1000, lbfgs_steps=
 #: Round 5's second opinion: a fit from the zero code alone, slower steps, no race.
 FROM_ZERO_NAME = "from zero, 150 steps at 5e-3"
 BEST_OF_TWO = "lower loss of the two"
+PAPER_NAME = "paper, 2000 steps"  # a reference, never chosen
 
 
 def _from_zero():
@@ -211,21 +212,22 @@ def main(argv=None) -> int:
     models = load_models(args.checkpoints or DEFAULT_CHECKPOINTS, category=args.category)
     rotations, codes = validation_poses(models, category=args.category)
     characters = validation_characters(args.characters, args.category)
-    schedules = candidate_schedules(args.round) | ({"paper, 2000 steps": PAPER_SCHEDULE} if args.paper else {})
+    schedules = candidate_schedules(args.round) | ({PAPER_NAME: PAPER_SCHEDULE} if args.paper else {})
     measure(characters[0], schedules["current"], models, rotations, codes)  # warm up (first-call costs)
     rows = {name: [] for name in schedules}
     for character in tqdm(characters, desc="validation characters"):
         for name, schedule in schedules.items():  # interleaved: machine noise falls on every schedule alike
             rows[name].append({"character": character.name,
                                **measure(character, schedule, models, rotations, codes, name == FROM_ZERO_NAME)})
-    rescued = []
+    zero_lower = []
     if args.round == 5:
         rows[BEST_OF_TWO] = lower_loss_of_two(rows["current"], rows[FROM_ZERO_NAME])
-        rescued = [a["character"] for a, b in zip(rows["current"], rows[FROM_ZERO_NAME]) if b["final_loss"] < a["final_loss"]]
-        print(f"the fit from zero has the lower loss on {len(rescued)} of {len(characters)}: {', '.join(rescued)}")
+        zero_lower = [a["character"] for a, b in zip(rows["current"], rows[FROM_ZERO_NAME])
+                      if b["final_loss"] < a["final_loss"]]
+        print(f"the fit from zero has the lower loss on {len(zero_lower)} of {len(characters)}: {', '.join(zero_lower)}")
     summary = compare({k: [{m: r[m] for m in ("seconds", "part_accuracy", "iou", "pmd")} for r in v]
                        for k, v in rows.items()})
-    good = [k for k, s in summary.items() if s["as_good"] and k != "paper, 2000 steps"]
+    good = [k for k, s in summary.items() if s["as_good"] and k != PAPER_NAME]
     chosen = min(good, key=lambda k: summary[k]["mean"]["seconds"])
     print(f"{'schedule':30s} {'seconds':>8s} {'parts %':>8s} {'IoU':>7s} {'PMD':>7s}   vs current: parts, IoU, PMD")
     for name, s in summary.items():
@@ -242,7 +244,7 @@ def main(argv=None) -> int:
         else "stylized validation hippos (data_gen.stylized_quadrupeds.quadruped_recipe_seeds('validation'))",
         "round": args.round, "characters": args.characters, "torch_threads": torch.get_num_threads(), "margins": MARGINS,
         "schedules": {k: asdict(v) for k, v in schedules.items()}, "summary": summary, "chosen": chosen,
-        "from_zero_lower_loss": rescued,
+        "from_zero_lower_loss": zero_lower,
         "per_character": rows}))
     return 0
 
