@@ -17,7 +17,7 @@ still is) when the 95% paired bootstrap interval (over characters) of its differ
 margins: part accuracy not lower by more than 1 point, IoU by more than 0.005, PMD not higher by
 more than 1% of the current schedule's PMD. The chosen schedule is the fastest one that is as good.
 
-    python benchmarks/shape_fit.py [--characters 16] [--paper] [--round 1|2|3|4|5] [--category human|quadruped]
+    python benchmarks/shape_fit.py [--characters 16] [--paper] [--round 1|2|3|4|5|6] [--category human|quadruped]
         [--checkpoints FOLDER] [--record NAME]
 
 Round 4 is today's schedule alone: with ``--paper`` and ``--checkpoints`` it asks whether another
@@ -30,6 +30,17 @@ basin: its rows are that fit alone and ``"lower loss of the two"``, per characte
 occupancy loss is lower (the loss is the only thing a new character offers to choose by; its seconds
 are both fits'). Written after session 19 found the game-like candidate decoder's quick fits of
 three stylized validation characters ending in wrong basins that the paper's slow fit avoids.
+
+Round 6 races more starts: the ``race_candidates`` best training codes (by their loss on the
+candidate samples) beside the zero code and the mean, instead of the best one alone
+(``RACE_MORE``), and the same with half the race batch (the race's cost then about today's). Written
+after a hand run on the game-like candidate decoder: of 35023's eight best candidates, the one that
+ends in its right basin (final loss 0.20, parts 95%) was the fifth by candidate loss, and the loss
+after today's 30 race steps already put it first among ten starts (on 35009 too). Its rule, fixed
+before its runs: a round-6 schedule becomes the default when it is as good as today's under the
+shipped decoder (the margins above) and, under the game-like candidate decoder
+(``--checkpoints checkpoints/experiments/game_finetune7k``), its PMD interval against today's is
+below zero; of two such, the faster.
 
 ``--paper`` adds the paper's schedule (2,000 Adam steps of 2,000 points, one start) as a reference.
 Result: ``benchmarks/results/shape_fit.json`` (rounds 1 and 3: ``shape_fit_round1.json``,
@@ -68,6 +79,9 @@ ROUND_2 = replace(BEFORE, steps=30, race_steps=30, race_batch=1000, lbfgs_steps=
 #: Round 5's second opinion: a fit from the zero code alone, slower steps, no race.
 FROM_ZERO_NAME = "from zero, 150 steps at 5e-3"
 BEST_OF_TWO = "lower loss of the two"
+#: Round 6's schedules: the 8 best candidates race (10 starts), with today's race batch and with half of it.
+RACE_MORE = {"race the 8 best candidates": {"race_candidates": 8},
+             "race the 8 best, batch 500": {"race_candidates": 8, "race_batch": 500}}
 PAPER_NAME = "paper, 2000 steps"  # a reference, never chosen
 
 
@@ -84,6 +98,10 @@ def candidate_schedules(round_: int = 2) -> dict:
     cheapest first, to find how far they go together. Round 3 polishes on only the samples the
     code explains worst (``FitSchedule.polish_points``) or not yet well (``polish_below``), against
     round 2's choice; the script's pick is not the default until it is measured on animals too."""
+    if round_ == 6:
+        from zpt_lib.shape import FitSchedule
+
+        return {"current": FitSchedule()} | {name: replace(FitSchedule(), **change) for name, change in RACE_MORE.items()}
     if round_ in (4, 5):
         from zpt_lib.shape import FitSchedule
 
@@ -195,9 +213,10 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--characters", type=int, default=16)
     parser.add_argument("--paper", action="store_true", help="add the paper's 2,000-step schedule")
-    parser.add_argument("--round", type=int, default=2, choices=[1, 2, 3, 4, 5],
+    parser.add_argument("--round", type=int, default=2, choices=[1, 2, 3, 4, 5, 6],
                         help="1: one change at a time; 2: the changes stacked (default); 3: a polish on fewer samples; "
-                             "4: today's schedule alone; 5: and a second fit from the zero code")
+                             "4: today's schedule alone; 5: and a second fit from the zero code; "
+                             "6: more candidates in the race")
     parser.add_argument("--checkpoints", default=None, help="the models' folder (default: the shipped ones)")
     parser.add_argument("--record", default=None, help="results/NAME.json (default: by round and category)")
     parser.add_argument("--category", default="human", choices=["human", "quadruped"],
@@ -237,7 +256,7 @@ def main(argv=None) -> int:
               f"{ci('part_accuracy')} {ci('iou')} {ci('pmd')}"
               + ("  <- chosen" if name == chosen else "  as good" if s["as_good"] else ""))
     name = {1: "shape_fit_round1", 2: "shape_fit", 3: "shape_fit_round3", 4: "shape_fit_round4",
-            5: "shape_fit_round5"}[args.round]
+            5: "shape_fit_round5", 6: "shape_fit_round6"}[args.round]
     name = args.record or name + ("" if args.category == "human" else f"_{args.category}")
     print("written", record(name, {"checkpoints": args.checkpoints or "shipped",
         "pool": "stylized validation characters (data_gen.stylized.pool_seeds('validation'))" if args.category == "human"

@@ -180,9 +180,14 @@ def test_fit_starts_from_the_best_candidate(sphere):
     with torch.no_grad():
         term = model.point_term(torch.as_tensor(points)[None])
     # an untrained tiny decoder tells the candidates apart on 512 samples (not on 128, the shipped one's number)
-    chosen = S._best_candidate(model, term, torch.as_tensor(inside, dtype=torch.float32), candidates,
-                               torch.Generator().manual_seed(0), n_points=512)
-    assert torch.equal(chosen, good)
+    chosen = S._best_candidates(model, term, torch.as_tensor(inside, dtype=torch.float32), candidates,
+                                torch.Generator().manual_seed(0), n_points=512)
+    assert torch.equal(chosen, good[None])
+    three = S._best_candidates(model, term, torch.as_tensor(inside, dtype=torch.float32), candidates,
+                               torch.Generator().manual_seed(0), n_points=512, count=3)
+    with torch.no_grad():
+        losses = S._occupancy_loss(model, term, torch.as_tensor(inside, dtype=torch.float32), three, 0.0)
+    assert three.shape == (3, 8) and torch.equal(three[0], good) and bool((losses[1:] >= losses[:-1]).all())
     schedule = S.FitSchedule(steps=2, batch=1000, lr=1e-6, lbfgs_steps=0, candidate_points=512)
     code, _ = S.fit_code(model, points, inside, schedule, init=candidates)
     assert torch.allclose(code, good, atol=1e-3)  # started from the good candidate

@@ -135,6 +135,7 @@ class FitSchedule:
     race_batch: int = 1000  # points per start and step during the race
     lbfgs_steps: int = 40
     candidate_points: int = 128  # samples the candidate codes are compared on
+    race_candidates: int = 1  # how many of the best candidates race beside the zero code and the mean
     polish_points: int = 0  # the polish's samples: the ones the code explains worst (0: all)
     polish_below: float = 1e-4  # samples explained to a loss below this are left out of the polish (0: none)
 
@@ -169,9 +170,9 @@ def fit_code(model, points, inside, schedule: FitSchedule = FitSchedule(), init=
     with torch.no_grad():
         point_term = model.point_term(x)
     init = torch.zeros(cfg.code_dim) if init is None else torch.as_tensor(init, dtype=torch.float32)
-    if init.dim() == 2:  # candidate codes (e.g. the training codes): race three starts
-        best = _best_candidate(model, point_term, y, init, gen, schedule.candidate_points)
-        starts = torch.stack([best, torch.zeros(cfg.code_dim), init.mean(0)])
+    if init.dim() == 2:  # candidate codes (e.g. the training codes): race the best ones, zero and their mean
+        best = _best_candidates(model, point_term, y, init, gen, schedule.candidate_points, schedule.race_candidates)
+        starts = torch.cat([best, torch.zeros(1, cfg.code_dim), init.mean(0, keepdim=True)])
         starts = starts if schedule.race_steps > 0 else starts[:1]
     else:
         starts = init[None]
@@ -279,9 +280,9 @@ def _race_winner(codes, losses):
     return codes.detach()[best:best + 1].clone()
 
 
-def _best_candidate(model, point_term, inside, candidates, gen, n_points: int, chunk: int = 64):
-    """The candidate code with the lowest occupancy loss on a few of the samples (a cheap
-    multi-start: a good start saves most of the steps a fit from the mean code needs)."""
+def _best_candidates(model, point_term, inside, candidates, gen, n_points: int, count: int = 1, chunk: int = 64):
+    """The ``count`` candidate codes (count, d) with the lowest occupancy loss on a few of the samples,
+    best first (a cheap multi-start: a good start saves most of the steps a fit from the mean code needs)."""
     import torch
 
     idx = torch.randperm(point_term.shape[1], generator=gen)[:n_points]
@@ -289,7 +290,7 @@ def _best_candidate(model, point_term, inside, candidates, gen, n_points: int, c
     with torch.no_grad():
         losses = [_occupancy_loss(model, pt, y, candidates[start:start + chunk], 0.0)
                   for start in range(0, len(candidates), chunk)]
-    return candidates[int(torch.cat(losses).argmin())]
+    return candidates[torch.cat(losses).argsort()[:count]]
 
 
 def predict(model, code, points, chunk: int = 32768) -> dict:
