@@ -113,16 +113,21 @@ eval: $(VENV)/.installed
 # ablation's pose field on the no-inverse shape decoder (2000 steps, about 20 min).
 train: $(VENV)/.installed
 	$(PY) -m data_gen build --profile full --out data/full
-	$(PY) -m zpt_lib.cli train shape --profile full --data data/full --out checkpoints/shape_human.pt --threads 1 & \
+	$(PY) -m zpt_lib.cli train shape --profile full --data data/full --out checkpoints/shape_paper_mlp_human.pt --threads 1 & \
 	$(PY) -m zpt_lib.cli train shape --profile full --data data/full --out checkpoints/shape_human_no_inverse.pt \
 		--no-inverse --threads 1; wait
+	# the shipped decoder: the one above fine-tuned with game-like copies and the real training characters
+	$(PY) -m zpt_lib.cli train shape --profile full --data data/full --game-copies 2 --real-characters \
+		--start-from checkpoints/shape_paper_mlp_human.pt --steps 4000 --out checkpoints/shape_human.pt
 	$(PY) -m zpt_lib.cli train prior --profile full --data data/full --out checkpoints/pose_prior_human.pt
 	$(PY) -m zpt_lib.cli train prior --category quadruped --profile full --out checkpoints/pose_prior_quadruped.pt
 	$(PY) -m data_gen build --profile full --category quadruped --out data/full_quadruped
 	$(PY) -m zpt_lib.cli train shape --profile full --data data/full_quadruped --out checkpoints/shape_quadruped.pt
 	$(PY) -m zpt_lib.cli train pose --profile full --data data/full_quadruped --out checkpoints/pose_quadruped.pt \
 		--steps 2000
-	$(PY) -m zpt_lib.cli train pose --profile full --data data/full --out checkpoints/pose_human.pt
+	$(PY) -m zpt_lib.cli train pose --profile full --data data/full --out checkpoints/pose_human.pt --steps 7000
+	$(PY) -m zpt_lib.cli train pose --profile full --data data/full --shape checkpoints/shape_paper_mlp_human.pt \
+		--field paper-mlp --out checkpoints/pose_paper_mlp_human.pt
 	$(PY) -m zpt_lib.cli train pose --profile full --data data/full --shape checkpoints/shape_human_no_inverse.pt \
 		--out checkpoints/no_inverse/pose_human.pt --steps 2000
 

@@ -69,13 +69,15 @@ def _before():
     from zpt_lib.shape import FitSchedule
 
     return FitSchedule(steps=40, race_steps=40, race_batch=2000, lbfgs_steps=50, candidate_points=512, polish_points=0,
-                       polish_below=0.0)
+                       polish_below=0.0, race_candidates=1)
 
 
 #: The schedule rounds 1 and 2 were measured against (the default before them).
 BEFORE = _before()
 #: Round 2's choice, the reference of round 3.
 ROUND_2 = replace(BEFORE, steps=30, race_steps=30, race_batch=1000, lbfgs_steps=40, candidate_points=128)
+#: The default of rounds 4 and 5 (round 3's choice), the reference of round 6.
+ROUND_5 = replace(ROUND_2, polish_below=1e-4)
 #: Round 5's second opinion: a fit from the zero code alone, slower steps, no race.
 FROM_ZERO_NAME = "from zero, 150 steps at 5e-3"
 BEST_OF_TWO = "lower loss of the two"
@@ -99,9 +101,7 @@ def candidate_schedules(round_: int = 2) -> dict:
     code explains worst (``FitSchedule.polish_points``) or not yet well (``polish_below``), against
     round 2's choice; the script's pick is not the default until it is measured on animals too."""
     if round_ == 6:
-        from zpt_lib.shape import FitSchedule
-
-        return {"current": FitSchedule()} | {name: replace(FitSchedule(), **change) for name, change in RACE_MORE.items()}
+        return {"current": ROUND_5} | {name: replace(ROUND_5, **change) for name, change in RACE_MORE.items()}
     if round_ in (4, 5):
         from zpt_lib.shape import FitSchedule
 

@@ -224,9 +224,10 @@ def test_real_characters_in_training_leave_the_real_suite():
     for name in REAL_SHAPE_TRAINING:  # no clips: the real suite keeps every pair without them
         assert not E.real_characters([name])[0].meta["clips"]
         assert real_shape_character(name).skin_weights is None  # the rig is not read
-    shipped = load_models()
-    assert E.real_suite(shipped) == E.REAL_HUMANOIDS  # the shipped decoder saw none of them
-    trained = replace(shipped, shape_training=shipped.shape_training + tuple(f"realdata/{n}" for n in REAL_SHAPE_TRAINING))
-    assert not set(E.real_suite(trained)) & set(REAL_SHAPE_TRAINING)
+    shipped = load_models()  # its decoder was fine-tuned on them (occupancy only)
+    assert {f"realdata/{n}" for n in REAL_SHAPE_TRAINING} <= set(shipped.shape_training)
+    assert E.real_suite(shipped) == [n for n in E.REAL_HUMANOIDS if n not in REAL_SHAPE_TRAINING]
+    unseen = replace(shipped, shape_training=tuple(n for n in shipped.shape_training if not n.startswith("realdata/")))
+    assert E.real_suite(unseen) == E.REAL_HUMANOIDS
     with pytest.raises(ValueError, match="real suite"):
         real_shape_character("quaternius/KnightCharacter.glb")

@@ -254,3 +254,16 @@ def test_a_polish_on_the_hardest_samples_is_about_as_good_and_never_worse_than_n
     for polished in (half, unexplained):
         assert loss(polished) - loss(full) < 0.1 * (loss(adam) - loss(full)), (loss(adam), loss(full), loss(polished))
     assert loss(few) <= loss(adam) + 1e-6
+
+
+def test_the_fit_schedule_follows_the_decoders_kind():
+    from dataclasses import replace
+
+    from zpt_lib.parts import QUADRUPED_PART_NAMES
+
+    human = S.build_model(TINY)
+    animal = S.build_model(replace(TINY, n_parts=len(QUADRUPED_PART_NAMES)))
+    assert S.FitSchedule.for_decoder(human) == S.FitSchedule()
+    assert S.FitSchedule.for_decoder(animal) == S.FitSchedule(**S.CATEGORY_FIT["quadruped"])
+    assert S.FitSchedule.for_decoder(animal).race_candidates == 1 < S.FitSchedule().race_candidates
+    assert S.FitSchedule.for_decoder(animal, lbfgs_steps=3).lbfgs_steps == 3

@@ -34,7 +34,8 @@ module trained without the inverse constraint, and a pose field trained on its f
 rigid pieces) posed by the pose's decoded rotations with plain linear blend skinning, as a game
 engine plays it; ``paper_mlp_field``: the paper's M as written, a plain MLP ``[x, s, m] -> dx``
 trained on the same pairs for the same steps as ours (:class:`zpt_lib.pose.PaperFieldConfig`), given
-our fitted shape code, without test-time training (compare it with ``ours_no_ttt``: the two fields
+the character's shape code fitted by the decoder it was trained with (``shape_paper_mlp_<category>.pt``
+beside it when that is not the shipped one: :data:`PAPER_MLP_SHAPE`), without test-time training (compare it with ``ours_no_ttt``: the two fields
 alone; ``field_comparisons`` in the report). Every method gets the same pose code.
 """
 
@@ -61,6 +62,10 @@ REAL_HUMANOIDS = ["quaternius/KnightCharacter.glb", "quaternius/Adventurer_male.
                   "quaternius/Space_Mech_FinnTheFrog.glb"]
 NO_INVERSE = {"folder": REPO_ROOT / "checkpoints" / "no_inverse",
               "shape": REPO_ROOT / "checkpoints" / "shape_human_no_inverse.pt"}
+
+#: The shape decoder whose codes the paper's MLP was trained on, when it is not the folder's own
+#: ``shape_<category>.pt`` (a code is only meaningful to the decoder that fitted it); absent: the folder's.
+PAPER_MLP_SHAPE = "shape_paper_mlp_{category}.pt"
 
 #: realdata animal -> the animal whose clips pose it (None: its own clips)
 REAL_QUADRUPEDS = {"quaternius/Husky.glb": "quaternius/Wolf.glb", "quaternius/Wolf.glb": "quaternius/Husky.glb",
@@ -135,18 +140,21 @@ PROFILES = {"quick": EvalProfile(stylized=2, clothed=1, poses=2, real_clips=1, r
 class Context:
     """What every pair is evaluated with: the shipped models, the no-inverse models (or None when
     they are not there), the skinning-transfer baseline built on the shipped driving body and the
-    paper's plain MLP field (or None when its checkpoint is not there)."""
+    paper's plain MLP field (or None when its checkpoint is not there) with the shape decoder and
+    training codes it reads codes from (None: the shipped decoder's)."""
 
     models: object
     no_inverse: object
     baseline: object
     paper_field: object = None
+    paper_shape: tuple | None = None
 
     @classmethod
     def load(cls, folder=None, category: str = "human") -> "Context":
         from zpt_lib.baselines import SkinningTransfer
         from zpt_lib.pipeline import DEFAULT_CHECKPOINTS, load_models
         from zpt_lib.pose import load_pose_field
+        from zpt_lib.shape import load_shape
 
         models = load_models(folder or DEFAULT_CHECKPOINTS, category=category)
         no_inverse = None
@@ -154,16 +162,25 @@ class Context:
             no_inverse = load_models(NO_INVERSE["folder"], shape=NO_INVERSE["shape"])
         paper_path = Path(folder or DEFAULT_CHECKPOINTS) / f"pose_paper_mlp_{category}.pt"
         paper_field = load_pose_field(paper_path)[0] if paper_path.is_file() else None
-        return cls(models, no_inverse, SkinningTransfer.from_subject(models.driving_body), paper_field)
+        paper_shape_path = paper_path.with_name(PAPER_MLP_SHAPE.format(category=category))
+        paper_shape = load_shape(paper_shape_path)[:2] if paper_field is not None and paper_shape_path.is_file() else None
+        return cls(models, no_inverse, SkinningTransfer.from_subject(models.driving_body), paper_field, paper_shape)
 
 
 def prepare_for(ctx: Context, character) -> dict:
     """The character prepared (shape code, parts, M's features) by each set of models there is:
-    ``ours`` and, when its models are there, ``ours_no_inverse``. Done once per character."""
+    ``ours`` and, when its models are there, ``ours_no_inverse``; and when the paper's MLP reads
+    another decoder's codes, that decoder's fit (a :class:`zpt_lib.shape.CharacterFit`) under
+    ``paper_mlp_field``. Done once per character."""
     from zpt_lib.pipeline import prepare
+    from zpt_lib.shape import fit_character
 
     runs = {"ours": ctx.models, "ours_no_inverse": ctx.no_inverse}
-    return {name: prepare(character, models) for name, models in runs.items() if models is not None}
+    prepared = {name: prepare(character, models) for name, models in runs.items() if models is not None}
+    if ctx.paper_shape is not None:
+        decoder, codes = ctx.paper_shape
+        prepared["paper_mlp_field"] = fit_character(decoder, character, init=codes)
+    return prepared
 
 
 def posed_by_methods(ctx: Context, character, codes, methods, prepared: dict | None = None,
@@ -198,7 +215,8 @@ def posed_by_methods(ctx: Context, character, codes, methods, prepared: dict | N
             if ctx.paper_field is not None:
                 from zpt_lib.pose import deform
 
-                posed[name] = deform(ctx.paper_field, character.vertices, prepared["ours"].code, field_codes("ours"))
+                code = prepared.get("paper_mlp_field", prepared["ours"]).code  # its own decoder's code
+                posed[name] = deform(ctx.paper_field, character.vertices, code, field_codes("ours"))
         elif name in ("skinning_transfer", "rig_export"):
             with torch.no_grad():
                 rotations = prior.decode(torch.as_tensor(absolute)).numpy()
@@ -231,7 +249,7 @@ def posed_by_methods(ctx: Context, character, codes, methods, prepared: dict | N
 def predicted_parts(ctx: Context, character, prepared: dict | None = None) -> dict:
     """The part per vertex predicted by each shape module there is (``ours``, ``ours_no_inverse``)."""
     prepared = prepare_for(ctx, character) if prepared is None else prepared
-    return {name: p.parts for name, p in prepared.items()}
+    return {name: prepared[name].parts for name in ("ours", "ours_no_inverse") if name in prepared}
 
 
 def score(posed: dict, truth, faces) -> dict:

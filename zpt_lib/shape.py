@@ -94,10 +94,11 @@ class FitSchedule:
     """How a new code is fitted: ``steps`` Adam steps of ``batch`` points, then ``lbfgs_steps``
     L-BFGS iterations on all ``n_points`` samples at once.
 
-    With candidate codes as the start, the first ``race_steps`` Adam steps fit three starts side
-    by side (the best candidate, the zero code, the candidates' mean) and the one with the lowest
-    occupancy loss goes on alone: a fit can settle in a wrong basin (a right arm read as the head,
-    parts right on 20% of the vertices), and its loss says so. The Adam phase only has to find the
+    With candidate codes as the start, the first ``race_steps`` Adam steps fit several starts side
+    by side (the ``race_candidates`` candidates that explain the samples best, the zero code, the
+    candidates' mean) and the one with the lowest occupancy loss goes on alone: a fit can settle in
+    a wrong basin (a right arm read as the head, parts right on 20% of the vertices), and its loss
+    says so. The Adam phase only has to find the
     basin; inside it, a code of 64 numbers with an exact full-batch gradient is a small smooth
     problem where a quasi-Newton step goes much further than an Adam step
     (benchmarks/results/fit_starts.txt).
@@ -124,6 +125,17 @@ class FitSchedule:
     and kept the one with the lower loss: no measurable difference with the shipped decoder, better
     with a game-like candidate decoder whose quick fits land in wrong basins, at 2.5 times the
     seconds; not the default (the README's game-like section).
+
+    Round 6 (``shape_fit_round6_*.json``, 24 characters, its rule written before the runs) raced the
+    8 best candidates instead of the best one alone, with half the race batch (500 points a start
+    and step): under the shipped decoder as good (PMD +0.003 [-0.004, +0.012]; parts, IoU within
+    0.2 point, 0.001), under the game-like candidate better (PMD -0.32 [-0.86, -0.005], IoU +0.023;
+    stylized_validation_35023 8.36 -> 1.99, its parts 71.5% -> 95.7%: the right basin's start was
+    only fifth by candidate loss, and the race's loss finds it), at 2.0 s a fit instead of 1.8 s. It
+    is the default for humans (``race_candidates=8``, ``race_batch=500``). On 16 stylized validation
+    hippos (``shape_fit_round6_quadruped.json``) it was not as good (PMD +0.13 [-0.05, +0.44]: one
+    animal's lower-loss fit posed worse), so the animal decoder keeps round 5's race
+    (:data:`CATEGORY_FIT`, :meth:`for_decoder`).
     """
 
     steps: int = 30
@@ -132,19 +144,33 @@ class FitSchedule:
     final_lr_share: float = 1.0
     n_points: int = 10_000
     race_steps: int = 30
-    race_batch: int = 1000  # points per start and step during the race
+    race_batch: int = 500  # points per start and step during the race
     lbfgs_steps: int = 40
     candidate_points: int = 128  # samples the candidate codes are compared on
-    race_candidates: int = 1  # how many of the best candidates race beside the zero code and the mean
+    race_candidates: int = 8  # how many of the best candidates race beside the zero code and the mean
     polish_points: int = 0  # the polish's samples: the ones the code explains worst (0: all)
     polish_below: float = 1e-4  # samples explained to a loss below this are left out of the polish (0: none)
+
+    @classmethod
+    def for_decoder(cls, model, **changes) -> "FitSchedule":
+        """The defaults for a decoder's kind (:data:`CATEGORY_FIT`; an animal decoder has the 18
+        quadruped parts), with ``changes`` over them."""
+        from zpt_lib.parts import QUADRUPED_PART_NAMES
+
+        category = "quadruped" if model.config.n_parts == len(QUADRUPED_PART_NAMES) else "human"
+        return cls(**{**CATEGORY_FIT[category], **changes})
+
+
+#: Each decoder kind's changes to the defaults above: animals keep round 5's race (the best candidate
+#: alone beside zero and the mean, 1,000 points a start), not as good on hippos in round 6.
+CATEGORY_FIT = {"human": {}, "quadruped": {"race_candidates": 1, "race_batch": 1000}}
 
 
 PAPER_SCHEDULE = FitSchedule(steps=2000, batch=2000, lr=5e-3, final_lr_share=1.0, n_points=10_000, race_steps=0,
                              lbfgs_steps=0)
 
 
-def fit_code(model, points, inside, schedule: FitSchedule = FitSchedule(), init=None, seed: int = 0,
+def fit_code(model, points, inside, schedule: FitSchedule | None = None, init=None, seed: int = 0,
              progress: bool = False):
     """Optimise one shape code (d,) against occupancy samples; the decoder stays frozen.
 
@@ -155,10 +181,12 @@ def fit_code(model, points, inside, schedule: FitSchedule = FitSchedule(), init=
     point term is computed once for all samples (the decoder does not change), so each step costs
     the rest of the network only. Returns ``(code, loss_history)``, the Adam steps' losses
     followed by those of the L-BFGS evaluations. ``progress``: a progress bar over the steps.
+    ``schedule``: None is the decoder kind's default (:meth:`FitSchedule.for_decoder`).
     """
     import torch
     from tqdm.auto import tqdm
 
+    schedule = schedule or FitSchedule.for_decoder(model)
     cfg = model.config
     bar = tqdm(total=schedule.steps + (schedule.lbfgs_steps > 0), desc="fitting the shape code", unit="step",
                disable=not progress, leave=False)
@@ -361,14 +389,15 @@ def model_hash(model) -> str:
     return h.hexdigest()[:16]
 
 
-def fit_character(model, character, schedule: FitSchedule = FitSchedule(), init=None, seed: int = 0,
+def fit_character(model, character, schedule: FitSchedule | None = None, init=None, seed: int = 0,
                   cache: bool = True, progress: bool = False) -> CharacterFit:
     """Occupancy samples, code fit and a part per vertex, for one character; cached on disk by
     mesh and decoder hash (``.cache/shape_fits``), since it runs once per character.
-    ``progress``: a progress bar over the fit's steps."""
+    ``schedule``: None is the decoder kind's default. ``progress``: a progress bar over the fit's steps."""
     from zpt_lib.config import cache_dir
     from zpt_lib.geometry import sample_occupancy
 
+    schedule = schedule or FitSchedule.for_decoder(model)
     settings = hashlib.sha1(repr((sorted(schedule.__dict__.items()), seed,
                                   None if init is None else np.asarray(init, np.float32).tobytes())).encode())
     key = f"{mesh_hash(character.vertices, character.faces)}-{model_hash(model)}-{settings.hexdigest()[:10]}"
