@@ -57,6 +57,20 @@ def test_every_method_runs_on_one_pair(ctx):
     assert not np.allclose(posed["paper_mlp_field"], posed["ours_no_ttt"])
 
 
+def test_the_papers_mlp_reads_codes_of_its_own_decoder(ctx):
+    from zpt_lib.shape import model_hash
+
+    paper_shape = E.REPO_ROOT / "checkpoints" / E.PAPER_MLP_SHAPE.format(category="human")
+    if ctx.paper_field is None or not paper_shape.is_file():
+        pytest.skip("no paper MLP with a decoder of its own here")
+    decoder, codes = ctx.paper_shape
+    assert model_hash(decoder) != model_hash(ctx.models.shape) and codes.shape[1] == ctx.models.shape_codes.shape[1]
+    character = E.without_rig(E.evaluation_characters("stylized", 1)[0])
+    prepared = E.prepare_for(ctx, character)
+    assert set(E.predicted_parts(ctx, character, prepared)) <= {"ours", "ours_no_inverse"}
+    assert not np.allclose(prepared["paper_mlp_field"].code, prepared["ours"].code)
+
+
 def test_heading_turn():
     for a, b in [([1.0, 0, 0], [0, 0, 1.0]), ([0.3, 0, -0.9], [-1.0, 0, 0.2])]:
         a, b = np.array(a), np.array(b)
