@@ -273,8 +273,9 @@ def test_the_shipped_paper_field_is_the_papers_and_ours_is_not(category):
     paper, info = load_pose_field(REPO_ROOT / "checkpoints" / f"pose_paper_mlp_{category}.pt")
     ours, ours_info = load_pose_field(REPO_ROOT / "checkpoints" / f"pose_{category}.pt")
     assert isinstance(paper, PaperPoseField) and isinstance(ours, PoseField)
-    # trained on the same bodies, for the same steps, pairs and points; only the learning rate is the paper's
-    assert info["data"]["bodies"] == ours_info["data"]["bodies"]
+    # trained on the same bodies, for the same steps, pairs and points; only the learning rate is the paper's. Since
+    # session 21 ours also trains on game-like copies of the bodies, which the paper's M (trained before) has not seen
+    assert info["data"]["bodies"] == [b for b in ours_info["data"]["bodies"] if "#game" not in b]
     differs = {k for k in info["train_config"] if info["train_config"][k] != ours_info["train_config"][k]}
     assert differs == {"lr"} and info["train_config"]["lr"] == 3e-4
 

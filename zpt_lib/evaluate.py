@@ -33,10 +33,11 @@ module trained without the inverse constraint, and a pose field trained on its f
 (:mod:`zpt_lib.rig_export`: M's joints, its weights tuned by TTT over the pair's poses, 4 per vertex,
 rigid pieces) posed by the pose's decoded rotations with plain linear blend skinning, as a game
 engine plays it; ``paper_mlp_field``: the paper's M as written, a plain MLP ``[x, s, m] -> dx``
-trained on the same pairs for the same steps as ours (:class:`zpt_lib.pose.PaperFieldConfig`), given
-the character's shape code fitted by the decoder it was trained with (``shape_paper_mlp_<category>.pt``
-beside it when that is not the shipped one: :data:`PAPER_MLP_SHAPE`), without test-time training (compare it with ``ours_no_ttt``: the two fields
-alone; ``field_comparisons`` in the report). Every method gets the same pose code.
+trained on the same pairs for the same steps as ours (:class:`zpt_lib.pose.PaperFieldConfig`; the
+human one on those of the field before session 21, without its game-like copies), given the
+character's shape code fitted by the decoder it was trained with (``shape_paper_mlp_<category>.pt``
+beside it when that is not the shipped one: :data:`PAPER_MLP_SHAPE`), without test-time training
+(compare it with ``ours_no_ttt``: the two fields alone; ``field_comparisons`` in the report). Every method gets the same pose code.
 """
 
 from __future__ import annotations

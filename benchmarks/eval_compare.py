@@ -1,0 +1,71 @@
+"""Two full evaluations compared case by case: did a change of models move a method's PMD and ELS?
+
+Pairs the per-case rows of two ``eval.json`` records (the same suites, characters and clips: the
+pairs are drawn by seed) and reports, per suite, the paired per-character difference ``after -
+before`` of one method with its 95% bootstrap interval (``zpt_lib.evaluate.paired``). ``--before``
+is a git revision whose ``benchmarks/results/eval.json`` is the earlier record; ``--after`` a file
+(default: the current record). Writes ``benchmarks/results/eval_compare_NAME.json``.
+
+    python benchmarks/eval_compare.py --before 2b4ef38 --name session21
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+
+from _record import RESULTS, record
+
+SUITES = ("stylized", "clothed", "game", "real", "hippo", "stylized-hippo", "real-quadruped")
+
+
+def recorded_at(revision: str) -> dict:
+    """The eval.json record of a git revision."""
+    text = subprocess.run(["git", "show", f"{revision}:benchmarks/results/eval.json"], check=True,
+                          capture_output=True, text=True, cwd=RESULTS).stdout
+    return json.loads(text)
+
+
+def case_key(row: dict) -> tuple:
+    return row["character"], row.get("clip")
+
+
+def compare(before: dict, after: dict, method: str) -> dict:
+    """{suite: {pmd: paired, els: paired, cases}} of ``method``, after - before, over the cases both hold."""
+    from zpt_lib.evaluate import paired
+
+    out = {}
+    for suite in SUITES:
+        earlier = {case_key(r): r for r in before["metrics"]["per_character"].get(suite, [])}
+        rows = [{"character": r["character"], "pairs": r["pairs"], "after": r[method], "before": earlier[case_key(r)][method]}
+                for r in after["metrics"]["per_character"].get(suite, []) if case_key(r) in earlier]
+        if rows:
+            out[suite] = {"cases": len(rows), **{k: paired(rows, "after", "before", k) for k in ("pmd", "els")}}
+    return out
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--before", required=True, help="git revision of the earlier eval.json")
+    parser.add_argument("--after", default=str(RESULTS / "eval.json"), help="the later eval.json (a file)")
+    parser.add_argument("--method", default="ours")
+    parser.add_argument("--name", required=True, help="results/eval_compare_NAME.json")
+    args = parser.parse_args()
+    before, after = recorded_at(args.before), json.loads(open(args.after).read())
+    table = compare(before, after, args.method)
+    for suite, row in table.items():
+        p, e = row["pmd"], row["els"]
+        print(f"{suite:15s} {args.method} PMD {p['mean']:+.2f} [{p['interval'][0]:+.2f}, {p['interval'][1]:+.2f}] "
+              f"(lower on {p['lower_share']:.0%} of {p['characters']}), ELS {e['mean']:+.3f} "
+              f"[{e['interval'][0]:+.3f}, {e['interval'][1]:+.3f}]")
+    path = record(f"eval_compare_{args.name}", {
+        "method": args.method, "before": {"revision": args.before, "commit": before["commit"]},
+        "after": {"file": args.after, "commit": after["commit"]}, "after_minus_before": table})
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
