@@ -52,11 +52,11 @@ RULE = {"game_pmd_below": 0.0, "stylized_pmd_share_below": 0.10, "parts_points_a
 
 
 def validation_pools(characters: int, frames: int) -> tuple[dict, np.ndarray]:
+    from benchmarks.shape_fit import validation_characters
     from benchmarks.ttt_sweep import validation_pairs
-    from data_gen import game
 
     stylized_chars, rotations = validation_pairs(characters, frames)
-    game_chars = [game.make_game(game.sample_game_recipe(s, "validation")) for s in game.pool_seeds("validation", characters)]
+    game_chars = validation_characters(characters, "game")
     return {"game": game_chars, "stylized": stylized_chars}, rotations
 
 

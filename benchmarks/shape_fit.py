@@ -143,8 +143,12 @@ def validation_poses(models, frames: int = 4, category: str = "human"):
 
 def validation_characters(count: int, category: str = "human") -> list:
     """Validation characters: stylized humans, (``category="quadruped"``) stylized hippos,
-    (``"hippo"``) plain hippo bodies of the animals' validation pool, or (``"clothed"``) clothed
-    humans of the clothed validation pool."""
+    (``"hippo"``) plain hippo bodies of the animals' validation pool, (``"clothed"``) clothed
+    humans of the clothed validation pool, or (``"game"``) game-like characters."""
+    if category == "game":
+        from data_gen import game
+
+        return [game.make_game(game.sample_game_recipe(s, "validation")) for s in game.pool_seeds("validation", count)]
     if category == "human":
         from data_gen import stylized
 

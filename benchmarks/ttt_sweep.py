@@ -12,7 +12,7 @@ difference stays below +1% of the current PMD and that of its ELS difference abo
 chosen setting is the fastest one that is as good. Each setting is a JSON object of TTTConfig
 fields over the category's current defaults; with none given, the candidates below are run.
 
-    python benchmarks/ttt_sweep.py [--characters 12] [--skip 0] [--record NAME] [--category human|quadruped|hippo|clothed] ['{"steps": 6}' ...]
+    python benchmarks/ttt_sweep.py [--characters 12] [--skip 0] [--record NAME] [--category human|quadruped|hippo|clothed|game] ['{"steps": 6}' ...]
 
 Result: ``benchmarks/results/ttt_sweep.json`` (``--record``: another name, as for the speed
 candidates measured and not taken, ``ttt_sweep_rings.json``, ``_steps``, ``_layers``, the animals'
@@ -91,9 +91,9 @@ def main(argv=None) -> int:
     parser.add_argument("--frames", type=int, default=6)
     parser.add_argument("settings", nargs="*", help="JSON objects of TTTConfig fields")
     parser.add_argument("--record", default="ttt_sweep", help="the record's name under benchmarks/results/")
-    parser.add_argument("--category", default="human", choices=["human", "quadruped", "hippo", "clothed"],
-                        help="stylized validation humans (default), stylized hippos, plain hippos or clothed humans, with the shipped "
-                             "models of that kind (clothed: the human ones)")
+    parser.add_argument("--category", default="human", choices=["human", "quadruped", "hippo", "clothed", "game"],
+                        help="stylized validation humans (default), stylized hippos, plain hippos, clothed humans or game-like "
+                             "characters, with the shipped models of that kind (clothed, game: the human ones)")
     args = parser.parse_args(argv)
     import torch
     from tqdm.auto import tqdm
@@ -128,7 +128,7 @@ def main(argv=None) -> int:
     written = record(args.record, {
         "pool": {"human": "stylized validation characters", "quadruped": "stylized validation hippos",
                  "hippo": "plain validation hippos",
-                 "clothed": "clothed validation humans"}[args.category] + " x validation clip frames",
+                 "clothed": "clothed validation humans", "game": "game-like validation characters"}[args.category] + " x validation clip frames",
         "category": args.category, "characters": args.characters, "skipped": args.skip,
         "frames": args.frames, "torch_threads": torch.get_num_threads(), "margins": MARGINS,
         "current": asdict(TTTConfig.for_category(models.category)), "summary": summary, "chosen": chosen, "per_character": rows})

@@ -207,6 +207,8 @@ def test_choosing_settings_reads_no_test_data(monkeypatch):
         assert plain[0].name == f"hippo_validation_{sys.modules['data_gen.quadrupeds'].QUADRUPED_SEEDS['validation']}"
         dressed, _ = ttt_sweep.validation_pairs(1, 2, "clothed")  # the clothed validation pool
         assert dressed[0].name.startswith("clothed_validation") and dressed[0].meta["kind"] == "clothed"
+        game_like, _ = ttt_sweep.validation_pairs(1, 2, "game")  # the game-like validation pool
+        assert game_like[0].name == pools["game"][0].name
         assert shape_fit.validation_poses(load_models(category="quadruped"), category="quadruped")[0].shape[0] == 3
         (character, motion, clip), = clip_tuning.clips(1, frames=3)
         assert character.name.startswith("stylized_validation") and clip.shape[0] == 3
