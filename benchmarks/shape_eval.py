@@ -8,7 +8,7 @@ Suites (design section 5; paper Table 2 and Table 4's "without inverse constrain
   constraint (checkpoints/shape_human_no_inverse.pt);
 * ``clothed``: the clothed test pool;
 * ``real``: the humanoids of examples/realdata whose skin weights give GT parts (bone names mapped
-  by ``zpt_lib.parts.OTHER_RIG_BONE_TO_PART``), when that folder is there;
+  by ``zpt_lib.parts.OTHER_RIG_BONE_TO_PART``), less those the shipped decoder trained on;
 * ``stylized_bodies_only`` (and ``..._without_inverse``): decoders whose labelled bodies kept human
   proportions (checkpoints/bodies_only, ``--proportion-copies 0``), the paper's protocol read strictly.
 
@@ -31,11 +31,14 @@ import numpy as np  # noqa: E402
 
 
 def characters(n_stylized: int, n_clothed: int):
-    """The test pools and the realdata humanoids, as ``zpt eval`` draws them."""
-    from zpt_lib.evaluate import evaluation_characters, real_characters
+    """The test pools and the realdata humanoids, as ``zpt eval`` draws them: the real ones less
+    those the shipped decoder was trained on (``zpt_lib.evaluate.real_suite``)."""
+    from zpt_lib.evaluate import evaluation_characters, real_characters, real_suite
+    from zpt_lib.pipeline import load_models
 
+    real = real_characters(real_suite(load_models()))
     return {"stylized": evaluation_characters("stylized", n_stylized), "clothed": evaluation_characters("clothed", n_clothed),
-            "real": [c for c in real_characters() if c.parts is not None]}  # rigs whose names give GT parts
+            "real": [c for c in real if c.parts is not None]}  # rigs whose names give GT parts
 
 
 def evaluate(model, init, chars, seed=0, head=None):
