@@ -47,6 +47,12 @@ class TTTConfig:
       while the edge term (a ratio) is not;
     * step size 1e-3, not the paper's 5e-3: 5e-3 makes Adam overshoot on our heads (the objective
       rises); 1e-3 lowers it;
+    * edge weight 0.003, not 0.01 (humans, since 2026-12-22): re-swept for the session-21 field on
+      the validation pools (``ttt_sweep_session21_{stylized,game}.json``, 12 characters x 6 frames,
+      the rule written in the README before the runs), 0.003 lowers PMD on stylized (-0.11
+      [-0.32, -0.001]) and game-like characters (-0.021 [-0.037, -0.007]) with ELS no lower; the
+      field now bends limbs more smoothly than the one 0.01 was chosen for, and the stronger pull to
+      rest edge lengths held bent limbs back. Animals keep 0.01 (not re-swept);
     * 6 steps, not about 20: with the larger samples, steps 9-12 changed PMD by 0.001 and ELS by
       0.002 on the test characters these settings were first swept on; on the validation pool
       (``benchmarks/ttt_sweep.py``, 12 characters x 6 frames, paired intervals) 6 steps are as good
@@ -83,7 +89,7 @@ class TTTConfig:
     heads: tuple = ("W", "R")
     layers: int | None = None
     w_volume: float = 0.05
-    w_edge: float = 0.01
+    w_edge: float = 0.003
     w_driving: float = 3.0
     volume_pairs: int = 3000
     edge_faces: int = 1500
@@ -115,8 +121,8 @@ class TTTConfig:
 #: edge lengths that the skinned GT does not keep; a stronger driving term lowers PMD on plain
 #: (-0.015 [-0.025, -0.005]) and stylized (-0.024 [-0.041, -0.007]) validation hippos with ELS
 #: within 0.002 (the rule written before the run; records ``ttt_sweep_hippo_weights*.json``);
-#: weight 10 lowers ELS by more.
-CATEGORY_TTT = {"human": {}, "quadruped": {"w_driving": 6.0}}
+#: weight 10 lowers ELS by more. Edge weight 0.01, as before the humans' re-sweep (not re-swept on animals).
+CATEGORY_TTT = {"human": {}, "quadruped": {"w_driving": 6.0, "w_edge": 0.01}}
 
 
 @dataclass

@@ -29,12 +29,14 @@ def _plotter(columns: int = 1):
     return plotter
 
 
-def _slider(description: str, value: float, low: float, high: float, step: float, integer: bool = False):
+def _slider(description: str, value: float, low: float, high: float, step: float, integer: bool = False,
+            digits: int = 2):
     import ipywidgets as widgets
 
+    shown = {} if integer else {"readout_format": f".{digits}f"}  # the edge weight (0.003) needs 3 digits
     kind = widgets.IntSlider if integer else widgets.FloatSlider
     return kind(value=value, min=low, max=high, step=step, description=description, continuous_update=False,
-                layout=widgets.Layout(width="260px"), style={"description_width": "70px"})
+                layout=widgets.Layout(width="260px"), style={"description_width": "70px"}, **shown)
 
 
 def latent_explorer(prior, character, seed: int = 0):
@@ -120,7 +122,7 @@ def ttt_panel(field, character, body, code, truth, faces, base=None):
     base = base or T.TTTConfig()
     controls = {"steps": _slider("steps", base.steps, 0, 30, 1, integer=True),
                 "w_volume": _slider("volume", base.w_volume, 0.0, 0.2, 0.01),
-                "w_edge": _slider("edge", base.w_edge, 0.0, 0.05, 0.0025),
+                "w_edge": _slider("edge", base.w_edge, 0.0, 0.05, 0.001, digits=3),
                 "w_driving": _slider("driving", base.w_driving, 0.0, 6.0, 0.25)}
     readout = widgets.HTML()
     plotter = _plotter()
