@@ -4,8 +4,12 @@ Suites (design section 5; paper Table 2 and Table 4's "without inverse constrain
 
 * ``stylized``: the generated stylized test pool (zero-shot: its seeds and three of its accessory
   kinds never occur in training), GT parts from the GT rig (a hat belongs to the head);
+* ``stylized_first_stage``: the same characters with the shipped decoder's first stage, before its
+  fine-tune with game-like copies (checkpoints/shape_paper_mlp_human.pt, the decoder the paper's MLP
+  was trained with);
 * ``stylized_without_inverse``: the same characters with the decoder trained without the inverse
-  constraint (checkpoints/shape_human_no_inverse.pt);
+  constraint (checkpoints/shape_human_no_inverse.pt), on the first stage's data and steps: compare it
+  with ``stylized_first_stage``, which differs from it in the constraint alone;
 * ``clothed``: the clothed test pool;
 * ``real``: the humanoids of examples/realdata whose skin weights give GT parts (bone names mapped
   by ``zpt_lib.parts.OTHER_RIG_BONE_TO_PART``), less those the shipped decoder trained on;
@@ -76,7 +80,10 @@ def main():
     torch.set_num_threads(2)
     chars = characters(args.stylized, args.clothed)
     suites = {}
-    runs = (("", "shape_human.pt"), ("_without_inverse", "shape_human_no_inverse.pt"),
+    # The shipped decoder, then its first stage (before the game-like fine-tune: the decoder that the
+    # no-inverse one matches in everything but the constraint), then the ablations.
+    runs = (("", "shape_human.pt"), ("_first_stage", "shape_paper_mlp_human.pt"),
+            ("_without_inverse", "shape_human_no_inverse.pt"),
             ("_bodies_only", "bodies_only/shape_human.pt"),
             ("_bodies_only_without_inverse", "bodies_only/shape_human_no_inverse.pt"))
     for tag, ck in runs:
