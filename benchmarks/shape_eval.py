@@ -68,11 +68,38 @@ def summarise(rows):
             "iou": float(np.mean([r["iou"] for r in rows])), "characters": len(rows), "per_character": rows}
 
 
+#: Paired per-character differences of part accuracy the record reports (first minus second): the
+#: game-like fine-tune, the inverse constraint (first stage with against without, nothing else
+#: different) and the same in the paper-faithful bodies-only setting.
+COMPARISONS = (("stylized", "stylized_first_stage"), ("stylized_first_stage", "stylized_without_inverse"),
+               ("stylized_bodies_only", "stylized_bodies_only_without_inverse"))
+
+
+def comparisons(suites: dict) -> dict:
+    """{"A - B": paired difference with its 95% bootstrap interval} over the characters both hold."""
+    from zpt_lib.metrics import paired_difference
+
+    out = {}
+    for a, b in COMPARISONS:
+        if a not in suites or b not in suites:
+            continue
+        rows = [{r["character"]: r["part_accuracy_pct"] for r in suites[s]["per_character"]} for s in (a, b)]
+        names = sorted(set(rows[0]) & set(rows[1]))
+        diff = paired_difference([rows[0][n] for n in names], [rows[1][n] for n in names])
+        out[f"{a} - {b}"] = {**diff, "higher_share": float(np.mean([rows[0][n] > rows[1][n] for n in names])),
+                             "characters": len(names)}
+    return out
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--stylized", type=int, default=40)
     parser.add_argument("--clothed", type=int, default=20)
+    parser.add_argument("--from-record", action="store_true",
+                        help="no fits: recompute the comparisons of the recorded per-character rows")
     args = parser.parse_args()
+    if args.from_record:
+        return rerecord_comparisons()
     import torch
 
     from zpt_lib.shape import load_shape
@@ -98,11 +125,32 @@ def main():
             print(f"{suite + tag:26s} part accuracy {s['part_accuracy_pct']:5.1f}%  IoU {s['iou']:.3f}  "
                   f"({s['characters']} characters, {ck})")
     metrics = {"part_accuracy_pct": {k: v["part_accuracy_pct"] for k, v in suites.items()},
-               "iou": {k: v["iou"] for k, v in suites.items()},
+               "iou": {k: v["iou"] for k, v in suites.items()}, "comparisons": comparisons(suites),
                "targets": {"stylized": ">= 86.9 (paper Table 2, Mixamo)"}, "suites": suites}
     from _record import record
 
+    print_comparisons(metrics["comparisons"])
     print("written", record("parts", metrics))
+
+
+def print_comparisons(found: dict) -> None:
+    for name, d in found.items():
+        print(f"{name:58s} {d['mean']:+6.2f} [{d['interval'][0]:+.2f}, {d['interval'][1]:+.2f}] "
+              f"(higher on {round(d['higher_share'] * d['characters'])} of {d['characters']})")
+
+
+def rerecord_comparisons() -> None:
+    """The comparisons of ``parts.json``'s own rows, added to it; the fits' command and commit kept."""
+    import json
+
+    from _record import RESULTS
+
+    path = RESULTS / "parts.json"
+    recorded = json.loads(path.read_text())
+    recorded["metrics"]["comparisons"] = comparisons(recorded["metrics"]["suites"])
+    recorded["comparisons_command"] = "python benchmarks/shape_eval.py --from-record"
+    path.write_text(json.dumps(recorded, indent=1))  # as write_record writes it
+    print_comparisons(recorded["metrics"]["comparisons"])
 
 
 if __name__ == "__main__":
