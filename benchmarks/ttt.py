@@ -7,7 +7,7 @@
   the do-nothing reference (the rest mesh). TTT must improve ELS and not worsen PMD.
 * Speed, on this machine's CPU threads: seconds per pair unbatched (B = 1) and batched (B = 8),
   and a 100-frame clip onto a prepared character (TTT on, batches of 8), scored against its GT,
-  with our 8 steps and with the paper's 20. Targets: at most 1 s per pair; at most 60 s for the
+  with our 6 steps and with the paper's 20. Targets: at most 1 s per pair; at most 60 s for the
   clip.
 
     python benchmarks/ttt.py [--characters 10] [--poses 8]
@@ -60,7 +60,7 @@ def accuracy(models, characters, rotations, codes) -> dict:
 
 def speed(models, character, codes, clip_rotations, clip_codes) -> dict:
     """Seconds per pair (B = 1 and B = 8) and per 100-frame clip, the clip also scored against its
-    GT, with our schedule (8 steps) and the paper's step count (20)."""
+    GT, with our schedule (6 steps) and the paper's step count (20)."""
     from zpt_lib.metrics import els, pmd
     from zpt_lib.pipeline import prepare, transfer_clip
     from zpt_lib.skeleton import pose_character
