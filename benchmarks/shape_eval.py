@@ -95,11 +95,7 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--stylized", type=int, default=40)
     parser.add_argument("--clothed", type=int, default=20)
-    parser.add_argument("--from-record", action="store_true",
-                        help="no fits: recompute the comparisons of the recorded per-character rows")
     args = parser.parse_args()
-    if args.from_record:
-        return rerecord_comparisons()
     import torch
 
     from zpt_lib.shape import load_shape
@@ -137,20 +133,6 @@ def print_comparisons(found: dict) -> None:
     for name, d in found.items():
         print(f"{name:58s} {d['mean']:+6.2f} [{d['interval'][0]:+.2f}, {d['interval'][1]:+.2f}] "
               f"(higher on {round(d['higher_share'] * d['characters'])} of {d['characters']})")
-
-
-def rerecord_comparisons() -> None:
-    """The comparisons of ``parts.json``'s own rows, added to it; the fits' command and commit kept."""
-    import json
-
-    from _record import RESULTS
-
-    path = RESULTS / "parts.json"
-    recorded = json.loads(path.read_text())
-    recorded["metrics"]["comparisons"] = comparisons(recorded["metrics"]["suites"])
-    recorded["comparisons_command"] = "python benchmarks/shape_eval.py --from-record"
-    path.write_text(json.dumps(recorded, indent=1))  # as write_record writes it
-    print_comparisons(recorded["metrics"]["comparisons"])
 
 
 if __name__ == "__main__":
