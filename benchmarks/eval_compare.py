@@ -46,6 +46,16 @@ def compare(before: dict, after: dict, method: str) -> dict:
     return out
 
 
+def _shown(path: str) -> str:
+    """A path as the record names it: relative to the repository when inside it (no machine's folders)."""
+    from pathlib import Path
+
+    try:
+        return str(Path(path).resolve().relative_to(RESULTS.parent.parent))
+    except ValueError:
+        return path
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--before", required=True, help="git revision of the earlier eval.json")
@@ -62,7 +72,7 @@ def main() -> int:
               f"[{e['interval'][0]:+.3f}, {e['interval'][1]:+.3f}]")
     path = record(f"eval_compare_{args.name}", {
         "method": args.method, "before": {"revision": args.before, "commit": before["commit"]},
-        "after": {"file": args.after, "commit": after["commit"]}, "after_minus_before": table})
+        "after": {"file": _shown(args.after), "commit": after["commit"]}, "after_minus_before": table})
     print(f"wrote {path}")
     return 0
 

@@ -50,9 +50,10 @@ class TTTConfig:
     * edge weight 0.003, not 0.01 (humans, since 2026-12-22): re-swept for the session-21 field on
       the validation pools (``ttt_sweep_session21_{stylized,game}.json``, 12 characters x 6 frames,
       the rule written in the README before the runs), 0.003 lowers PMD on stylized (-0.11
-      [-0.32, -0.001]) and game-like characters (-0.021 [-0.037, -0.007]) with ELS no lower; the
-      field now bends limbs more smoothly than the one 0.01 was chosen for, and the stronger pull to
-      rest edge lengths held bent limbs back. Animals keep 0.01 (not re-swept);
+      [-0.32, -0.001], nearly all of it one character whose tuning 0.01 sent wrong) and game-like
+      characters (-0.021 [-0.037, -0.007]) with ELS no lower. On the test suites (``zpt eval``,
+      ``eval_compare_session23.json``) it made no measurable difference but a small gain on the
+      game-like one (-0.008 [-0.015, -0.001]). Animals keep 0.01 (not re-swept);
     * 6 steps, not about 20: with the larger samples, steps 9-12 changed PMD by 0.001 and ELS by
       0.002 on the test characters these settings were first swept on; on the validation pool
       (``benchmarks/ttt_sweep.py``, 12 characters x 6 frames, paired intervals) 6 steps are as good
