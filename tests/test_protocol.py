@@ -183,14 +183,14 @@ def test_training_and_watching_it_read_no_test_data(tiny_data, monkeypatch, tmp_
 
 
 def test_choosing_settings_reads_no_test_data(monkeypatch):
-    """The benchmarks that choose the fit schedule, the TTT settings, the pose-code weights and the
-    clip tuning draw their characters and clips from the validation pools."""
+    """The benchmarks that choose the fit schedule, the TTT settings, the pose-code weights, the
+    clip tuning and the joint fit draw their characters and clips from the validation pools."""
     import sys
 
     from zpt_lib.config import REPO_ROOT
 
     monkeypatch.syspath_prepend(str(REPO_ROOT))
-    from benchmarks import clip_tuning, game_training, pose_code_fit, shape_fit, ttt_sweep
+    from benchmarks import clip_tuning, game_training, joint_fit, pose_code_fit, shape_fit, ttt_sweep
     from zpt_lib.pipeline import load_models
 
     models = load_models()
@@ -213,6 +213,9 @@ def test_choosing_settings_reads_no_test_data(monkeypatch):
         (character, motion, clip), = clip_tuning.clips(1, frames=3)
         assert character.name.startswith("stylized_validation") and clip.shape[0] == 3
         assert len(pose_code_fit.validation_poses("quadruped", 1, 2)) == 2 * len(sys.modules["data_gen.quadruped_poses"].MOTIONS)
+        cases, codes = joint_fit.validation_cases(1, 2, models.prior)  # the real ones: kept for shape training
+        assert [c[0] for c in cases] == ["real", "real", "game", "stylized", "clothed"] and len(codes) == 2
+        assert cases[2][1].name.startswith("game_validation") and cases[4][1].name.startswith("clothed_validation")
 
 
 def test_real_characters_in_training_leave_the_real_suite():

@@ -76,13 +76,15 @@ def _prepare(args) -> int:
         return _error(err)
     except _NoModels as err:
         return _error(err, EXIT_NO_MODELS)
-    prepared = prepare(character, models, progress=True, rest=args.rest)
+    prepared = prepare(character, models, progress=True, rest=args.rest, joints=args.joints)
     part_names = CATEGORY_PART_NAMES[args.category]
     counts = np.bincount(prepared.parts, minlength=len(part_names))
     print(f"{args.file}: {character.n_vertices} vertices, shape code fitted in {prepared.seconds:.1f} s"
           + (" (cached)" if prepared.meta["cached"] else ""))
     print("  parts: " + ", ".join(f"{part_names[k]} {c}" for k, c in enumerate(counts) if c))
     print("  " + describe_rest(prepared.rest, models.prior))
+    print("  joints: " + ("fitted on the surface (zpt_lib.joint_fit)" if prepared.meta["joints"] == "fit"
+                          else "as the pose field finds them"))
     if args.parts_out:
         from zpt_lib.io import atomic_path
 
@@ -98,6 +100,9 @@ def _add_rest_option(parser) -> None:
                         help="how the character rests: estimate (default; a human's upper arms, read off the mesh, "
                              "so that an A-posed character's arms go where the pose puts them) or t-pose (as the "
                              "paper assumes)")
+    parser.add_argument("--joints", choices=["fit", "field"], default="fit",
+                        help="where a human's joints come from: fit (default; the pose field's joints fitted again "
+                             "on the character's surface, zpt_lib.joint_fit) or field (as the pose field finds them)")
 
 
 def _pose_codes_from(args, prior):
@@ -194,7 +199,7 @@ def _transfer(args) -> int:
         return _error(err.args[0] if isinstance(err, KeyError) else err)
     except _NoModels as err:
         return _error(err, EXIT_NO_MODELS)
-    prepared = prepare(character, models, progress=True, rest=args.rest, on_stage=stages.done)
+    prepared = prepare(character, models, progress=True, rest=args.rest, joints=args.joints, on_stage=stages.done)
     print("  " + describe_rest(prepared.rest, models.prior))
     once = args.all_frames and len(codes) > 1 and not args.ttt_every_frame
     ttt_config = None if args.ttt_steps is None else TTTConfig.for_category(models.category, steps=args.ttt_steps)
@@ -272,7 +277,7 @@ def _rig(args) -> int:
         return _error(err)
     except _NoModels as err:
         return _error(err, EXIT_NO_MODELS)
-    prepared = prepare(character, models, progress=True, rest=args.rest, on_stage=stages.done)
+    prepared = prepare(character, models, progress=True, rest=args.rest, joints=args.joints, on_stage=stages.done)
     print("  " + describe_rest(prepared.rest, models.prior))
     result = rig(prepared, clips, models, names=args.names, ttt=not args.no_ttt)
     stages.done("joints, weights" + ("" if args.no_ttt else " (tuned by test-time training)") + " and clips")

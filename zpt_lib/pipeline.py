@@ -93,29 +93,37 @@ class Prepared:
 #: How a character's rest is read: "estimate" (:func:`zpt_lib.rest.estimate_rest`, humans) or
 #: "t-pose" (as the paper and the pose field's training bodies rest).
 REST_CHOICES = ("estimate", "t-pose")
+#: Where a character's joints come from: "fit" (humans: the field's joints fitted again on the
+#: surface, :mod:`zpt_lib.joint_fit`) or "field" (as the pose field finds them, as the paper's M would).
+JOINT_CHOICES = ("fit", "field")
 
 
 def prepare(character, models: Models | None = None, progress: bool = False, rest: str = "estimate",
-            on_stage=None) -> Prepared:
+            on_stage=None, joints: str = "fit") -> Prepared:
     """Fit the character's shape code and parts (cached on disk by mesh hash), compute the pose
-    field's features and joints for its vertices, and (``rest="estimate"``, humans) estimate how it
-    rests, so that poses are given relative to that rest; the rest estimate runs beside the fit, in a
-    thread (the same results, about 1.5 s sooner on 2 cores: ``benchmarks/prepare_overlap.py``).
-    ``progress``: a progress bar over the fit. ``on_stage``: called with the name of each stage as
-    it ends (the command line times them; "read the rest" is then what is left of it after the fit)."""
+    field's features and joints for its vertices, and (humans) estimate how it rests: with
+    ``rest="estimate"`` poses are then given relative to that rest, and with ``joints="fit"`` the
+    field's joints are fitted again on the surface from it (:mod:`zpt_lib.joint_fit`). The rest
+    estimate runs beside the shape fit, in a thread (the same results, about 1.5 s sooner on 2 cores:
+    ``benchmarks/prepare_overlap.py``). ``progress``: a progress bar over the fit. ``on_stage``:
+    called with the name of each stage as it ends (the command line times them; "read the rest" is
+    then what is left of it after the fit)."""
     from zpt_lib.rest import estimate_rest
     from zpt_lib.shape import fit_character
     from zpt_lib.ttt import make_subject
 
     if rest not in REST_CHOICES:
         raise ValueError(f"rest must be one of {REST_CHOICES}, got {rest!r}")
+    if joints not in JOINT_CHOICES:
+        raise ValueError(f"joints must be one of {JOINT_CHOICES}, got {joints!r}")
     models = models or load_models()
     on_stage = on_stage or (lambda stage: None)
+    human = models.category == "human"
     # The rest estimate needs nothing from the shape fit, and both are loops of small tensor steps
     # that leave a core partly idle, so it runs in a thread beside the fit (benchmarks/prepare_overlap.py).
     with ThreadPoolExecutor(max_workers=1) as beside:
         estimate = None
-        if rest == "estimate" and models.category == "human":
+        if human and (rest == "estimate" or joints == "fit"):
             estimate = beside.submit(estimate_rest, character.vertices, character.faces, models.driving_body,
                                      models.prior)
         fit = fit_character(models.shape, character, init=models.shape_codes, progress=progress)
@@ -124,8 +132,26 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
         if estimate is not None:
             estimate = estimate.result()
             on_stage("read the rest")
-    return Prepared(character, fit.code, fit.parts, subject, fit.seconds, {"cached": fit.meta.get("cached", False)},
-                    estimate)
+    meta = {"cached": fit.meta.get("cached", False), "joints": "field"}
+    if estimate is not None and joints == "fit":
+        subject = _with_fitted_joints(subject, character, models, estimate)
+        meta["joints"] = "fit"
+        on_stage("fit the joints")
+    return Prepared(character, fit.code, fit.parts, subject, fit.seconds, meta,
+                    estimate if rest == "estimate" else None)
+
+
+def _with_fitted_joints(subject, character, models: Models, estimate):
+    """``subject`` with its joints fitted on the character's surface (:func:`zpt_lib.joint_fit.fit_joints`)."""
+    from dataclasses import replace
+
+    import torch
+
+    from zpt_lib.joint_fit import fit_joints
+
+    fitted = fit_joints(character.vertices, character.faces, models.driving_body, models.prior, estimate,
+                        subject.joints[0].numpy())
+    return replace(subject, joints=torch.as_tensor(fitted.joints)[None])
 
 
 def as_pose_codes(pose, prior) -> np.ndarray:

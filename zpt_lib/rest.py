@@ -39,6 +39,9 @@ class RestEstimate:
     directions: np.ndarray  # (bones, 3) their rest directions on the character, our frame (x left, y up, z forward)
     chamfer: float  # the fit's final symmetric chamfer distance (normalised units: the body is 1 tall)
     t_pose_degrees: float = T_POSE_DEGREES  # limbs within this of our T-pose are read as resting in it
+    #: every start's final fit, where the joint fit goes on from (:mod:`zpt_lib.joint_fit`): the
+    #: "codes" (S, latent), "log_scales" (S, 3) and "shifts" (S, 3) of the body, and its "chamfers" (S,)
+    starts: dict | None = None
 
     def turned(self, prior) -> list:
         """The limbs (joint names) that poses are turned from (:func:`turned_limbs`)."""
@@ -149,6 +152,8 @@ START_ARMS = (0.0, 40.0, 80.0)
 #: (``rest_estimate_sweep.json``, ``benchmarks/rest_estimate_speed.py --round sweep --characters 40``).
 REST_LIMBS = "arms_side"
 LIMB_CHOICES = ("arms", "arms_side", "all")
+#: what an estimate keeps of each start's final fit (:attr:`RestEstimate.starts`)
+START_FIT_KEYS = ("codes", "log_scales", "shifts", "chamfers")
 
 
 #: Adam steps of the rest fit. Chosen on the validation pool (``benchmarks/rest_estimate_speed.py``):
@@ -196,12 +201,13 @@ def estimate_rest(vertices, faces, driving_body, prior, steps: int = REST_STEPS,
     if limbs not in LIMB_CHOICES:
         raise ValueError(f"limbs must be one of {LIMB_CHOICES}, got {limbs!r}")
     settings = repr((steps, points, lr, w_code, seed, tuple(starts), race, mesh_hash(driving_body.vertices, driving_body.faces),
-                     model_hash(prior)))
+                     model_hash(prior), "starts kept"))
     key = f"{mesh_hash(vertices, faces)}-{hashlib.sha1(settings.encode()).hexdigest()[:16]}"
     path = cache_dir("rest_estimates") / f"{key}.npz"
     if cache and path.is_file():
         with np.load(path) as z:
-            fitted = RestEstimate(z["code"], limb_bones(prior), z["directions"], float(z["chamfer"]))
+            fitted = RestEstimate(z["code"], limb_bones(prior), z["directions"], float(z["chamfer"]),
+                                  starts={k: z[k] for k in START_FIT_KEYS})
     else:
         fitted = _fit_rest(vertices, faces, driving_body, prior, steps, points, lr, w_code, seed, starts, race)
         if cache:
@@ -209,7 +215,7 @@ def estimate_rest(vertices, faces, driving_body, prior, steps: int = REST_STEPS,
 
             with atomic_path(path) as tmp:
                 with open(tmp, "wb") as fh:
-                    np.savez(fh, code=fitted.code, directions=fitted.directions, chamfer=fitted.chamfer)
+                    np.savez(fh, code=fitted.code, directions=fitted.directions, chamfer=fitted.chamfer, **fitted.starts)
     directions = plausible(prior, fitted.bones, fitted.directions)
     if limbs != "all":
         directions = arms_only(prior, fitted.bones, directions, sweep=limbs == "arms")
@@ -285,23 +291,32 @@ def _kept_rows(optimiser, params, rows):
     return alone, kept
 
 
-def _fit_rest(vertices, faces, driving_body, prior, steps, points, lr, w_code, seed, starts, race) -> RestEstimate:
+def fit_samples(vertices, faces, driving_body, points: int, seed: int):
+    """What a fit of the driving body to a mesh compares: ``points`` surface samples of the mesh
+    (torch, and a k-d tree of them), and as many of the body with their skin weights (torch)."""
     import torch
     from scipy.spatial import cKDTree
 
     from zpt_lib.geometry import points_on_surface, sample_surface
-    from zpt_lib.prior import encode
-    from zpt_lib.retarget import bone_directions
-    from zpt_lib.skeleton import lbs
 
     rng = np.random.default_rng(seed)
     target = torch.as_tensor(sample_surface(vertices, faces, points, rng)[0], dtype=torch.float32)
-    target_tree = cKDTree(target.numpy())
     # skinning is linear, so the body's surface samples are skinned as points of their own: each
     # with its corners' weights blended by its barycentric coordinates (a fraction of the body's cost)
     body_points, face_index, barycentric = sample_surface(driving_body.vertices, driving_body.faces, points, rng)
     weights = points_on_surface(driving_body.skin_weights, driving_body.faces, face_index, barycentric)
-    body_points, weights = torch.as_tensor(body_points, dtype=torch.float32), torch.as_tensor(weights)
+    return (target, cKDTree(target.numpy()), torch.as_tensor(body_points, dtype=torch.float32),
+            torch.as_tensor(weights))
+
+
+def _fit_rest(vertices, faces, driving_body, prior, steps, points, lr, w_code, seed, starts, race) -> RestEstimate:
+    import torch
+
+    from zpt_lib.prior import encode
+    from zpt_lib.retarget import bone_directions
+    from zpt_lib.skeleton import lbs
+
+    target, target_tree, body_points, weights = fit_samples(vertices, faces, driving_body, points, seed)
     names = prior.config.joint_names
     start = torch.as_tensor(encode(prior, np.stack([rest_rotations(names, arms) for arms in starts])))
     code = start.clone().requires_grad_(True)
@@ -326,7 +341,9 @@ def _fit_rest(vertices, faces, driving_body, prior, steps, points, lr, w_code, s
     with torch.no_grad():  # as the mesh is stretched
         directions = bone_directions(prior, prior.decode(code[best:best + 1]), bones)[0] * log_scale[best].exp()
     directions = torch.nn.functional.normalize(directions, dim=-1).double().numpy()
-    return RestEstimate(code.detach()[best].numpy(), bones, directions, float(chamfers[best].detach()))
+    kept = {"codes": code, "log_scales": log_scale[:, 0], "shifts": shift[:, 0], "chamfers": chamfers}
+    return RestEstimate(code.detach()[best].numpy(), bones, directions, float(chamfers[best].detach()),
+                        starts={k: v.detach().numpy().copy() for k, v in kept.items()})
 
 
 def turned_limbs(prior, bones, rest_directions, t_pose_degrees: float = 0.0) -> dict:

@@ -1,0 +1,193 @@
+"""Where a character's joints should come from: the pose field's, or fitted on its surface, on the validation pools.
+
+The field finds each joint as an attention-weighted mean of the character's surface points; the
+joint fit (``zpt_lib.joint_fit``) goes on from the rest estimate's driving body, re-proportions its
+segments to cover the mesh, and holds its joints near the field's where the surface does not argue.
+Each variant poses the same pairs with the same shipped pose field (no test-time training, so that
+the joints are all that differs) and its joints put in, and ``rig`` puts in the character's own
+rig's joints (what no method is given: the best joints can do for this field):
+
+* ``real``: the developer set's real characters kept for shape training (``zpt_lib.train.
+  REAL_SHAPE_TRAINING``: the shape decoder saw their occupancy, nothing ever read their rigs; they
+  have no clips, so they are never in the real suite's pairs), posed by their own rig (its rest known,
+  the codes taken relative to it, so that the rest estimate is not what is measured);
+* ``game``, ``stylized``, ``clothed``: validation characters of those pools, posed by their rigs;
+
+each x frames of validation clips (``benchmarks.ttt_sweep.validation_pairs``). Per character: PMD and
+ELS and the joints' mean distance to the rig's; per pool the paired difference (variant - field)
+with its 95% bootstrap interval over characters. The test pools and the real suite are not read.
+
+The rule, fixed before the run (session 24): a setting is *admissible* when on each generated pool the
+upper end of its PMD difference interval stays below +10% of the field's PMD (the non-inferiority
+margin of ``benchmarks/game_training.py``) and on the real characters its PMD is lower on every
+one; the chosen setting is the admissible one with the lowest mean over the pools' mean PMDs (each
+pool counted once). The fit becomes the default (``zpt_lib.pipeline.prepare(joints="fit")``) only
+when a setting is admissible.
+
+    python benchmarks/joint_fit.py [--characters 12] [--frames 8] ['{"w_field": 1.0}' ...]
+
+Result: ``benchmarks/results/joint_fit.json`` (``--record`` another name).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+import numpy as np  # noqa: E402
+
+from benchmarks._record import record  # noqa: E402
+
+MARGIN = {"generated_pmd_share_below": 0.10}
+POOLS = ("real", "game", "stylized", "clothed")
+
+
+def rig_joints(character, prior, targets) -> np.ndarray:
+    """A real character's own rig's joints on our skeleton (J, 3, normalised frame): each joint at its
+    mapped rig joint (``targets``: :func:`zpt_lib.evaluate.rig_rest_targets`), one the rig lacks on its parent."""
+    names, parents = prior.config.joint_names, prior.config.parents
+    rig = character.transform.to_normalised(character.meta["rig"].rest_joint_positions())
+    joints = np.zeros((len(names), 3), np.float32)
+    for j, name in enumerate(names):  # parents first
+        joints[j] = rig[targets.mapping[name]] if name in targets.mapping else joints[max(parents[j], 0)]
+    return joints
+
+
+def validation_cases(characters: int, frames: int, prior) -> list:
+    """(pool, character, GT posed (T, N, 3), codes the field is given (T, latent) or None: relative to the
+    estimated rest, the rig's joints (J, 3)) for every pool."""
+    from benchmarks.shape_fit import validation_characters
+    from benchmarks.ttt_sweep import validation_pairs
+    from zpt_lib import evaluate as E
+    from zpt_lib.config import REALDATA
+    from zpt_lib.io import load_character
+    from zpt_lib.prior import encode
+    from zpt_lib.skeleton import pose_character
+    from zpt_lib.train import REAL_SHAPE_TRAINING
+
+    _, rotations = validation_pairs(1, frames)
+    codes = encode(prior, rotations)
+    cases = []
+    for name in REAL_SHAPE_TRAINING:
+        character = load_character(REALDATA / name)
+        targets = E.rig_rest_targets(character, prior)
+        cases.append(("real", character, E.gt_rig_by_code(character, codes, prior, targets, rest_known=True),
+                      E.rest_relative_codes(prior, codes, targets), rig_joints(character, prior, targets)))
+    for pool, kind in (("game", "game"), ("stylized", "human"), ("clothed", "clothed")):
+        for character in validation_characters(characters, kind):
+            cases.append((pool, character, pose_character(character, rotations), None, character.joints))
+    return cases, codes
+
+
+def posed_with_joints(field, subject, codes, joints) -> np.ndarray:
+    """The field's pose of ``subject`` (no test-time training) with ``joints`` (J, 3) put in."""
+    from dataclasses import replace
+
+    import torch
+
+    from zpt_lib.ttt import deform_with
+
+    return deform_with(field, replace(subject, joints=torch.as_tensor(np.asarray(joints, np.float32))[None]), codes)
+
+
+def summary(rows: list, variants: list) -> dict:
+    from zpt_lib.metrics import bootstrap_interval, paired_difference
+
+    out = {}
+    for pool in POOLS:
+        per = [r for r in rows if r["pool"] == pool]
+        if not per:
+            continue
+        field_pmd = float(np.mean([r["field"]["pmd"] for r in per]))
+        out[pool] = {"characters": len(per)}
+        for v in ["field", *variants, "rig"]:
+            values = [r[v]["pmd"] for r in per]
+            entry = {"pmd": float(np.mean(values)), "pmd_interval": list(bootstrap_interval(values)),
+                     "els": float(np.mean([r[v]["els"] for r in per])),
+                     "joint_error": float(np.mean([r[v]["joint_error"] for r in per]))}
+            if v not in ("field", "rig"):
+                entry["vs_field"] = paired_difference(values, [r["field"]["pmd"] for r in per])
+                entry["lower_on"] = int(sum(r[v]["pmd"] < r["field"]["pmd"] for r in per))
+                entry["vs_field_share"] = entry["vs_field"]["interval"][1] / field_pmd
+            out[pool][v] = entry
+    return out
+
+
+def judged(pools: dict, variants: list) -> dict:
+    """Per variant: admissible under the rule, and the mean over the pools' mean PMDs; the chosen one."""
+    verdicts = {}
+    for v in variants:
+        generated = [p for p in pools if p != "real"]
+        ok = all(pools[p][v]["vs_field_share"] < MARGIN["generated_pmd_share_below"] for p in generated)
+        if "real" in pools:
+            ok = ok and pools["real"][v]["lower_on"] == pools["real"]["characters"]
+        verdicts[v] = {"admissible": bool(ok), "mean_of_pools": float(np.mean([pools[p][v]["pmd"] for p in pools]))}
+    admissible = [v for v in variants if verdicts[v]["admissible"]]
+    chosen = min(admissible, key=lambda v: verdicts[v]["mean_of_pools"]) if admissible else "field"
+    return {"variants": verdicts, "chosen": chosen,
+            "field_mean_of_pools": float(np.mean([pools[p]["field"]["pmd"] for p in pools]))}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--characters", type=int, default=12, help="characters per generated validation pool")
+    parser.add_argument("--frames", type=int, default=8)
+    parser.add_argument("--record", default="joint_fit")
+    parser.add_argument("settings", nargs="*", help="JSON objects of zpt_lib.joint_fit.JOINT_FIT changes "
+                                                    "(default: the shipped settings alone)")
+    args = parser.parse_args(argv)
+    import torch
+    from tqdm.auto import tqdm
+
+    from zpt_lib import evaluate as E
+    from zpt_lib.joint_fit import JOINT_FIT, fit_joints
+    from zpt_lib.metrics import els, pmd
+    from zpt_lib.pipeline import load_models, prepare
+
+    settings = [json.loads(s) for s in args.settings] or [{}]
+    variants = [json.dumps(s) if s else "fit" for s in settings]
+    models = load_models()
+    cases, codes = validation_cases(args.characters, args.frames, models.prior)
+    rows = []
+    for pool, character, truth, given, joints_gt in tqdm(cases, desc="characters", unit="character"):
+        ready = prepare(E.without_rig(character), models, joints="field")
+        given = ready.pose_codes(codes, models.prior) if given is None else given
+        field_joints = ready.subject.joints[0].numpy()
+        found = {"field": field_joints, "rig": joints_gt}
+        for name, change in zip(variants, settings):  # each from the rest estimate prepare made (humans: always)
+            found[name] = fit_joints(character.vertices, character.faces, models.driving_body, models.prior,
+                                     ready.rest, field_joints, **change).joints
+        row = {"pool": pool, "character": character.name}
+        for name, joints in found.items():
+            posed = posed_with_joints(models.field, ready.subject, given, joints)
+            row[name] = {"pmd": pmd(posed, truth), "els": els(posed, truth, character.faces),
+                         "joint_error": float(np.linalg.norm(np.asarray(joints) - joints_gt, axis=1).mean())}
+        rows.append(row)
+        tqdm.write(f"{pool:9s} {character.name[:30]:30s} " + " ".join(f"{k} {v['pmd']:6.2f}" for k, v in row.items()
+                                                                       if isinstance(v, dict)))
+    pools = summary(rows, variants)
+    verdict = judged(pools, variants)
+    written = record(args.record, {"frames": args.frames, "characters_per_pool": args.characters,
+                                   "torch_threads": torch.get_num_threads(), "shipped": JOINT_FIT,
+                                   "settings": dict(zip(variants, settings)), "margin": MARGIN, "pools": pools,
+                                   "verdict": verdict, "rows": rows})
+    print(f"\n{'pool':9s} {'variant':40s} {'PMD':>6s} {'ELS':>6s} {'joints':>7s}  vs field")
+    for pool, entry in pools.items():
+        for v in ["field", *variants, "rig"]:
+            m, d = entry[v], entry[v].get("vs_field")
+            text = (f"{d['mean']:+.2f} [{d['interval'][0]:+.2f}, {d['interval'][1]:+.2f}], lower on "
+                    f"{m['lower_on']}/{entry['characters']}") if d else ""
+            print(f"{pool:9s} {v:40s} {m['pmd']:6.2f} {m['els']:6.3f} {m['joint_error']:7.3f}  {text}")
+    for v, r in verdict["variants"].items():
+        print(f"{v:40s} admissible {r['admissible']}, mean of the pools {r['mean_of_pools']:.3f}")
+    print(f"field: mean of the pools {verdict['field_mean_of_pools']:.3f}; chosen: {verdict['chosen']}")
+    print("wrote", written)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,102 @@
+"""The character's joints fitted on its surface (zpt_lib.joint_fit)."""
+
+import numpy as np
+import pytest
+
+from zpt_lib import joint_fit as JF
+
+
+@pytest.fixture(scope="module")
+def models():
+    from zpt_lib.pipeline import load_models
+
+    return load_models()
+
+
+@pytest.fixture(scope="module")
+def held_out(bodies, models):
+    """A validation body (not the driving body) at its T-pose rest, and its rest estimate."""
+    from zpt_lib.rest import estimate_rest
+
+    body = bodies[-1]
+    return body, estimate_rest(body.vertices, body.faces, models.driving_body, models.prior, cache=False)
+
+
+def test_mirrored_names():
+    assert JF.mirrored("LeftForeArm") == "RightForeArm" and JF.mirrored("RightHand") == "LeftHand"
+    assert JF.mirrored("LHipJoint") == "RHipJoint" and JF.mirrored("RThumb") == "LThumb"
+    assert JF.mirrored("Spine1") == "Spine1"
+
+
+def test_each_segment_points_to_its_primary_child(models):
+    body, names = models.driving_body, models.prior.config.joint_names
+    directions = JF.segment_directions(np.asarray(body.rig_joints), names, body.rig_parents)
+    joints, index = np.asarray(body.rig_joints), {n: i for i, n in enumerate(names)}
+    for joint, child in (("LeftArm", "LeftForeArm"), ("Hips", "LowerBack"), ("RightUpLeg", "RightLeg")):
+        towards = joints[index[child]] - joints[index[joint]]
+        assert np.allclose(directions[index[joint]], towards / np.linalg.norm(towards), atol=1e-6)
+    assert np.allclose(np.linalg.norm(directions, axis=1), 1.0)
+
+
+def test_reproportioning_scales_a_segment_about_its_joint_and_carries_its_children():
+    """A chain root -> a -> b along +y: the a segment made 2x as long and 3x as thick moves b twice as
+    far from a, a point on the a segment's axis twice as far up it and one beside it 3x as far out;
+    unit scales change nothing."""
+    import torch
+
+    joints = torch.tensor([[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 2.0, 0.0]])
+    parents = [-1, 0, 1]
+    directions = torch.tensor([[0.0, 1.0, 0.0]] * 3)
+    points = torch.tensor([[0.0, 1.5, 0.0], [0.2, 1.0, 0.0]])
+    weights = torch.tensor([[0.0, 1.0, 0.0], [0.0, 1.0, 0.0]])
+    ones = torch.ones(1, 3)
+    same, same_joints = JF.reproportioned(points, weights, joints, parents, directions, ones, ones)
+    assert torch.allclose(same[0], points) and torch.allclose(same_joints[0], joints)
+    lengths, thicknesses = ones.clone(), ones.clone()
+    lengths[0, 1], thicknesses[0, 1] = 2.0, 3.0
+    moved, moved_joints = JF.reproportioned(points, weights, joints, parents, directions, lengths, thicknesses)
+    assert torch.allclose(moved_joints[0, 2], torch.tensor([0.0, 3.0, 0.0]))
+    assert torch.allclose(moved[0], torch.tensor([[0.0, 2.0, 0.0], [0.6, 1.0, 0.0]]))
+
+
+def test_a_far_off_field_joint_is_let_go_and_the_others_are_kept(held_out, models):
+    """Given the body's own joints with one elbow put 0.25 (a quarter of the height) off, the fit
+    brings that elbow back near the truth and leaves the other joints near where they were."""
+    body, estimate = held_out
+    names = models.prior.config.joint_names
+    elbow = names.index("LeftForeArm")
+    given = body.joints.astype(np.float32).copy()
+    given[elbow] += (0.0, 0.25, 0.0)
+    fitted = JF.fit_joints(body.vertices, body.faces, models.driving_body, models.prior, estimate, given, cache=False)
+    error = np.linalg.norm(fitted.joints - body.joints, axis=1)
+    assert error[elbow] < 0.05, error[elbow]
+    assert np.delete(error, elbow).mean() < 0.02, np.delete(error, elbow).mean()
+    assert fitted.joints.shape == (len(names), 3) and np.all(fitted.lengths > 0) and fitted.chamfer < 0.05
+
+
+def test_the_fit_is_cached_and_deterministic(held_out, models, tmp_path, monkeypatch):
+    monkeypatch.setenv("ZPT_CACHE_DIR", str(tmp_path))
+    body, estimate = held_out
+    given = body.joints.astype(np.float32)
+    first = JF.fit_joints(body.vertices, body.faces, models.driving_body, models.prior, estimate, given, steps=10)
+    assert len(list((tmp_path / "joint_fits").glob("*.npz"))) == 1
+    again = JF.fit_joints(body.vertices, body.faces, models.driving_body, models.prior, estimate, given, steps=10)
+    fresh = JF.fit_joints(body.vertices, body.faces, models.driving_body, models.prior, estimate, given, steps=10,
+                          cache=False)
+    assert np.array_equal(first.joints, again.joints) and np.array_equal(first.joints, fresh.joints)
+    with pytest.raises(ValueError, match="unknown joint-fit settings"):
+        JF.fit_joints(body.vertices, body.faces, models.driving_body, models.prior, estimate, given, stepz=10)
+
+
+def test_prepare_puts_the_fitted_joints_in_and_can_keep_the_fields(bodies, models):
+    from zpt_lib.character import Character
+    from zpt_lib.pipeline import prepare
+
+    body = bodies[-1]
+    bare = Character(body.vertices, body.faces, name="held-out body")
+    fitted, field = prepare(bare, models), prepare(bare, models, joints="field")
+    assert fitted.meta["joints"] == "fit" and field.meta["joints"] == "field"
+    assert not np.allclose(fitted.subject.joints.numpy(), field.subject.joints.numpy())
+    assert np.array_equal(fitted.subject.features.numpy(), field.subject.features.numpy())
+    with pytest.raises(ValueError, match="joints must be one of"):
+        prepare(bare, models, joints="rig")

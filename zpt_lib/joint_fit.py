@@ -1,0 +1,206 @@
+"""The character's joints, fitted on its own surface (beyond the paper).
+
+The pose field finds each joint as an attention-weighted mean of the character's surface points
+(:meth:`zpt_lib.nets.PoseField.joints`). On bodies like its training bodies that is accurate (about
+2% of the height off), but on a real character it can be far off: on the developer set's witch,
+read through her wide hat and skirt, the joints are 19% of her height off on average and an upper
+arm 50%; with her own rig's joints in their place, the same field's PMD falls from 22.6 to 2.8
+(``benchmarks/joint_fit.py``). So the joints are fitted again, on the surface:
+
+1. the rest estimate (:func:`zpt_lib.rest.estimate_rest`) has already posed the driving body
+   (the rigged body test-time training ships with) by a pose code, stretched per axis and shifted,
+   to cover the mesh, from a few starts;
+2. :func:`fit_joints` goes on from the start that fits best, the body held at the rest the
+   estimate reads, and now re-proportions it: every segment (a joint and what it carries) gets a
+   length and a thickness scale, mirrored left and right; each segment's child joints move with it,
+   so the skeleton stays connected;
+3. beside the chamfer distance to the mesh, a robust term holds the body's joints near those the
+   field found (Geman-McClure: a joint the field put within ``sigma`` is held there, one far off
+   is let go), so the field's joints stay where the surface does not argue, and are moved where
+   they are far from any body that covers the mesh.
+
+The fitted body's joints, at the rest it was posed in, are the character's joints: what the pose
+field, test-time training and the exported rig then use (:func:`zpt_lib.pipeline.prepare`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Adam steps of the joint fit, after the rest estimate's; its samples, learning rate and the
+#: weights of its terms: how far the pose code may move from the estimate's (``pose="free"`` only),
+#: how far the segments may be re-proportioned (squared log scales), and the hold on the field's
+#: joints with its scale (normalised units: the character is 1 tall). ``pose``: "estimate" keeps the
+#: body at the rest the estimate reads (:func:`rest_rotations`), "free" lets its pose code move too.
+#: Chosen on the validation pools by the rule written before the runs (``benchmarks/joint_fit.py``):
+#: round 1 (``joint_fit_round1.json``) let the pose move, and no setting passed: on one stylized
+#: character the estimate's raw code had folded arms that its reading had put back, and the fit put
+#: the hands 0.24-0.34 off. Round 2 (``joint_fit_round2.json``) holds the read rest; with the hold 3.0
+#: every pool's PMD is lower (game-like -0.17 [-0.25, -0.11], lower on 12 of 12; stylized -0.11
+#: [-0.17, -0.05]; clothed -0.02 [-0.04, -0.01]; the two real characters 12.54 -> 3.41).
+JOINT_FIT = {"steps": 100, "points": 2000, "lr": 0.03, "w_code": 1e-4, "w_proportion": 1e-3,
+             "w_field": 3.0, "sigma": 0.05, "pose": "estimate"}
+
+@dataclass(frozen=True)
+class JointFit:
+    """The joints (J, 3) fitted on a character (normalised frame, at its rest), the fit's final
+    chamfer distance, and each joint's segment length and thickness scales (J,)."""
+
+    joints: np.ndarray
+    chamfer: float
+    lengths: np.ndarray
+    thicknesses: np.ndarray
+
+
+def mirrored(name: str) -> str:
+    """The joint on the other side (LeftArm <-> RightArm, LHipJoint <-> RHipJoint); else the same."""
+    for a, b in (("Left", "Right"), ("LHip", "RHip"), ("LThumb", "RThumb")):
+        for this, other in ((a, b), (b, a)):
+            if name.startswith(this):
+                return other + name[len(this):]
+    return name
+
+
+def segment_directions(joints: np.ndarray, names, parents) -> np.ndarray:
+    """The unit direction (J, 3) of each joint's segment at rest: towards its primary child (the
+    spine for the hips), its first child, or on from its parent for an end joint."""
+    from zpt_lib.retarget import skeleton_for
+
+    primary, index = skeleton_for(list(names)).primary_child, {n: i for i, n in enumerate(names)}
+    out = np.zeros_like(joints, dtype=np.float64)
+    for j, name in enumerate(names):
+        children = [c for c, p in enumerate(parents) if p == j]
+        if name in primary:
+            v = joints[index[primary[name]]] - joints[j]
+        elif children:
+            v = joints[children[0]] - joints[j]
+        else:
+            v = joints[j] - joints[parents[j]]
+        if np.linalg.norm(v) < 1e-6 and parents[j] >= 0:  # a joint on its parent (a hip joint)
+            v = joints[j] - joints[parents[j]]
+        out[j] = v / np.linalg.norm(v) if np.linalg.norm(v) >= 1e-6 else (0.0, 1.0, 0.0)
+    return out
+
+
+def reproportioned(points, weights, joints, parents, directions, lengths, thicknesses):
+    """The body at rest with each segment scaled about its joint: ``lengths`` along its direction
+    and ``thicknesses`` across it ((S, J) each, torch). Returns ``(points (S, n, 3), joints (S, J, 3))``:
+    a child joint moves with its parent's segment, a point with its skinning weights' segments."""
+    import torch
+
+    outer = directions[:, :, None] * directions[:, None, :]  # (J, 3, 3)
+    scale = (thicknesses[..., None, None] * torch.eye(3) + (lengths - thicknesses)[..., None, None] * outer)
+    moved = [joints[0].expand(len(lengths), 3)]
+    for c in range(1, len(parents)):  # parents first
+        p = parents[c]
+        moved.append(moved[p] + scale[:, p] @ (joints[c] - joints[p]))
+    moved = torch.stack(moved, 1)  # (S, J, 3)
+    per_segment = (moved[:, None] + torch.einsum("sjab,nb->snja", scale, points)
+                   - torch.einsum("sjab,jb->sja", scale, joints)[:, None])  # (S, n, J, 3)
+    return (weights[None, :, :, None] * per_segment).sum(2), moved
+
+
+def rest_rotations(prior, estimate) -> np.ndarray:
+    """Our skeleton's local rotations (J, 3, 3) of the rest an estimate reads: each limb it turns
+    (:func:`zpt_lib.rest.turned_limbs`) turned onto its rest direction, every other joint as its parent."""
+    from zpt_lib.rest import turned_limbs
+
+    parents = prior.config.parents
+    turn = turned_limbs(prior, estimate.bones, estimate.directions, estimate.t_pose_degrees)
+    world = []
+    for j, p in enumerate(parents):  # parents first
+        world.append(turn.get(j, world[p] if p >= 0 else np.eye(3)))
+    return np.stack([world[j] if p < 0 else world[p].T @ world[j] for j, p in enumerate(parents)])
+
+
+def fit_joints(vertices, faces, driving_body, prior, estimate, field_joints, seed: int = 0, cache: bool = True,
+               **changes) -> JointFit:
+    """Fit the joints of a mesh (normalised frame) from a rest estimate (:class:`zpt_lib.rest.RestEstimate`
+    of the same mesh and body) and the joints the field found on it (J, 3): see the module's text.
+    ``changes``: settings other than :data:`JOINT_FIT`. Deterministic; cached on disk by mesh, body,
+    estimate, field joints and settings (``.cache/joint_fits``)."""
+    from zpt_lib.config import cache_dir
+    from zpt_lib.shape import mesh_hash, model_hash
+
+    unknown = set(changes) - set(JOINT_FIT)
+    if unknown:
+        raise ValueError(f"unknown joint-fit settings {sorted(unknown)}; the settings are {sorted(JOINT_FIT)}")
+    settings = {**JOINT_FIT, **changes}
+    field_joints = np.asarray(field_joints, np.float32).reshape(-1, 3)
+    digest = hashlib.sha1(repr((sorted(settings.items()), seed, mesh_hash(driving_body.vertices, driving_body.faces),
+                                model_hash(prior))).encode())
+    for array in (estimate.starts[k] for k in sorted(estimate.starts)):
+        digest.update(np.ascontiguousarray(array).tobytes())
+    digest.update(field_joints.tobytes())
+    path = cache_dir("joint_fits") / f"{mesh_hash(vertices, faces)}-{digest.hexdigest()[:16]}.npz"
+    if cache and path.is_file():
+        with np.load(path) as z:
+            return JointFit(z["joints"], float(z["chamfer"]), z["lengths"], z["thicknesses"])
+    fitted = _fit(vertices, faces, driving_body, prior, estimate, field_joints, seed, **settings)
+    if cache:
+        from zpt_lib.io import atomic_path
+
+        with atomic_path(path) as tmp:
+            with open(tmp, "wb") as fh:
+                np.savez(fh, joints=fitted.joints, chamfer=fitted.chamfer, lengths=fitted.lengths,
+                         thicknesses=fitted.thicknesses)
+    return fitted
+
+
+def _fit(vertices, faces, body, prior, estimate, field_joints, seed, steps, points, lr, w_code, w_proportion,
+         w_field, sigma, pose) -> JointFit:
+    import torch
+
+    from zpt_lib.rest import fit_samples, symmetric_chamfer
+    from zpt_lib.skeleton import forward_kinematics, skin
+
+    target, target_tree, body_points, weights = fit_samples(vertices, faces, body, points, seed)
+    names, parents = prior.config.joint_names, [int(p) for p in body.rig_parents]
+    rest_joints = torch.as_tensor(np.asarray(body.rig_joints), dtype=torch.float32)
+    directions = torch.as_tensor(segment_directions(np.asarray(body.rig_joints), names, parents), dtype=torch.float32)
+    sides = sorted({min(n, mirrored(n)) for n in names})  # one scale for a joint and its mirror
+    side_of = torch.as_tensor([sides.index(min(n, mirrored(n))) for n in names])
+    held = torch.as_tensor(field_joints)
+
+    def field_term(joints):  # Geman-McClure on each joint's distance to the field's, in units of sigma
+        r2 = (joints - held).pow(2).sum(-1) / sigma ** 2
+        return w_field * sigma * (r2 / (1 + r2)).mean(-1)
+
+    rest = torch.as_tensor(rest_rotations(prior, estimate), dtype=torch.float32)[None]
+
+    def fitted_body(code, log_scale, shift, log_length, log_thickness):
+        points, joints = reproportioned(body_points, weights, rest_joints, parents, directions,
+                                        log_length[:, side_of].exp(), log_thickness[:, side_of].exp())
+        rotations = prior.decode(code) if pose == "free" else rest.expand(len(code), -1, -1, -1)
+        posed_joints, transforms = forward_kinematics(rotations, joints, parents)
+        posed = skin(points, weights, transforms)  # each start's own re-proportioned rest
+        return posed * log_scale[:, None].exp() + shift[:, None], posed_joints * log_scale[:, None].exp() + shift[:, None]
+
+    if pose not in ("estimate", "free"):
+        raise ValueError(f"pose must be 'estimate' or 'free', got {pose!r}")
+    starts = {k: torch.as_tensor(v) for k, v in estimate.starts.items()}
+    with torch.no_grad():  # each start's joints as the estimate left it: which start to go on from
+        zero = torch.zeros(len(starts["codes"]), len(sides))
+        _, joints = fitted_body(starts["codes"], starts["log_scales"], starts["shifts"], zero, zero)
+        first = int((starts["chamfers"] + field_term(joints)).argmin())
+    start_code = starts["codes"][first:first + 1]
+    params = [start_code.clone(), starts["log_scales"][first:first + 1].clone(), starts["shifts"][first:first + 1].clone(),
+              torch.zeros(1, len(sides)), torch.zeros(1, len(sides))]
+    for p in params:
+        p.requires_grad_(True)
+    optimiser = torch.optim.Adam(params if pose == "free" else params[1:], lr=lr)
+    for step in range(steps + 1):
+        posed, joints = fitted_body(*params)
+        chamfer = symmetric_chamfer(posed[0], target, target_tree)
+        if step == steps:
+            break
+        optimiser.zero_grad()
+        (chamfer + field_term(joints)[0] + w_code * (params[0] - start_code).pow(2).sum()
+         + w_proportion * (params[3].pow(2).sum() + params[4].pow(2).sum())).backward()
+        optimiser.step()
+    lengths, thicknesses = (p.detach()[0, side_of].exp().numpy() for p in params[3:])
+    return JointFit(joints.detach()[0].numpy().astype(np.float32), float(chamfer.detach()), lengths, thicknesses)
+
