@@ -46,17 +46,6 @@ MARGIN = {"generated_pmd_share_below": 0.10}
 POOLS = ("real", "game", "stylized", "clothed")
 
 
-def rig_joints(character, prior, targets) -> np.ndarray:
-    """A real character's own rig's joints on our skeleton (J, 3, normalised frame): each joint at its
-    mapped rig joint (``targets``: :func:`zpt_lib.evaluate.rig_rest_targets`), one the rig lacks on its parent."""
-    names, parents = prior.config.joint_names, prior.config.parents
-    rig = character.transform.to_normalised(character.meta["rig"].rest_joint_positions())
-    joints = np.zeros((len(names), 3), np.float32)
-    for j, name in enumerate(names):  # parents first
-        joints[j] = rig[targets.mapping[name]] if name in targets.mapping else joints[max(parents[j], 0)]
-    return joints
-
-
 def validation_cases(characters: int, frames: int, prior) -> list:
     """(pool, character, GT posed (T, N, 3), codes the field is given (T, latent) or None: relative to the
     estimated rest, the rig's joints (J, 3)) for every pool."""
@@ -76,7 +65,7 @@ def validation_cases(characters: int, frames: int, prior) -> list:
         character = load_character(REALDATA / name)
         targets = E.rig_rest_targets(character, prior)
         cases.append(("real", character, E.gt_rig_by_code(character, codes, prior, targets, rest_known=True),
-                      E.rest_relative_codes(prior, codes, targets), rig_joints(character, prior, targets)))
+                      E.rest_relative_codes(prior, codes, targets), E.rig_joints(character, prior, targets)))
     for pool, kind in (("game", "game"), ("stylized", "human"), ("clothed", "clothed")):
         for character in validation_characters(characters, kind):
             cases.append((pool, character, pose_character(character, rotations), None, character.joints))

@@ -100,3 +100,13 @@ def test_prepare_puts_the_fitted_joints_in_and_can_keep_the_fields(bodies, model
     assert np.array_equal(fitted.subject.features.numpy(), field.subject.features.numpy())
     with pytest.raises(ValueError, match="joints must be one of"):
         prepare(bare, models, joints="rig")
+
+
+def test_the_hold_is_a_spring_near_and_lets_go_far():
+    import torch
+
+    d = np.array([0.0, 0.005, 0.05, 1.0, 10.0])
+    held = JF.robust_hold(d, 0.05)
+    assert held[0] == 0 and abs(held[1] - 0.01 / 1.01) < 1e-12 and held[2] == 0.5
+    assert 0.99 < held[3] < held[4] < 1.0
+    assert np.allclose(JF.robust_hold(torch.as_tensor(d), 0.05).numpy(), held)

@@ -416,7 +416,7 @@ def gt_rig_posed(character, rotations, prior, targets, rest_known: bool = False)
     rig, names, parents = character.meta["rig"], prior.config.joint_names, prior.config.parents
     index = {n: i for i, n in enumerate(names)}
     to_ours = targets.frames[0]  # the file frame -> ours (x left, y up, z forward), as at rest
-    rig_joints = rig.rest_joint_positions() @ to_ours.T
+    positions = rig.rest_joint_positions() @ to_ours.T
     owner = {r: index[j] for j, r in targets.mapping.items()}
     weights = np.zeros((character.n_vertices, len(names)))
     for r in range(len(rig.joint_names)):
@@ -424,15 +424,31 @@ def gt_rig_posed(character, rotations, prior, targets, rest_known: bool = False)
         while up not in owner and rig.joint_parents[up] >= 0:
             up = rig.joint_parents[up]
         weights[:, owner.get(up, 0)] += character.skin_weights[:, r]
-    joints = np.zeros((len(names), 3))
-    for j, n in enumerate(names):  # parents first
-        joints[j] = rig_joints[targets.mapping[n]] if n in targets.mapping else joints[max(parents[j], 0)]
+    joints = on_our_skeleton(positions, prior, targets)
     rotations = torch.as_tensor(rotations, dtype=torch.float64)
     if rest_known:
         rotations = _from_rig_rest(rotations, prior, targets)
     rest = character.vertices_in_file_frame().astype(np.float64) @ to_ours.T
     posed, _ = lbs(rest, weights, rotations, joints, parents)
     return np.stack([character.transform.to_normalised(v @ to_ours) for v in posed.numpy()])
+
+
+def on_our_skeleton(rig_positions, prior, targets) -> np.ndarray:
+    """A rig's joint positions (its joints, 3) read onto our skeleton (J, 3), float64: each of our
+    joints at the rig joint it maps to (``targets.mapping``), one the rig lacks on its parent."""
+    names, parents = prior.config.joint_names, prior.config.parents
+    joints = np.zeros((len(names), 3))
+    for j, n in enumerate(names):  # parents first
+        joints[j] = rig_positions[targets.mapping[n]] if n in targets.mapping else joints[max(parents[j], 0)]
+    return joints
+
+
+def rig_joints(character, prior, targets=None) -> np.ndarray:
+    """A rigged character's own joints on our skeleton (J, 3), at its rest, in its normalised frame
+    (where the pose field's joints are): what no method is given, to measure theirs against."""
+    targets = rig_rest_targets(character, prior) if targets is None else targets
+    positions = character.transform.to_normalised(character.meta["rig"].rest_joint_positions())
+    return on_our_skeleton(positions, prior, targets).astype(np.float32)
 
 
 def rest_relative_codes(prior, codes, targets) -> np.ndarray:

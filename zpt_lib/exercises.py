@@ -329,3 +329,26 @@ def check_per_part_accuracy(my_per_part_accuracy) -> None:
                               f"overall accuracy is {want:.4f}: divide by the part's own count")
     return _report(True, "NaN where a part is absent, 1 for a perfect answer, and weighted by the parts' sizes your "
                          "values give the overall accuracy back.")
+
+
+def check_robust_hold(my_hold) -> None:
+    """Exercise (04): the Geman-McClure hold of the joint fit, r^2 / (1 + r^2) with r = d / sigma."""
+    from zpt_lib.joint_fit import robust_hold
+
+    distances = np.array([0.0, 0.01, 0.05, 0.1, 0.5, 3.0])
+    try:
+        for sigma in (0.05, 0.2):
+            got = np.asarray(my_hold(distances, sigma), np.float64)
+            want = robust_hold(distances, sigma)
+            if got.shape != want.shape:
+                return _report(False, f"my_hold gave shape {got.shape} for {len(distances)} distances; one value each")
+            if not np.allclose(got, want, atol=1e-9):
+                k = int(np.argmax(np.abs(got - want)))
+                hint = (" (that is r^2 alone: it never lets go)" if np.isclose(got[k], (distances[k] / sigma) ** 2)
+                        else "")
+                return _report(False, f"my_hold(d={distances[k]}, sigma={sigma}) gave {got[k]:.4f}, expected "
+                                      f"{want[k]:.4f}{hint}")
+    except NotImplementedError:
+        return _report(False, "my_hold still raises NotImplementedError; fill it in.")
+    return _report(True, "your hold is 0 at the field's joint, 1/2 at one sigma and close to 1 far off, "
+                         "as the library's.")

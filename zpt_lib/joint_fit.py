@@ -55,6 +55,15 @@ class JointFit:
     thicknesses: np.ndarray
 
 
+def robust_hold(distances, sigma: float):
+    """The Geman-McClure penalty of ``distances`` (numpy or torch) in units of ``sigma``:
+    ``r^2 / (1 + r^2)`` with ``r = d / sigma``. Near 0 it grows as ``r^2`` (a spring back to the
+    field's joint); far off it flattens out at 1, so a joint the surface pulls far away costs at
+    most a constant and is let go."""
+    r2 = (distances / sigma) ** 2
+    return r2 / (1 + r2)
+
+
 def mirrored(name: str) -> str:
     """The joint on the other side (LeftArm <-> RightArm, LHipJoint <-> RHipJoint); else the same."""
     for a, b in (("Left", "Right"), ("LHip", "RHip"), ("LThumb", "RThumb")):
@@ -165,9 +174,8 @@ def _fit(vertices, faces, body, prior, estimate, field_joints, seed, steps, poin
     side_of = torch.as_tensor([sides.index(min(n, mirrored(n))) for n in names])
     held = torch.as_tensor(field_joints)
 
-    def field_term(joints):  # Geman-McClure on each joint's distance to the field's, in units of sigma
-        r2 = (joints - held).pow(2).sum(-1) / sigma ** 2
-        return w_field * sigma * (r2 / (1 + r2)).mean(-1)
+    def field_term(joints):  # each joint held near the field's, let go where far off
+        return w_field * sigma * robust_hold((joints - held).norm(dim=-1), sigma).mean(-1)
 
     rest = torch.as_tensor(rest_rotations(prior, estimate), dtype=torch.float32)[None]
 
