@@ -40,9 +40,13 @@ import numpy as np
 #: character the estimate's raw code had folded arms that its reading had put back, and the fit put
 #: the hands 0.24-0.34 off. Round 2 (``joint_fit_round2.json``) holds the read rest; with the hold 3.0
 #: every pool's PMD is lower (game-like -0.17 [-0.25, -0.11], lower on 12 of 12; stylized -0.11
-#: [-0.17, -0.05]; clothed -0.02 [-0.04, -0.01]; the two real characters 12.54 -> 3.41).
+#: [-0.17, -0.05]; clothed -0.02 [-0.04, -0.01]; the two real characters 12.54 -> 3.41). Read once
+#: on the test suites afterwards (``eval_compare_session24.json``, with TTT): stylized -0.10 [-0.15,
+#: -0.05]; clothed and game-like no measurable difference; the real humanoids no measurable difference
+#: (+1.16 [-1.30, +4.24]), lower on 8 of 11 and much worse on three (an armless walker, a rest misread).
 JOINT_FIT = {"steps": 100, "points": 2000, "lr": 0.03, "w_code": 1e-4, "w_proportion": 1e-3,
              "w_field": 3.0, "sigma": 0.05, "pose": "estimate"}
+
 
 @dataclass(frozen=True)
 class JointFit:
