@@ -100,6 +100,42 @@ def test_prepare_puts_the_fitted_joints_in_and_can_keep_the_fields(bodies, model
     assert np.array_equal(fitted.subject.features.numpy(), field.subject.features.numpy())
     with pytest.raises(ValueError, match="joints must be one of"):
         prepare(bare, models, joints="rig")
+    assert fitted.meta["weights"] == "carried" and field.meta["weights"] == "field"  # no fitted body: none carried
+    assert fitted.subject.carried_weights.shape == (len(body.vertices), models.prior.n_joints)
+    assert field.subject.carried_weights is None
+    own = prepare(bare, models, weights="field")
+    assert own.subject.carried_weights is None and (own.meta["joints"], own.meta["weights"]) == ("fit", "field")
+    with pytest.raises(ValueError, match="weights must be one of"):
+        prepare(bare, models, weights="rig")
+
+
+def test_weights_are_carried_from_the_nearest_body_vertices_and_mixed_by_distance():
+    body = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [5, 5, 5]])
+    body_weights = np.eye(5, 3)[[0, 1, 2, 0, 1]].astype(np.float32)
+    weights, distance = JF.carried_weights(body[:4] + 1e-9, body, body_weights)  # each on a body vertex
+    assert np.allclose(weights, body_weights[:4], atol=1e-5) and np.allclose(distance, 0, atol=1e-6)
+    between, _ = JF.carried_weights(np.array([[0.5, 0, 0]]), body, body_weights, neighbours=2)
+    assert np.allclose(between, [[0.5, 0.5, 0]])  # halfway: half of each
+    share = JF.carried_share(np.array([0.0, 0.08, 1.0]), 1.0, 0.08)
+    assert share[0] == 1 and abs(share[1] - np.exp(-1)) < 1e-6 and share[2] < 1e-40
+    assert np.array_equal(JF.carried_share(np.array([0.0, 3.0]), 0.25), [0.25, 0.25])
+
+
+def test_carried_weights_change_the_pose_only_where_they_are_shared(bodies, models):
+    from dataclasses import replace
+
+    from zpt_lib.character import Character
+    from zpt_lib.pipeline import prepare
+    from zpt_lib.ttt import deform_with
+
+    body = bodies[-1]
+    subject = prepare(Character(body.vertices, body.faces, name="held-out body"), models).subject
+    codes = np.random.default_rng(0).normal(size=(2, models.prior.config.latent_dim)).astype(np.float32)
+    own = deform_with(models.field, replace(subject, carried_weights=None, carried_share=None), codes)
+    share, on_the_root = np.zeros(len(body.vertices), np.float32), np.zeros_like(subject.carried_weights)
+    share[:10], on_the_root[:, 0] = 1.0, 1.0  # the first ten vertices moved with the hips alone
+    mixed = deform_with(models.field, replace(subject, carried_weights=on_the_root, carried_share=share), codes)
+    assert np.allclose(mixed[:, 10:], own[:, 10:], atol=1e-6) and not np.allclose(mixed[:, :10], own[:, :10])
 
 
 def test_the_hold_is_a_spring_near_and_lets_go_far():

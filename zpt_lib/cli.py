@@ -76,7 +76,7 @@ def _prepare(args) -> int:
         return _error(err)
     except _NoModels as err:
         return _error(err, EXIT_NO_MODELS)
-    prepared = prepare(character, models, progress=True, rest=args.rest, joints=args.joints)
+    prepared = prepare(character, models, progress=True, rest=args.rest, joints=args.joints, weights=args.weights)
     part_names = CATEGORY_PART_NAMES[args.category]
     counts = np.bincount(prepared.parts, minlength=len(part_names))
     print(f"{args.file}: {character.n_vertices} vertices, shape code fitted in {prepared.seconds:.1f} s"
@@ -85,6 +85,8 @@ def _prepare(args) -> int:
     print("  " + describe_rest(prepared.rest, models.prior))
     print("  joints: " + ("fitted on the surface (zpt_lib.joint_fit)" if prepared.meta["joints"] == "fit"
                           else "as the pose field finds them"))
+    print("  skin weights: " + ("the pose field's, mixed with the fitted body's carried over"
+                                if prepared.meta["weights"] == "carried" else "the pose field's"))
     if args.parts_out:
         from zpt_lib.io import atomic_path
 
@@ -103,6 +105,9 @@ def _add_rest_option(parser) -> None:
     parser.add_argument("--joints", choices=["fit", "field"], default="fit",
                         help="where a human's joints come from: fit (default; the pose field's joints fitted again "
                              "on the character's surface, zpt_lib.joint_fit) or field (as the pose field finds them)")
+    parser.add_argument("--weights", choices=["carried", "field"], default="carried",
+                        help="where a human's skin weights come from: carried (default, with fitted joints; the pose "
+                             "field's mixed with those of the body fitted to the surface) or field (the pose field's)")
 
 
 def _pose_codes_from(args, prior):
@@ -199,7 +204,8 @@ def _transfer(args) -> int:
         return _error(err.args[0] if isinstance(err, KeyError) else err)
     except _NoModels as err:
         return _error(err, EXIT_NO_MODELS)
-    prepared = prepare(character, models, progress=True, rest=args.rest, joints=args.joints, on_stage=stages.done)
+    prepared = prepare(character, models, progress=True, rest=args.rest, joints=args.joints, weights=args.weights,
+                       on_stage=stages.done)
     print("  " + describe_rest(prepared.rest, models.prior))
     once = args.all_frames and len(codes) > 1 and not args.ttt_every_frame
     ttt_config = None if args.ttt_steps is None else TTTConfig.for_category(models.category, steps=args.ttt_steps)
@@ -277,7 +283,8 @@ def _rig(args) -> int:
         return _error(err)
     except _NoModels as err:
         return _error(err, EXIT_NO_MODELS)
-    prepared = prepare(character, models, progress=True, rest=args.rest, joints=args.joints, on_stage=stages.done)
+    prepared = prepare(character, models, progress=True, rest=args.rest, joints=args.joints, weights=args.weights,
+                       on_stage=stages.done)
     print("  " + describe_rest(prepared.rest, models.prior))
     result = rig(prepared, clips, models, names=args.names, ttt=not args.no_ttt)
     stages.done("joints, weights" + ("" if args.no_ttt else " (tuned by test-time training)") + " and clips")

@@ -48,15 +48,29 @@ JOINT_FIT = {"steps": 100, "points": 2000, "lr": 0.03, "w_code": 1e-4, "w_propor
              "w_field": 3.0, "sigma": 0.05, "pose": "estimate"}
 
 
+#: How the skin weights carried over from the fitted body are mixed with the field's
+#: (:func:`carried_share`): a full share within about ``reach`` of the body, falling off beyond it.
+#: Chosen on the validation pools by the rule written before the runs (``benchmarks/skin_weights.py``;
+#: no test-time training): round 1 (``skin_weights_round1.json``) mixed them in everywhere (shares
+#: 0.25-0.75 admissible, the carried weights alone not: game-like +0.31 [+0.14, +0.53]); round 2
+#: (``skin_weights_round2.json``) by distance, and reach 0.08 has the lowest mean over the pools: the
+#: two real characters 3.42 -> 2.68 (lower on both; ELS 0.858 -> 0.932), stylized and clothed no
+#: measurable difference (-0.01 [-0.09, +0.05], -0.01 [-0.03, +0.01]), game-like worse but inside
+#: the margin (+0.14 [+0.05, +0.25], 10% of 2.85 allowed).
+CARRIED_WEIGHTS = {"share": 1.0, "reach": 0.08}
+
+
 @dataclass(frozen=True)
 class JointFit:
     """The joints (J, 3) fitted on a character (normalised frame, at its rest), the fit's final
-    chamfer distance, and each joint's segment length and thickness scales (J,)."""
+    chamfer distance, each joint's segment length and thickness scales (J,), and the fitted body's
+    vertices (the driving body's, in its order, re-proportioned and posed over the mesh)."""
 
     joints: np.ndarray
     chamfer: float
     lengths: np.ndarray
     thicknesses: np.ndarray
+    body_vertices: np.ndarray
 
 
 def robust_hold(distances, sigma: float):
@@ -143,7 +157,7 @@ def fit_joints(vertices, faces, driving_body, prior, estimate, field_joints, see
         raise ValueError(f"unknown joint-fit settings {sorted(unknown)}; the settings are {sorted(JOINT_FIT)}")
     settings = {**JOINT_FIT, **changes}
     field_joints = np.asarray(field_joints, np.float32).reshape(-1, 3)
-    digest = hashlib.sha1(repr((sorted(settings.items()), seed, mesh_hash(driving_body.vertices, driving_body.faces),
+    digest = hashlib.sha1(repr(("with the body", sorted(settings.items()), seed, mesh_hash(driving_body.vertices, driving_body.faces),
                                 model_hash(prior))).encode())
     for array in (estimate.starts[k] for k in sorted(estimate.starts)):
         digest.update(np.ascontiguousarray(array).tobytes())
@@ -151,7 +165,7 @@ def fit_joints(vertices, faces, driving_body, prior, estimate, field_joints, see
     path = cache_dir("joint_fits") / f"{mesh_hash(vertices, faces)}-{digest.hexdigest()[:16]}.npz"
     if cache and path.is_file():
         with np.load(path) as z:
-            return JointFit(z["joints"], float(z["chamfer"]), z["lengths"], z["thicknesses"])
+            return JointFit(z["joints"], float(z["chamfer"]), z["lengths"], z["thicknesses"], z["body_vertices"])
     fitted = _fit(vertices, faces, driving_body, prior, estimate, field_joints, seed, **settings)
     if cache:
         from zpt_lib.io import atomic_path
@@ -159,7 +173,7 @@ def fit_joints(vertices, faces, driving_body, prior, estimate, field_joints, see
         with atomic_path(path) as tmp:
             with open(tmp, "wb") as fh:
                 np.savez(fh, joints=fitted.joints, chamfer=fitted.chamfer, lengths=fitted.lengths,
-                         thicknesses=fitted.thicknesses)
+                         thicknesses=fitted.thicknesses, body_vertices=fitted.body_vertices)
     return fitted
 
 
@@ -183,7 +197,7 @@ def _fit(vertices, faces, body, prior, estimate, field_joints, seed, steps, poin
 
     rest = torch.as_tensor(rest_rotations(prior, estimate), dtype=torch.float32)[None]
 
-    def fitted_body(code, log_scale, shift, log_length, log_thickness):
+    def fitted_body(code, log_scale, shift, log_length, log_thickness, body_points=body_points, weights=weights):
         points, joints = reproportioned(body_points, weights, rest_joints, parents, directions,
                                         log_length[:, side_of].exp(), log_thickness[:, side_of].exp())
         rotations = prior.decode(code) if pose == "free" else rest.expand(len(code), -1, -1, -1)
@@ -214,5 +228,33 @@ def _fit(vertices, faces, body, prior, estimate, field_joints, seed, steps, poin
          + w_proportion * (params[3].pow(2).sum() + params[4].pow(2).sum())).backward()
         optimiser.step()
     lengths, thicknesses = (p.detach()[0, side_of].exp().numpy() for p in params[3:])
-    return JointFit(joints.detach()[0].numpy().astype(np.float32), float(chamfer.detach()), lengths, thicknesses)
+    with torch.no_grad():  # the whole fitted body, for weights carried over from it (:func:`carried_weights`)
+        surface = fitted_body(*params, body_points=torch.as_tensor(np.asarray(body.vertices, np.float32)),
+                              weights=torch.as_tensor(np.asarray(body.skin_weights, np.float32)))[0][0]
+    return JointFit(joints.detach()[0].numpy().astype(np.float32), float(chamfer.detach()), lengths, thicknesses,
+                    surface.numpy().astype(np.float32))
 
+
+def carried_weights(vertices, body_vertices, body_weights, neighbours: int = 4):
+    """Skin weights (N, J) for a mesh's vertices, carried over from a body fitted to it
+    (:attr:`JointFit.body_vertices` and the body's weights): each vertex takes the inverse-distance
+    mean of its nearest body vertices' weights (so a sleeve takes its arm's, a held sword its hand's).
+    Returns ``(weights, distance)``: also each vertex's distance (N,) to the nearest body vertex."""
+    from scipy.spatial import cKDTree
+
+    distance, index = cKDTree(np.asarray(body_vertices)).query(np.asarray(vertices), k=neighbours)
+    share = 1.0 / np.maximum(distance, 1e-6)
+    share /= share.sum(1, keepdims=True)
+    weights = np.einsum("nk,nkj->nj", share, np.asarray(body_weights)[index]).astype(np.float32)
+    return weights, distance[:, 0].astype(np.float32)
+
+
+def carried_share(distance, share: float, reach: float | None = None) -> np.ndarray:
+    """How much of each vertex's skin weights (N,) the carried ones make (the rest are the field's):
+    ``share`` everywhere or, given a ``reach``, ``share * exp(-(distance / reach)^2)``: trusted where
+    the fitted body lies close to the surface, the field's where the mesh goes far beyond any body
+    (a big head, a shield, a cape's hem). Mixed by :func:`zpt_lib.ttt.character_weights`."""
+    distance = np.asarray(distance, np.float32)
+    if reach is None:
+        return np.full(len(distance), share, np.float32)
+    return (share * np.exp(-(distance / reach) ** 2)).astype(np.float32)

@@ -96,14 +96,20 @@ REST_CHOICES = ("estimate", "t-pose")
 #: Where a character's joints come from: "fit" (humans: the field's joints fitted again on the
 #: surface, :mod:`zpt_lib.joint_fit`) or "field" (as the pose field finds them, as the paper's M would).
 JOINT_CHOICES = ("fit", "field")
+#: Where a character's skin weights come from: "carried" (with fitted joints: the pose field's mixed
+#: with those carried over from the body fitted to the surface, :data:`zpt_lib.joint_fit.CARRIED_WEIGHTS`)
+#: or "field" (the pose field's alone, as the paper's M).
+WEIGHT_CHOICES = ("carried", "field")
 
 
 def prepare(character, models: Models | None = None, progress: bool = False, rest: str = "estimate",
-            on_stage=None, joints: str = "fit") -> Prepared:
+            on_stage=None, joints: str = "fit", weights: str = "carried") -> Prepared:
     """Fit the character's shape code and parts (cached on disk by mesh hash), compute the pose
     field's features and joints for its vertices, and (humans) estimate how it rests: with
     ``rest="estimate"`` poses are then given relative to that rest, and with ``joints="fit"`` the
-    field's joints are fitted again on the surface from it (:mod:`zpt_lib.joint_fit`). The rest
+    field's joints are fitted again on the surface from it (:mod:`zpt_lib.joint_fit`), and with
+    ``weights="carried"`` too the fitted body's skin weights are carried over and mixed with the
+    field's (:func:`zpt_lib.ttt.character_weights`; no fitted joints, no carried weights). The rest
     estimate runs beside the shape fit, in a thread (the same results, about 1.5 s sooner on 2 cores:
     ``benchmarks/prepare_overlap.py``). ``progress``: a progress bar over the fit. ``on_stage``:
     called with the name of each stage as it ends (the command line times them; "read the rest" is
@@ -116,6 +122,8 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
         raise ValueError(f"rest must be one of {REST_CHOICES}, got {rest!r}")
     if joints not in JOINT_CHOICES:
         raise ValueError(f"joints must be one of {JOINT_CHOICES}, got {joints!r}")
+    if weights not in WEIGHT_CHOICES:
+        raise ValueError(f"weights must be one of {WEIGHT_CHOICES}, got {weights!r}")
     models = models or load_models()
     on_stage = on_stage or (lambda stage: None)
     human = models.category == "human"
@@ -132,26 +140,31 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
         if estimate is not None:
             estimate = estimate.result()
             on_stage("read the rest")
-    meta = {"cached": fit.meta.get("cached", False), "joints": "field"}
+    meta = {"cached": fit.meta.get("cached", False), "joints": "field", "weights": "field"}
     if estimate is not None and joints == "fit":
-        subject = _with_fitted_joints(subject, character, models, estimate)
-        meta["joints"] = "fit"
+        subject = _with_fitted_joints(subject, character, models, estimate, carry=weights == "carried")
+        meta["joints"], meta["weights"] = "fit", "carried" if weights == "carried" else "field"
         on_stage("fit the joints")
     return Prepared(character, fit.code, fit.parts, subject, fit.seconds, meta,
                     estimate if rest == "estimate" else None)
 
 
-def _with_fitted_joints(subject, character, models: Models, estimate):
-    """``subject`` with its joints fitted on the character's surface (:func:`zpt_lib.joint_fit.fit_joints`)."""
+def _with_fitted_joints(subject, character, models: Models, estimate, carry: bool):
+    """``subject`` with its joints fitted on the character's surface (:func:`zpt_lib.joint_fit.fit_joints`)
+    and, with ``carry``, the fitted body's skin weights carried over to it."""
     from dataclasses import replace
 
     import torch
 
-    from zpt_lib.joint_fit import fit_joints
+    from zpt_lib.joint_fit import CARRIED_WEIGHTS, carried_share, carried_weights, fit_joints
 
     fitted = fit_joints(character.vertices, character.faces, models.driving_body, models.prior, estimate,
                         subject.joints[0].numpy())
-    return replace(subject, joints=torch.as_tensor(fitted.joints)[None])
+    subject = replace(subject, joints=torch.as_tensor(fitted.joints)[None])
+    if not carry:
+        return subject
+    carried, distance = carried_weights(character.vertices, fitted.body_vertices, models.driving_body.skin_weights)
+    return replace(subject, carried_weights=carried, carried_share=carried_share(distance, **CARRIED_WEIGHTS))
 
 
 def as_pose_codes(pose, prior) -> np.ndarray:

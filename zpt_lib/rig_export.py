@@ -86,11 +86,12 @@ def character_rig(models, subject, parts, tuning_codes=None, ttt_config=None, na
 
 
 def skinning_weights(field, subject, driving_body=None, pose_codes=None, ttt_config=None) -> np.ndarray:
-    """M's skinning weights (N, J) on a character (a :class:`zpt_lib.ttt.Subject`); with
+    """M's skinning weights (N, J) on a character (a :class:`zpt_lib.ttt.Subject`; mixed with the
+    weights carried over from its fitted body where it has them); with
     ``pose_codes`` and a driving body, tuned by test-time training on those poses and averaged."""
     import torch
 
-    from zpt_lib.ttt import TTTConfig, fine_tune
+    from zpt_lib.ttt import TTTConfig, character_weights, fine_tune
 
     params, B = None, 1
     if pose_codes is not None:
@@ -101,7 +102,7 @@ def skinning_weights(field, subject, driving_body=None, pose_codes=None, ttt_con
     with torch.no_grad():
         for a in range(0, len(subject.vertices), chunk):
             feats = subject.features[a:a + chunk][None].expand(B, -1, -1)
-            w = torch.softmax(field.head("W", feats, params), dim=-1)
+            w = character_weights(torch.softmax(field.head("W", feats, params), dim=-1), subject, slice(a, a + chunk))
             weights[a:a + chunk] = w.mean(0).double().numpy()
     return weights
 

@@ -129,7 +129,10 @@ CATEGORY_TTT = {"human": {}, "quadruped": {"w_driving": 6.0, "w_edge": 0.01}}
 @dataclass
 class Subject:
     """A mesh as M sees it, computed once: vertices, faces, parts, shape code, point features and
-    the joints M finds on it; a rig (skin weights, joints, parents) only for the driving body."""
+    the joints M finds on it; a rig (skin weights, joints, parents) only for the driving body.
+    ``carried_weights`` (N, J) and ``carried_share`` (N,): skin weights carried over from a body
+    fitted to the mesh and how much of each vertex's weights they make (:func:`character_weights`;
+    put in by :func:`zpt_lib.pipeline.prepare`), or None: M's weights alone."""
 
     vertices: np.ndarray
     faces: np.ndarray
@@ -140,6 +143,21 @@ class Subject:
     skin_weights: np.ndarray | None = None
     rig_joints: np.ndarray | None = None
     rig_parents: np.ndarray | None = None
+    carried_weights: np.ndarray | None = None
+    carried_share: np.ndarray | None = None
+
+
+def character_weights(field_weights, subject: Subject, index=slice(None)):
+    """The skin weights (B, n, J) of a subject's points ``index``: M's ``field_weights`` (torch), mixed
+    with the weights carried over from the fitted body where the subject has them
+    (``(1 - a) M + a carried``, ``a`` per vertex: :func:`zpt_lib.joint_fit.carried_share`)."""
+    import torch
+
+    if subject.carried_weights is None:
+        return field_weights
+    carried = torch.as_tensor(np.asarray(subject.carried_weights[index], np.float32))
+    share = torch.as_tensor(np.asarray(subject.carried_share[index], np.float32))[:, None]
+    return (1 - share) * field_weights + share * carried
 
 
 def make_subject(field, vertices, faces, code, parts=None, skin_weights=None, rig_joints=None, rig_parents=None,
@@ -283,7 +301,7 @@ class _Pair:
             raise ValueError(f"driving_joints must be 'predicted' or 'rig', got {cfg.driving_joints!r}")
         body_joints = torch.as_tensor(np.asarray(body.rig_joints, np.float32))[None] \
             if cfg.driving_joints == "rig" else body.joints
-        self.sides = []
+        self.sides, self.subjects = [], [(character, samples.points), (body, samples.driving)]
         for subject, index, joints in ((character, samples.points, character.joints),
                                        (body, samples.driving, body_joints)):
             x = torch.as_tensor(subject.vertices[index])[None].expand(B, -1, -1)
@@ -299,7 +317,8 @@ class _Pair:
         import torch
 
         x, feats, joints, motions, w_in, r_in = self.sides[side]
-        weights = torch.softmax(field.head("W", w_in, params, start=self.starts["W"]), dim=-1)
+        weights = character_weights(torch.softmax(field.head("W", w_in, params, start=self.starts["W"]), dim=-1),
+                                    *self.subjects[side])
         skinned = field.skin(x, feats, self.m, joints, weights=weights, motions=motions)[0]
         return skinned - x + field.head("R", r_in, params, start=self.starts["R"])
 
@@ -455,7 +474,10 @@ def deform_with(field, character: Subject, pose_codes, params=None, chunk: int =
         for a in range(0, len(character.vertices), chunk):
             x = torch.as_tensor(character.vertices[a:a + chunk])[None].expand(B, -1, -1)
             feats = character.features[a:a + chunk][None].expand(B, -1, -1)
-            out[:, a:a + chunk] = (x + field(x, s, m, joints=joints, feats=feats, params=params)["offsets"]).numpy()
+            weights = character_weights(torch.softmax(field.head("W", feats, params), dim=-1), character,
+                                        slice(a, a + chunk))
+            skinned = field.skin(x, feats, m, joints, weights=weights)[0]  # as M's forward, with these weights
+            out[:, a:a + chunk] = (skinned + field.residual(feats, m, params)).numpy()
     return out
 
 
