@@ -127,3 +127,24 @@ def test_the_per_part_accuracy_check(capsys):
     E.check_per_part_accuracy(lambda p, t, n: np.array([np.sum(p[t == k] == k) / len(t) if (t == k).any() else np.nan
                                                          for k in range(n)]))
     assert _said(capsys).startswith("Not yet")
+
+
+def test_the_carried_weights_check(capsys):
+    from scipy.spatial import cKDTree
+
+    def nearest(vertices, body, weights, neighbours):
+        distance, index = cKDTree(body).query(vertices, k=list(range(1, neighbours + 1)))
+        return distance, index
+
+    def carried(vertices, body, weights, neighbours):
+        distance, index = nearest(vertices, body, weights, neighbours)
+        share = 1 / distance
+        return np.einsum("nk,nkj->nj", share / share.sum(1, keepdims=True), weights[index])
+
+    E.check_carried_weights(carried)
+    assert _said(capsys).startswith("Correct!")
+    E.check_carried_weights(lambda v, b, w, k: w[nearest(v, b, w, k)[1]].mean(1))
+    assert "not equally" in _said(capsys)
+    E.check_carried_weights(lambda v, b, w, k: np.einsum("nk,nkj->nj", 1 / nearest(v, b, w, k)[0],
+                                                         w[nearest(v, b, w, k)[1]]))
+    assert "sum to 1" in _said(capsys)

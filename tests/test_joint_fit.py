@@ -86,6 +86,8 @@ def test_the_fit_is_cached_and_deterministic(held_out, models, tmp_path, monkeyp
     assert np.array_equal(first.joints, again.joints) and np.array_equal(first.joints, fresh.joints)
     with pytest.raises(ValueError, match="unknown joint-fit settings"):
         JF.fit_joints(body.vertices, body.faces, models.driving_body, models.prior, estimate, given, stepz=10)
+    with pytest.raises(ValueError, match="pose must be"):  # before any cached fit is read
+        JF.fit_joints(body.vertices, body.faces, models.driving_body, models.prior, estimate, given, pose="loose")
 
 
 def test_prepare_puts_the_fitted_joints_in_and_can_keep_the_fields(bodies, models):

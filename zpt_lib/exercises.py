@@ -352,3 +352,32 @@ def check_robust_hold(my_hold) -> None:
         return _report(False, "my_hold still raises NotImplementedError; fill it in.")
     return _report(True, "your hold is 0 at the field's joint, 1/2 at one sigma and close to 1 far off, "
                          "as the library's.")
+
+
+def check_carried_weights(my_carried_weights) -> None:
+    """Exercise (04): skin weights carried over from a fitted body, the inverse-distance mean of each
+    vertex's nearest body vertices' weights (:func:`zpt_lib.joint_fit.carried_weights`)."""
+    from zpt_lib.joint_fit import carried_weights
+
+    rng = np.random.default_rng(4)
+    body = rng.uniform(-1, 1, size=(60, 3))
+    weights = rng.dirichlet(np.ones(5), size=60)
+    vertices = rng.uniform(-1.2, 1.2, size=(40, 3))
+    try:
+        for neighbours in (1, 4):
+            got = np.asarray(my_carried_weights(vertices, body, weights, neighbours), np.float64)
+            want = carried_weights(vertices, body, weights, neighbours)[0]
+            if got.shape != want.shape:
+                return _report(False, f"my_carried_weights gave shape {got.shape}; expected {want.shape} "
+                                      "(a row of weights per vertex)")
+            if not np.allclose(got, want, atol=1e-5):
+                sums = got.sum(1)
+                hint = (" (its rows do not sum to 1: divide the shares by their sum)"
+                        if not np.allclose(sums, 1, atol=1e-4) else
+                        " (is each neighbour counted by 1 / its distance, not equally?)")
+                return _report(False, f"with {neighbours} neighbour(s), vertex {int(np.argmax(np.abs(got - want).max(1)))}'s "
+                                      f"weights differ from the library's{hint}")
+    except NotImplementedError:
+        return _report(False, "my_carried_weights still raises NotImplementedError; fill it in.")
+    return _report(True, "your weights match the library's: each vertex takes its nearest body vertices' weights, "
+                         "the nearer ones counted more.")

@@ -34,7 +34,7 @@ import numpy as np
 #: weights of its terms: how far the pose code may move from the estimate's (``pose="free"`` only),
 #: how far the segments may be re-proportioned (squared log scales), and the hold on the field's
 #: joints with its scale (normalised units: the character is 1 tall). ``pose``: "estimate" keeps the
-#: body at the rest the estimate reads (:func:`rest_rotations`), "free" lets its pose code move too.
+#: body at the rest the estimate reads (:func:`read_rest_rotations`), "free" lets its pose code move too.
 #: Chosen on the validation pools by the rule written before the runs (``benchmarks/joint_fit.py``):
 #: round 1 (``joint_fit_round1.json``) let the pose move, and no setting passed: on one stylized
 #: character the estimate's raw code had folded arms that its reading had put back, and the fit put
@@ -106,7 +106,7 @@ def segment_directions(joints: np.ndarray, names, parents) -> np.ndarray:
             v = joints[children[0]] - joints[j]
         else:
             v = joints[j] - joints[parents[j]]
-        if np.linalg.norm(v) < 1e-6 and parents[j] >= 0:  # a joint on its parent (a hip joint)
+        if np.linalg.norm(v) < 1e-6 and parents[j] >= 0:  # the joint lies on its child: on from its parent
             v = joints[j] - joints[parents[j]]
         out[j] = v / np.linalg.norm(v) if np.linalg.norm(v) >= 1e-6 else (0.0, 1.0, 0.0)
     return out
@@ -130,17 +130,13 @@ def reproportioned(points, weights, joints, parents, directions, lengths, thickn
     return (weights[None, :, :, None] * per_segment).sum(2), moved
 
 
-def rest_rotations(prior, estimate) -> np.ndarray:
-    """Our skeleton's local rotations (J, 3, 3) of the rest an estimate reads: each limb it turns
-    (:func:`zpt_lib.rest.turned_limbs`) turned onto its rest direction, every other joint as its parent."""
-    from zpt_lib.rest import turned_limbs
+def read_rest_rotations(prior, estimate) -> np.ndarray:
+    """Our skeleton's local rotations (J, 3, 3) of the rest an estimate reads
+    (:func:`zpt_lib.rest.rest_world_rotations` of its bones, made local to each parent)."""
+    from zpt_lib.rest import rest_world_rotations
 
-    parents = prior.config.parents
-    turn = turned_limbs(prior, estimate.bones, estimate.directions, estimate.t_pose_degrees)
-    world = []
-    for j, p in enumerate(parents):  # parents first
-        world.append(turn.get(j, world[p] if p >= 0 else np.eye(3)))
-    return np.stack([world[j] if p < 0 else world[p].T @ world[j] for j, p in enumerate(parents)])
+    world = rest_world_rotations(prior, estimate.bones, estimate.directions, estimate.t_pose_degrees)
+    return np.stack([world[j] if p < 0 else world[p].T @ world[j] for j, p in enumerate(prior.config.parents)])
 
 
 def fit_joints(vertices, faces, driving_body, prior, estimate, field_joints, seed: int = 0, cache: bool = True,
@@ -156,6 +152,8 @@ def fit_joints(vertices, faces, driving_body, prior, estimate, field_joints, see
     if unknown:
         raise ValueError(f"unknown joint-fit settings {sorted(unknown)}; the settings are {sorted(JOINT_FIT)}")
     settings = {**JOINT_FIT, **changes}
+    if settings["pose"] not in ("estimate", "free"):
+        raise ValueError(f"pose must be 'estimate' or 'free', got {settings['pose']!r}")
     field_joints = np.asarray(field_joints, np.float32).reshape(-1, 3)
     digest = hashlib.sha1(repr(("with the body", sorted(settings.items()), seed, mesh_hash(driving_body.vertices, driving_body.faces),
                                 model_hash(prior))).encode())
@@ -195,7 +193,7 @@ def _fit(vertices, faces, body, prior, estimate, field_joints, seed, steps, poin
     def field_term(joints):  # each joint held near the field's, let go where far off
         return w_field * sigma * robust_hold((joints - held).norm(dim=-1), sigma).mean(-1)
 
-    rest = torch.as_tensor(rest_rotations(prior, estimate), dtype=torch.float32)[None]
+    rest = torch.as_tensor(read_rest_rotations(prior, estimate), dtype=torch.float32)[None]
 
     def fitted_body(code, log_scale, shift, log_length, log_thickness, body_points=body_points, weights=weights):
         points, joints = reproportioned(body_points, weights, rest_joints, parents, directions,
@@ -205,8 +203,6 @@ def _fit(vertices, faces, body, prior, estimate, field_joints, seed, steps, poin
         posed = skin(points, weights, transforms)  # each start's own re-proportioned rest
         return posed * log_scale[:, None].exp() + shift[:, None], posed_joints * log_scale[:, None].exp() + shift[:, None]
 
-    if pose not in ("estimate", "free"):
-        raise ValueError(f"pose must be 'estimate' or 'free', got {pose!r}")
     starts = {k: torch.as_tensor(v) for k, v in estimate.starts.items()}
     with torch.no_grad():  # each start's joints as the estimate left it: which start to go on from
         zero = torch.zeros(len(starts["codes"]), len(sides))
@@ -242,7 +238,8 @@ def carried_weights(vertices, body_vertices, body_weights, neighbours: int = 4):
     Returns ``(weights, distance)``: also each vertex's distance (N,) to the nearest body vertex."""
     from scipy.spatial import cKDTree
 
-    distance, index = cKDTree(np.asarray(body_vertices)).query(np.asarray(vertices), k=neighbours)
+    # k as a list: (N, k) arrays even for one neighbour
+    distance, index = cKDTree(np.asarray(body_vertices)).query(np.asarray(vertices), k=list(range(1, neighbours + 1)))
     share = 1.0 / np.maximum(distance, 1e-6)
     share /= share.sum(1, keepdims=True)
     weights = np.einsum("nk,nkj->nj", share, np.asarray(body_weights)[index]).astype(np.float32)

@@ -365,6 +365,17 @@ def turned_limbs(prior, bones, rest_directions, t_pose_degrees: float = 0.0) -> 
     return turn
 
 
+def rest_world_rotations(prior, bones, rest_directions, t_pose_degrees: float = 0.0) -> np.ndarray:
+    """The world rotation (J, 3, 3) of each joint of a rest whose ``bones`` point along
+    ``rest_directions``, from our T-pose: the turn of :func:`turned_limbs` for the limbs it turns,
+    every other joint as its parent."""
+    turn = turned_limbs(prior, bones, rest_directions, t_pose_degrees)
+    world = []
+    for j, p in enumerate(prior.config.parents):  # parents first
+        world.append(turn.get(j, world[p] if p >= 0 else np.eye(3)))
+    return np.stack(world)
+
+
 def relative_to_rest(rotations, prior, bones, rest_directions, t_pose_degrees: float = 0.0):
     """Local rotations (T, J, 3, 3) that put every bone where ``rotations`` put it from our T-pose,
     starting from a rest whose ``bones`` point along ``rest_directions`` (bones, 3): world rotation
@@ -373,11 +384,7 @@ def relative_to_rest(rotations, prior, bones, rest_directions, t_pose_degrees: f
     import torch
 
     parents = prior.config.parents
-    turn = turned_limbs(prior, bones, rest_directions, t_pose_degrees)
-    rest_world = []
-    for j, p in enumerate(parents):
-        rest_world.append(turn.get(j, rest_world[p] if p >= 0 else np.eye(3)))
-    Q = torch.as_tensor(np.stack(rest_world), dtype=rotations.dtype)
+    Q = torch.as_tensor(rest_world_rotations(prior, bones, rest_directions, t_pose_degrees), dtype=rotations.dtype)
     world = [None] * len(parents)
     local = torch.empty_like(rotations)
     for j, p in enumerate(parents):  # parents first
