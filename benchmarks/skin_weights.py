@@ -28,7 +28,21 @@ admissible, 0.75 and the carried weights alone not (game-like); round 2 (``skin_
 all three admissible, reach 0.08 the lowest mean over the pools of both rounds (2.274, against 2.322
 for share 0.5 and 2.428 for the field's weights): chosen (``zpt_lib.joint_fit.CARRIED_WEIGHTS``).
 
-    python benchmarks/skin_weights.py [--characters 12] [--frames 8] [--blends 0.25 0.5 0.75] [--reaches 0.08]
+Round 3 (written before it ran, after the test suites had shown the real humanoids' ELS falling with
+TTT, 0.943 -> 0.794, while without TTT it had not moved: TTT tunes the field's weights, and where the
+carried share is full there is nothing left for it to tune): ``--ttt`` poses every variant after the
+shipped test-time training and adds an ELS clause (on every pool, the real one included, the lower
+end of the paired ELS difference interval above -0.01). It supersedes rounds 1-2, which ran without
+the TTT every pose gets: the chosen variant is the round-3 admissible one with the lowest mean over
+the pools, and M's weights alone stay the default when none is admissible.
+
+Round 3 (``skin_weights_round3.json``, ``--blends 0.25 0.5 --reaches 0.02 0.08 --ttt``): only the share
+0.25 everywhere is admissible (the others lower ELS on the game-like pool by more than 0.01, reach
+0.02 also on the real one), and is chosen: ``zpt_lib.joint_fit.CARRIED_WEIGHTS``, what
+``prepare(..., weights="carried")`` uses. It is not yet the default: a default needs its full
+evaluation on the test suites, which had not been run for it when this round ended (session 25).
+
+    python benchmarks/skin_weights.py [--characters 12] [--frames 8] [--blends 0.25 0.5 0.75] [--reaches 0.08] [--ttt]
 
 Result: ``benchmarks/results/skin_weights.json`` (``--record`` another name).
 """
@@ -46,15 +60,38 @@ import numpy as np  # noqa: E402
 from benchmarks._record import record  # noqa: E402
 from benchmarks.joint_fit import MARGIN, judged, summary, validation_cases  # noqa: E402
 
+#: With ``--ttt`` (round 3), a variant must also keep ELS: on every pool (the real one included) the
+#: lower end of its paired ELS difference interval above -0.01.
+ELS_MARGIN = 0.01
 
-def posed_with_weights(field, subject, codes, carried=None, share=None) -> np.ndarray:
-    """The field's pose of ``subject`` (no test-time training) with ``carried`` weights (N, J) mixed
-    in by ``share`` (N,) (:func:`zpt_lib.ttt.character_weights`), or the field's own without them."""
+
+def posed_with_weights(models, subject, codes, carried=None, share=None, ttt: bool = False) -> np.ndarray:
+    """The field's pose of ``subject`` with ``carried`` weights (N, J) mixed in by ``share`` (N,)
+    (:func:`zpt_lib.ttt.character_weights`), or the field's own without them; with ``ttt``, after
+    the shipped test-time training (which tunes the field's share of the weights, not the carried)."""
     from dataclasses import replace
 
-    from zpt_lib.ttt import deform_with
+    from zpt_lib.ttt import TTTConfig, deform_with, fine_tune
 
-    return deform_with(field, replace(subject, carried_weights=carried, carried_share=share), codes)
+    subject = replace(subject, carried_weights=carried, carried_share=share)
+    params = fine_tune(models.field, subject, models.driving_body, codes, TTTConfig.for_category("human"))[0] \
+        if ttt else None
+    return deform_with(models.field, subject, codes, params)
+
+
+def els_judged(pools: dict, rows: list, variants: list) -> dict:
+    """The ELS clause of the with-TTT round: per variant and pool the paired ELS difference (variant -
+    field), and whether every pool's interval has its lower end above -ELS_MARGIN."""
+    from zpt_lib.metrics import paired_difference
+
+    out = {}
+    for v in variants:
+        per_pool = {}
+        for pool in pools:
+            per = [r for r in rows if r["pool"] == pool]
+            per_pool[pool] = paired_difference([r[v]["els"] for r in per], [r["field"]["els"] for r in per])
+        out[v] = {"pools": per_pool, "ok": all(d["interval"][0] > -ELS_MARGIN for d in per_pool.values())}
+    return out
 
 
 def main(argv=None) -> int:
@@ -65,6 +102,8 @@ def main(argv=None) -> int:
                         help="shares of the carried weights, everywhere")
     parser.add_argument("--reaches", type=float, nargs="*", default=[],
                         help="reaches (normalised units) of a full share near the body: zpt_lib.joint_fit.mixed_weights")
+    parser.add_argument("--ttt", action="store_true", help="pose after the shipped test-time training, and judge "
+                                                            "ELS too (round 3)")
     parser.add_argument("--record", default="skin_weights")
     args = parser.parse_args(argv)
     import torch
@@ -95,7 +134,7 @@ def main(argv=None) -> int:
             found["rig"] = (character.skin_weights, everywhere)
         row = {"pool": pool, "character": character.name}
         for name, (carried, share) in found.items():
-            posed = posed_with_weights(models.field, subject, given, carried, share)
+            posed = posed_with_weights(models, subject, given, carried, share, ttt=args.ttt)
             row[name] = {"pmd": pmd(posed, truth), "els": els(posed, truth, character.faces), "joint_error": 0.0}
         if pool == "real":  # the summary's table wants a rig entry on every pool: the field's, marked
             row["rig"] = dict(row["field"], note="no rig weights on our skeleton: the field's")
@@ -104,8 +143,15 @@ def main(argv=None) -> int:
                                                                        if isinstance(v, dict)))
     pools = summary(rows, variants)
     verdict = judged(pools, variants)
+    if args.ttt:  # round 3: the ELS clause too
+        verdict["els"] = els_judged(pools, rows, variants)
+        for v in variants:
+            verdict["variants"][v]["admissible"] = verdict["variants"][v]["admissible"] and verdict["els"][v]["ok"]
+        admissible = [v for v in variants if verdict["variants"][v]["admissible"]]
+        verdict["chosen"] = min(admissible, key=lambda v: verdict["variants"][v]["mean_of_pools"]) \
+            if admissible else "field"
     written = record(args.record, {"frames": args.frames, "characters_per_pool": args.characters,
-                                   "torch_threads": torch.get_num_threads(), "variants": variants,
+                                   "torch_threads": torch.get_num_threads(), "variants": variants, "ttt": args.ttt,
                                    "mixes": {k: {"share": a, "reach": r} for k, (a, r) in mixes.items()},
                                    "margin": MARGIN, "pools": pools, "verdict": verdict, "rows": rows})
     print(f"\n{'pool':9s} {'variant':12s} {'PMD':>6s} {'ELS':>6s}  vs field")
@@ -117,6 +163,8 @@ def main(argv=None) -> int:
             print(f"{pool:9s} {v:12s} {m['pmd']:6.2f} {m['els']:6.3f}  {text}")
     for v, r in verdict["variants"].items():
         print(f"{v:12s} admissible {r['admissible']}, mean of the pools {r['mean_of_pools']:.3f}")
+        for pool, d in verdict.get("els", {}).get(v, {}).get("pools", {}).items():
+            print(f"    ELS {pool:9s} {d['mean']:+.3f} [{d['interval'][0]:+.3f}, {d['interval'][1]:+.3f}]")
     print(f"field: mean of the pools {verdict['field_mean_of_pools']:.3f}; chosen: {verdict['chosen']}")
     print("wrote", written)
     return 0

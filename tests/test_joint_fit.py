@@ -102,11 +102,12 @@ def test_prepare_puts_the_fitted_joints_in_and_can_keep_the_fields(bodies, model
     assert np.array_equal(fitted.subject.features.numpy(), field.subject.features.numpy())
     with pytest.raises(ValueError, match="joints must be one of"):
         prepare(bare, models, joints="rig")
-    assert fitted.meta["weights"] == "carried" and field.meta["weights"] == "field"  # no fitted body: none carried
-    assert fitted.subject.carried_weights.shape == (len(body.vertices), models.prior.n_joints)
-    assert field.subject.carried_weights is None
-    own = prepare(bare, models, weights="field")
-    assert own.subject.carried_weights is None and (own.meta["joints"], own.meta["weights"]) == ("fit", "field")
+    assert fitted.meta["weights"] == "field" and fitted.subject.carried_weights is None  # the default: M's
+    carried = prepare(bare, models, weights="carried")
+    assert (carried.meta["joints"], carried.meta["weights"]) == ("fit", "carried")
+    assert carried.subject.carried_weights.shape == (len(body.vertices), models.prior.n_joints)
+    no_body = prepare(bare, models, joints="field", weights="carried")  # no fitted body: nothing carried
+    assert no_body.meta["weights"] == "field" and no_body.subject.carried_weights is None
     with pytest.raises(ValueError, match="weights must be one of"):
         prepare(bare, models, weights="rig")
 
@@ -131,7 +132,7 @@ def test_carried_weights_change_the_pose_only_where_they_are_shared(bodies, mode
     from zpt_lib.ttt import deform_with
 
     body = bodies[-1]
-    subject = prepare(Character(body.vertices, body.faces, name="held-out body"), models).subject
+    subject = prepare(Character(body.vertices, body.faces, name="held-out body"), models, weights="carried").subject
     codes = np.random.default_rng(0).normal(size=(2, models.prior.config.latent_dim)).astype(np.float32)
     own = deform_with(models.field, replace(subject, carried_weights=None, carried_share=None), codes)
     share, on_the_root = np.zeros(len(body.vertices), np.float32), np.zeros_like(subject.carried_weights)

@@ -49,15 +49,17 @@ JOINT_FIT = {"steps": 100, "points": 2000, "lr": 0.03, "w_code": 1e-4, "w_propor
 
 
 #: How the skin weights carried over from the fitted body are mixed with the field's
-#: (:func:`carried_share`): a full share within about ``reach`` of the body, falling off beyond it.
-#: Chosen on the validation pools by the rule written before the runs (``benchmarks/skin_weights.py``;
-#: no test-time training): round 1 (``skin_weights_round1.json``) mixed them in everywhere (shares
-#: 0.25-0.75 admissible, the carried weights alone not: game-like +0.31 [+0.14, +0.53]); round 2
-#: (``skin_weights_round2.json``) by distance, and reach 0.08 has the lowest mean over the pools: the
-#: two real characters 3.42 -> 2.68 (lower on both; ELS 0.858 -> 0.932), stylized and clothed no
-#: measurable difference (-0.01 [-0.09, +0.05], -0.01 [-0.03, +0.01]), game-like worse but inside
-#: the margin (+0.14 [+0.05, +0.25], 10% of 2.85 allowed).
-CARRIED_WEIGHTS = {"share": 1.0, "reach": 0.08}
+#: (:func:`carried_share`: ``share`` everywhere, or a full share within about ``reach`` of the body),
+#: when ``prepare(..., weights="carried")`` asks for them (not the default). Chosen on the validation
+#: pools by the rule written before the runs (``benchmarks/skin_weights.py``). Rounds 1-2, without TTT,
+#: chose reach 0.08 (the two real characters 3.42 -> 2.68); read on the test suites with TTT
+#: (``eval_carried_weights.json``) it cost the real humanoids' surface, ELS 0.943 -> 0.794 (-0.158
+#: [-0.258, -0.070]), with PMD no measurably different: TTT tunes the field's weights, and where the
+#: carried share is full there is nothing left for it to tune. Round 3 (``skin_weights_round3.json``)
+#: posed every variant after TTT and judged ELS too: only a share of 0.25 everywhere passes (real 3.55
+#: -> 3.32, lower on both; stylized -0.05 [-0.11, -0.01]; clothed -0.03 [-0.06, -0.02]; game-like
+#: +0.03 [+0.01, +0.05], inside the margin; ELS no lower anywhere but game-like, -0.006).
+CARRIED_WEIGHTS = {"share": 0.25, "reach": None}
 
 
 @dataclass(frozen=True)

@@ -477,7 +477,7 @@ def deform_with(field, character: Subject, pose_codes, params=None, chunk: int =
             weights = character_weights(torch.softmax(field.head("W", feats, params), dim=-1), character,
                                         slice(a, a + chunk))
             skinned = field.skin(x, feats, m, joints, weights=weights)[0]  # as M's forward, with these weights
-            out[:, a:a + chunk] = (skinned + field.residual(feats, m, params)).numpy()
+            out[:, a:a + chunk] = (x + (skinned - x + field.residual(feats, m, params))).numpy()  # its very sums
     return out
 
 
