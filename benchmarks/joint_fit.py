@@ -24,7 +24,11 @@ one; the chosen setting is the admissible one with the lowest mean over the pool
 pool counted once). The fit becomes the default (``zpt_lib.pipeline.prepare(joints="fit")``) only
 when a setting is admissible.
 
-    python benchmarks/joint_fit.py [--characters 12] [--frames 8] ['{"w_field": 1.0}' ...]
+    python benchmarks/joint_fit.py [--characters 12] [--frames 8] [--ttt] ['{"w_field": 1.0}' ...]
+
+``--ttt`` (session 25) poses every variant after the shipped test-time training: the rounds above ran
+without it, and the carried skin weights (``benchmarks/skin_weights.py``) showed that a choice made
+without TTT can undo what TTT does. ``joint_fit_ttt.json`` is that check of the shipped setting.
 
 Result: ``benchmarks/results/joint_fit.json`` (``--record`` another name).
 """
@@ -72,15 +76,19 @@ def validation_cases(characters: int, frames: int, prior) -> list:
     return cases, codes
 
 
-def posed_with_joints(field, subject, codes, joints) -> np.ndarray:
-    """The field's pose of ``subject`` (no test-time training) with ``joints`` (J, 3) put in."""
+def posed_with_joints(field, subject, codes, joints, driving_body=None) -> np.ndarray:
+    """The field's pose of ``subject`` with ``joints`` (J, 3) put in: no test-time training or, given
+    the ``driving_body``, after the shipped one (``--ttt``: what every pose gets from ``transfer``)."""
     from dataclasses import replace
 
     import torch
 
-    from zpt_lib.ttt import deform_with
+    from zpt_lib.ttt import TTTConfig, deform_with, fine_tune
 
-    return deform_with(field, replace(subject, joints=torch.as_tensor(np.asarray(joints, np.float32))[None]), codes)
+    subject = replace(subject, joints=torch.as_tensor(np.asarray(joints, np.float32))[None])
+    params = None if driving_body is None else \
+        fine_tune(field, subject, driving_body, codes, TTTConfig.for_category("human"))[0]
+    return deform_with(field, subject, codes, params)
 
 
 def summary(rows: list, variants: list) -> dict:
@@ -106,6 +114,21 @@ def summary(rows: list, variants: list) -> dict:
     return out
 
 
+def els_judged(pools: dict, rows: list, variants: list, margin: float) -> dict:
+    """Per variant and pool the paired ELS difference (variant - field), and whether every pool's
+    interval has its lower end above ``-margin`` (the ELS clause of ``benchmarks/skin_weights.py --ttt``)."""
+    from zpt_lib.metrics import paired_difference
+
+    out = {}
+    for v in variants:
+        per_pool = {}
+        for pool in pools:
+            per = [r for r in rows if r["pool"] == pool]
+            per_pool[pool] = paired_difference([r[v]["els"] for r in per], [r["field"]["els"] for r in per])
+        out[v] = {"pools": per_pool, "ok": all(d["interval"][0] > -margin for d in per_pool.values())}
+    return out
+
+
 def judged(pools: dict, variants: list) -> dict:
     """Per variant: admissible under the rule, and the mean over the pools' mean PMDs; the chosen one."""
     verdicts = {}
@@ -125,6 +148,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--characters", type=int, default=12, help="characters per generated validation pool")
     parser.add_argument("--frames", type=int, default=8)
+    parser.add_argument("--ttt", action="store_true", help="pose after the shipped test-time training (a check "
+                                                            "of the no-TTT rounds' choice through the whole pipeline)")
     parser.add_argument("--record", default="joint_fit")
     parser.add_argument("settings", nargs="*", help="JSON objects of zpt_lib.joint_fit.JOINT_FIT changes "
                                                     "(default: the shipped settings alone)")
@@ -152,7 +177,8 @@ def main(argv=None) -> int:
                                      ready.rest, field_joints, **change).joints
         row = {"pool": pool, "character": character.name}
         for name, joints in found.items():
-            posed = posed_with_joints(models.field, ready.subject, given, joints)
+            posed = posed_with_joints(models.field, ready.subject, given, joints,
+                                      models.driving_body if args.ttt else None)
             row[name] = {"pmd": pmd(posed, truth), "els": els(posed, truth, character.faces),
                          "joint_error": float(np.linalg.norm(np.asarray(joints) - joints_gt, axis=1).mean())}
         rows.append(row)
@@ -160,7 +186,9 @@ def main(argv=None) -> int:
                                                                        if isinstance(v, dict)))
     pools = summary(rows, variants)
     verdict = judged(pools, variants)
-    written = record(args.record, {"frames": args.frames, "characters_per_pool": args.characters,
+    if args.ttt:  # reported, not judged: the shipped setting's ELS through the whole pipeline
+        verdict["els"] = els_judged(pools, rows, variants, margin=0.01)
+    written = record(args.record, {"frames": args.frames, "characters_per_pool": args.characters, "ttt": args.ttt,
                                    "torch_threads": torch.get_num_threads(), "shipped": JOINT_FIT,
                                    "settings": dict(zip(variants, settings)), "margin": MARGIN, "pools": pools,
                                    "verdict": verdict, "rows": rows})
@@ -173,6 +201,9 @@ def main(argv=None) -> int:
             print(f"{pool:9s} {v:40s} {m['pmd']:6.2f} {m['els']:6.3f} {m['joint_error']:7.3f}  {text}")
     for v, r in verdict["variants"].items():
         print(f"{v:40s} admissible {r['admissible']}, mean of the pools {r['mean_of_pools']:.3f}")
+    for v, by_pool in verdict.get("els", {}).items():
+        print(f"{v} ELS - field's: " + ", ".join(f"{p} {d['mean']:+.3f} [{d['interval'][0]:+.3f}, {d['interval'][1]:+.3f}]"
+                                                 for p, d in by_pool["pools"].items()))
     print(f"field: mean of the pools {verdict['field_mean_of_pools']:.3f}; chosen: {verdict['chosen']}")
     print("wrote", written)
     return 0

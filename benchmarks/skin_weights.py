@@ -58,7 +58,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 import numpy as np  # noqa: E402
 
 from benchmarks._record import record  # noqa: E402
-from benchmarks.joint_fit import MARGIN, judged, summary, validation_cases  # noqa: E402
+from benchmarks.joint_fit import MARGIN, els_judged, judged, summary, validation_cases  # noqa: E402
 
 #: With ``--ttt`` (round 3), a variant must also keep ELS: on every pool (the real one included) the
 #: lower end of its paired ELS difference interval above -0.01.
@@ -77,21 +77,6 @@ def posed_with_weights(models, subject, codes, carried=None, share=None, ttt: bo
     params = fine_tune(models.field, subject, models.driving_body, codes, TTTConfig.for_category("human"))[0] \
         if ttt else None
     return deform_with(models.field, subject, codes, params)
-
-
-def els_judged(pools: dict, rows: list, variants: list) -> dict:
-    """The ELS clause of the with-TTT round: per variant and pool the paired ELS difference (variant -
-    field), and whether every pool's interval has its lower end above -ELS_MARGIN."""
-    from zpt_lib.metrics import paired_difference
-
-    out = {}
-    for v in variants:
-        per_pool = {}
-        for pool in pools:
-            per = [r for r in rows if r["pool"] == pool]
-            per_pool[pool] = paired_difference([r[v]["els"] for r in per], [r["field"]["els"] for r in per])
-        out[v] = {"pools": per_pool, "ok": all(d["interval"][0] > -ELS_MARGIN for d in per_pool.values())}
-    return out
 
 
 def main(argv=None) -> int:
@@ -144,7 +129,7 @@ def main(argv=None) -> int:
     pools = summary(rows, variants)
     verdict = judged(pools, variants)
     if args.ttt:  # round 3: the ELS clause too
-        verdict["els"] = els_judged(pools, rows, variants)
+        verdict["els"] = els_judged(pools, rows, variants, ELS_MARGIN)
         for v in variants:
             verdict["variants"][v]["admissible"] = verdict["variants"][v]["admissible"] and verdict["els"][v]["ok"]
         admissible = [v for v in variants if verdict["variants"][v]["admissible"]]
