@@ -144,6 +144,25 @@ def judged(pools: dict, variants: list) -> dict:
             "field_mean_of_pools": float(np.mean([pools[p]["field"]["pmd"] for p in pools]))}
 
 
+def print_verdict(pools: dict, variants: list, verdict: dict, width: int, joints: bool = False) -> None:
+    """The table of :func:`summary` per pool and variant (PMD, ELS, optionally the joints' error, the
+    paired difference against the field's), then each variant's verdict and its ELS clause if any."""
+    print(f"\n{'pool':9s} {'variant':{width}s} {'PMD':>6s} {'ELS':>6s}" + (f" {'joints':>7s}" if joints else "")
+          + "  vs field")
+    for pool, entry in pools.items():
+        for v in ["field", *variants, "rig"]:
+            m, d = entry[v], entry[v].get("vs_field")
+            text = (f"{d['mean']:+.2f} [{d['interval'][0]:+.2f}, {d['interval'][1]:+.2f}], lower on "
+                    f"{m['lower_on']}/{entry['characters']}") if d else ""
+            print(f"{pool:9s} {v:{width}s} {m['pmd']:6.2f} {m['els']:6.3f}"
+                  + (f" {m['joint_error']:7.3f}" if joints else "") + f"  {text}")
+    for v, r in verdict["variants"].items():
+        print(f"{v:{width}s} admissible {r['admissible']}, mean of the pools {r['mean_of_pools']:.3f}")
+        for pool, d in verdict.get("els", {}).get(v, {}).get("pools", {}).items():
+            print(f"    ELS {pool:9s} {d['mean']:+.3f} [{d['interval'][0]:+.3f}, {d['interval'][1]:+.3f}]")
+    print(f"field: mean of the pools {verdict['field_mean_of_pools']:.3f}; chosen: {verdict['chosen']}")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--characters", type=int, default=12, help="characters per generated validation pool")
@@ -192,19 +211,7 @@ def main(argv=None) -> int:
                                    "torch_threads": torch.get_num_threads(), "shipped": JOINT_FIT,
                                    "settings": dict(zip(variants, settings)), "margin": MARGIN, "pools": pools,
                                    "verdict": verdict, "rows": rows})
-    print(f"\n{'pool':9s} {'variant':40s} {'PMD':>6s} {'ELS':>6s} {'joints':>7s}  vs field")
-    for pool, entry in pools.items():
-        for v in ["field", *variants, "rig"]:
-            m, d = entry[v], entry[v].get("vs_field")
-            text = (f"{d['mean']:+.2f} [{d['interval'][0]:+.2f}, {d['interval'][1]:+.2f}], lower on "
-                    f"{m['lower_on']}/{entry['characters']}") if d else ""
-            print(f"{pool:9s} {v:40s} {m['pmd']:6.2f} {m['els']:6.3f} {m['joint_error']:7.3f}  {text}")
-    for v, r in verdict["variants"].items():
-        print(f"{v:40s} admissible {r['admissible']}, mean of the pools {r['mean_of_pools']:.3f}")
-    for v, by_pool in verdict.get("els", {}).items():
-        print(f"{v} ELS - field's: " + ", ".join(f"{p} {d['mean']:+.3f} [{d['interval'][0]:+.3f}, {d['interval'][1]:+.3f}]"
-                                                 for p, d in by_pool["pools"].items()))
-    print(f"field: mean of the pools {verdict['field_mean_of_pools']:.3f}; chosen: {verdict['chosen']}")
+    print_verdict(pools, variants, verdict, width=40, joints=True)
     print("wrote", written)
     return 0
 

@@ -58,7 +58,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 import numpy as np  # noqa: E402
 
 from benchmarks._record import record  # noqa: E402
-from benchmarks.joint_fit import MARGIN, els_judged, judged, summary, validation_cases  # noqa: E402
+from benchmarks.joint_fit import MARGIN, els_judged, judged, print_verdict, summary, validation_cases  # noqa: E402
 
 #: With ``--ttt`` (round 3), a variant must also keep ELS: on every pool (the real one included) the
 #: lower end of its paired ELS difference interval above -0.01.
@@ -139,18 +139,7 @@ def main(argv=None) -> int:
                                    "torch_threads": torch.get_num_threads(), "variants": variants, "ttt": args.ttt,
                                    "mixes": {k: {"share": a, "reach": r} for k, (a, r) in mixes.items()},
                                    "margin": MARGIN, "pools": pools, "verdict": verdict, "rows": rows})
-    print(f"\n{'pool':9s} {'variant':12s} {'PMD':>6s} {'ELS':>6s}  vs field")
-    for pool, entry in pools.items():
-        for v in ["field", *variants, "rig"]:
-            m, d = entry[v], entry[v].get("vs_field")
-            text = (f"{d['mean']:+.2f} [{d['interval'][0]:+.2f}, {d['interval'][1]:+.2f}], lower on "
-                    f"{m['lower_on']}/{entry['characters']}") if d else ""
-            print(f"{pool:9s} {v:12s} {m['pmd']:6.2f} {m['els']:6.3f}  {text}")
-    for v, r in verdict["variants"].items():
-        print(f"{v:12s} admissible {r['admissible']}, mean of the pools {r['mean_of_pools']:.3f}")
-        for pool, d in verdict.get("els", {}).get(v, {}).get("pools", {}).items():
-            print(f"    ELS {pool:9s} {d['mean']:+.3f} [{d['interval'][0]:+.3f}, {d['interval'][1]:+.3f}]")
-    print(f"field: mean of the pools {verdict['field_mean_of_pools']:.3f}; chosen: {verdict['chosen']}")
+    print_verdict(pools, variants, verdict, width=12)
     print("wrote", written)
     return 0
 
