@@ -67,7 +67,7 @@ ELS_MARGIN = 0.01
 
 def posed_with_weights(models, subject, codes, carried=None, share=None, ttt: bool = False) -> np.ndarray:
     """The field's pose of ``subject`` with ``carried`` weights (N, J) mixed in by ``share`` (N,)
-    (:func:`zpt_lib.ttt.character_weights`), or the field's own without them; with ``ttt``, after
+    (:func:`zpt_lib.ttt.with_carried`), or the field's own without them; with ``ttt``, after
     the shipped test-time training (which tunes the field's share of the weights, not the carried)."""
     from dataclasses import replace
 
@@ -86,7 +86,8 @@ def main(argv=None) -> int:
     parser.add_argument("--blends", type=float, nargs="*", default=[0.25, 0.5, 0.75],
                         help="shares of the carried weights, everywhere")
     parser.add_argument("--reaches", type=float, nargs="*", default=[],
-                        help="reaches (normalised units) of a full share near the body: zpt_lib.joint_fit.mixed_weights")
+                        help="reaches (normalised units) of a full share near the body "
+                             "(zpt_lib.joint_fit.carried_share)")
     parser.add_argument("--ttt", action="store_true", help="pose after the shipped test-time training, and judge "
                                                             "ELS too (round 3)")
     parser.add_argument("--record", default="skin_weights")

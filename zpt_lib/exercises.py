@@ -375,8 +375,9 @@ def check_carried_weights(my_carried_weights) -> None:
                 hint = (" (its rows do not sum to 1: divide the shares by their sum)"
                         if not np.allclose(sums, 1, atol=1e-4) else
                         " (is each neighbour counted by 1 / its distance, not equally?)")
-                return _report(False, f"with {neighbours} neighbour(s), vertex {int(np.argmax(np.abs(got - want).max(1)))}'s "
-                                      f"weights differ from the library's{hint}")
+                worst = int(np.argmax(np.abs(got - want).max(1)))
+                return _report(False, f"with {neighbours} neighbour(s), vertex {worst}'s weights differ from the "
+                                      f"library's{hint}")
     except NotImplementedError:
         return _report(False, "my_carried_weights still raises NotImplementedError; fill it in.")
     return _report(True, "your weights match the library's: each vertex takes its nearest body vertices' weights, "

@@ -157,8 +157,9 @@ def fit_joints(vertices, faces, driving_body, prior, estimate, field_joints, see
     if settings["pose"] not in ("estimate", "free"):
         raise ValueError(f"pose must be 'estimate' or 'free', got {settings['pose']!r}")
     field_joints = np.asarray(field_joints, np.float32).reshape(-1, 3)
-    digest = hashlib.sha1(repr(("with the body", sorted(settings.items()), seed, mesh_hash(driving_body.vertices, driving_body.faces),
-                                model_hash(prior))).encode())
+    body_hash = mesh_hash(driving_body.vertices, driving_body.faces)
+    key = ("with the body", sorted(settings.items()), seed, body_hash, model_hash(prior))
+    digest = hashlib.sha1(repr(key).encode())
     for array in (estimate.starts[k] for k in sorted(estimate.starts)):
         digest.update(np.ascontiguousarray(array).tobytes())
     digest.update(field_joints.tobytes())
@@ -252,7 +253,7 @@ def carried_share(distance, share: float, reach: float | None = None) -> np.ndar
     """How much of each vertex's skin weights (N,) the carried ones make (the rest are the field's):
     ``share`` everywhere or, given a ``reach``, ``share * exp(-(distance / reach)^2)``: trusted where
     the fitted body lies close to the surface, the field's where the mesh goes far beyond any body
-    (a big head, a shield, a cape's hem). Mixed by :func:`zpt_lib.ttt.character_weights`."""
+    (a big head, a shield, a cape's hem). Mixed by :func:`zpt_lib.ttt.with_carried`."""
     distance = np.asarray(distance, np.float32)
     if reach is None:
         return np.full(len(distance), share, np.float32)

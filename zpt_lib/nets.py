@@ -169,16 +169,17 @@ class PoseField(nn.Module):
     def residual(self, feats, m, params=None):
         return self.head("R", self.residual_input(feats, m), params)
 
-    def forward(self, x, s, m, joints=None, feats=None, params=None):
+    def forward(self, x, s, m, joints=None, feats=None, params=None, weights=None):
         """x (B, N, 3) rest points, s (B, code), m (B, latent) -> a dict with ``offsets`` (B, N, 3),
         ``weights`` (B, N, J), ``joints`` (B, J, 3), ``rotations`` (B, J, 3, 3), ``residual``.
         ``joints``: precomputed from the whole character (see :func:`deform`); by default they
         are pooled over ``x`` itself. ``feats``: :meth:`features` of ``x``, when already known.
-        ``params``: per-item copies of the W and R heads (see :meth:`head`)."""
+        ``params``: per-item copies of the W and R heads (see :meth:`head`). ``weights``: skin weights
+        (B, N, J) to use instead of the W head's (a character's mixed with carried ones)."""
         feats = self.features(x, s) if feats is None else feats
         if joints is None:
             joints = self.joints(x, feats)
-        skinned, weights, rotations = self.skin(x, feats, m, joints, params)
+        skinned, weights, rotations = self.skin(x, feats, m, joints, params, weights)
         residual = self.residual(feats, m, params)
         return {"offsets": skinned - x + residual, "weights": weights, "joints": joints,
                 "rotations": rotations, "residual": residual}

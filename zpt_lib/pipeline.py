@@ -112,7 +112,7 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
     ``rest="estimate"`` poses are then given relative to that rest, and with ``joints="fit"`` the
     field's joints are fitted again on the surface from it (:mod:`zpt_lib.joint_fit`), and with
     ``weights="carried"`` too the fitted body's skin weights are carried over and mixed with the
-    field's (:func:`zpt_lib.ttt.character_weights`; no fitted joints, no carried weights). The rest
+    field's (:func:`zpt_lib.ttt.with_carried`; no fitted joints, no carried weights). The rest
     estimate runs beside the shape fit, in a thread (the same results, about 1.5 s sooner on 2 cores:
     ``benchmarks/prepare_overlap.py``). ``progress``: a progress bar over the fit. ``on_stage``:
     called with the name of each stage as it ends (the command line times them; "read the rest" is
@@ -146,7 +146,7 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
     meta = {"cached": fit.meta.get("cached", False), "joints": "field", "weights": "field"}
     if estimate is not None and joints == "fit":
         subject = _with_fitted_joints(subject, character, models, estimate, carry=weights == "carried")
-        meta["joints"], meta["weights"] = "fit", "carried" if weights == "carried" else "field"
+        meta["joints"], meta["weights"] = "fit", weights
         on_stage("fit the joints")
     return Prepared(character, fit.code, fit.parts, subject, fit.seconds, meta,
                     estimate if rest == "estimate" else None)

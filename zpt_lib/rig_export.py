@@ -91,7 +91,7 @@ def skinning_weights(field, subject, driving_body=None, pose_codes=None, ttt_con
     ``pose_codes`` and a driving body, tuned by test-time training on those poses and averaged."""
     import torch
 
-    from zpt_lib.ttt import TTTConfig, character_weights, fine_tune
+    from zpt_lib.ttt import TTTConfig, carried_mix, fine_tune, with_carried
 
     params, B = None, 1
     if pose_codes is not None:
@@ -102,7 +102,8 @@ def skinning_weights(field, subject, driving_body=None, pose_codes=None, ttt_con
     with torch.no_grad():
         for a in range(0, len(subject.vertices), chunk):
             feats = subject.features[a:a + chunk][None].expand(B, -1, -1)
-            w = character_weights(torch.softmax(field.head("W", feats, params), dim=-1), subject, slice(a, a + chunk))
+            w = with_carried(torch.softmax(field.head("W", feats, params), dim=-1),
+                             carried_mix(subject, slice(a, a + chunk)))
             weights[a:a + chunk] = w.mean(0).double().numpy()
     return weights
 

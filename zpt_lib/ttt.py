@@ -131,7 +131,7 @@ class Subject:
     """A mesh as M sees it, computed once: vertices, faces, parts, shape code, point features and
     the joints M finds on it; a rig (skin weights, joints, parents) only for the driving body.
     ``carried_weights`` (N, J) and ``carried_share`` (N,): skin weights carried over from a body
-    fitted to the mesh and how much of each vertex's weights they make (:func:`character_weights`;
+    fitted to the mesh and how much of each vertex's weights they make (:func:`with_carried`;
     put in by :func:`zpt_lib.pipeline.prepare`), or None: M's weights alone."""
 
     vertices: np.ndarray
@@ -147,16 +147,23 @@ class Subject:
     carried_share: np.ndarray | None = None
 
 
-def character_weights(field_weights, subject: Subject, index=slice(None)):
-    """The skin weights (B, n, J) of a subject's points ``index``: M's ``field_weights`` (torch), mixed
-    with the weights carried over from the fitted body where the subject has them
-    (``(1 - a) M + a carried``, ``a`` per vertex: :func:`zpt_lib.joint_fit.carried_share`)."""
+def carried_mix(subject: Subject, index=slice(None)):
+    """The carried weights (n, J) and their shares (n, 1) of a subject's points ``index``, as torch
+    tensors, or None where the subject has none; taken once, outside any loop over steps."""
     import torch
 
     if subject.carried_weights is None:
+        return None
+    return (torch.as_tensor(np.asarray(subject.carried_weights[index], np.float32)),
+            torch.as_tensor(np.asarray(subject.carried_share[index], np.float32))[:, None])
+
+
+def with_carried(field_weights, mix):
+    """M's skin weights (B, n, J, torch) mixed with a :func:`carried_mix`: ``(1 - a) M + a carried``,
+    ``a`` per vertex (:func:`zpt_lib.joint_fit.carried_share`); M's as they are when ``mix`` is None."""
+    if mix is None:
         return field_weights
-    carried = torch.as_tensor(np.asarray(subject.carried_weights[index], np.float32))
-    share = torch.as_tensor(np.asarray(subject.carried_share[index], np.float32))[:, None]
+    carried, share = mix
     return (1 - share) * field_weights + share * carried
 
 
@@ -301,7 +308,7 @@ class _Pair:
             raise ValueError(f"driving_joints must be 'predicted' or 'rig', got {cfg.driving_joints!r}")
         body_joints = torch.as_tensor(np.asarray(body.rig_joints, np.float32))[None] \
             if cfg.driving_joints == "rig" else body.joints
-        self.sides, self.subjects = [], [(character, samples.points), (body, samples.driving)]
+        self.sides = []
         for subject, index, joints in ((character, samples.points, character.joints),
                                        (body, samples.driving, body_joints)):
             x = torch.as_tensor(subject.vertices[index])[None].expand(B, -1, -1)
@@ -311,14 +318,13 @@ class _Pair:
                 motions = field.joint_motions(self.m, joints)
                 w_in = field.head("W", feats, stop=self.starts["W"])
                 r_in = field.head("R", field.residual_input(feats, self.m), stop=self.starts["R"])
-            self.sides.append((x, feats, joints, motions, w_in, r_in))
+            self.sides.append((x, feats, joints, motions, w_in, r_in, carried_mix(subject, index)))
 
     def offsets(self, field, side: int, params):
         import torch
 
-        x, feats, joints, motions, w_in, r_in = self.sides[side]
-        weights = character_weights(torch.softmax(field.head("W", w_in, params, start=self.starts["W"]), dim=-1),
-                                    *self.subjects[side])
+        x, feats, joints, motions, w_in, r_in, mix = self.sides[side]
+        weights = with_carried(torch.softmax(field.head("W", w_in, params, start=self.starts["W"]), dim=-1), mix)
         skinned = field.skin(x, feats, self.m, joints, weights=weights, motions=motions)[0]
         return skinned - x + field.head("R", r_in, params, start=self.starts["R"])
 
@@ -474,10 +480,10 @@ def deform_with(field, character: Subject, pose_codes, params=None, chunk: int =
         for a in range(0, len(character.vertices), chunk):
             x = torch.as_tensor(character.vertices[a:a + chunk])[None].expand(B, -1, -1)
             feats = character.features[a:a + chunk][None].expand(B, -1, -1)
-            weights = character_weights(torch.softmax(field.head("W", feats, params), dim=-1), character,
-                                        slice(a, a + chunk))
-            skinned = field.skin(x, feats, m, joints, weights=weights)[0]  # as M's forward, with these weights
-            out[:, a:a + chunk] = (x + (skinned - x + field.residual(feats, m, params))).numpy()  # its very sums
+            mix = carried_mix(character, slice(a, a + chunk))
+            weights = None if mix is None else with_carried(torch.softmax(field.head("W", feats, params), dim=-1), mix)
+            out[:, a:a + chunk] = (x + field(x, s, m, joints=joints, feats=feats, params=params,
+                                             weights=weights)["offsets"]).numpy()
     return out
 
 
