@@ -96,17 +96,15 @@ REST_CHOICES = ("estimate", "t-pose")
 #: Where a character's joints come from: "fit" (humans: the field's joints fitted again on the
 #: surface, :mod:`zpt_lib.joint_fit`) or "field" (as the pose field finds them, as the paper's M would).
 JOINT_CHOICES = ("fit", "field")
-#: Where a character's skin weights come from: "field" (the pose field's alone, as the paper's M; the
-#: default) or "carried" (with fitted joints: the pose field's mixed with those carried over from the
-#: body fitted to the surface, :data:`zpt_lib.joint_fit.CARRIED_WEIGHTS`). Not the default: chosen on the
-#: validation pools without TTT, the carried weights then cost the real humanoids' surface with TTT
-#: (ELS 0.943 -> 0.794, ``eval_carried_weights.json``), and the round with TTT says why
-#: (``benchmarks/skin_weights.py``, round 3).
+#: Where a character's skin weights come from: "carried" (the default; with fitted joints: the pose
+#: field's mixed with a quarter share of those carried over from the body fitted to the surface,
+#: :data:`zpt_lib.joint_fit.CARRIED_WEIGHTS`, chosen on the validation pools with TTT,
+#: ``benchmarks/skin_weights.py`` round 3) or "field" (the pose field's alone, as the paper's M).
 WEIGHT_CHOICES = ("field", "carried")
 
 
 def prepare(character, models: Models | None = None, progress: bool = False, rest: str = "estimate",
-            on_stage=None, joints: str = "fit", weights: str = "field") -> Prepared:
+            on_stage=None, joints: str = "fit", weights: str = "carried") -> Prepared:
     """Fit the character's shape code and parts (cached on disk by mesh hash), compute the pose
     field's features and joints for its vertices, and (humans) estimate how it rests: with
     ``rest="estimate"`` poses are then given relative to that rest, and with ``joints="fit"`` the
