@@ -39,8 +39,10 @@ the pools, and M's weights alone stay the default when none is admissible.
 Round 3 (``skin_weights_round3.json``, ``--blends 0.25 0.5 --reaches 0.02 0.08 --ttt``): only the share
 0.25 everywhere is admissible (the others lower ELS on the game-like pool by more than 0.01, reach
 0.02 also on the real one), and is chosen: ``zpt_lib.joint_fit.CARRIED_WEIGHTS``, what
-``prepare(..., weights="carried")`` uses. It is not yet the default: a default needs its full
-evaluation on the test suites, which had not been run for it when this round ended (session 25).
+``prepare(..., weights="carried")`` uses. Its full evaluation on the test suites (session 26,
+``eval_carried_quarter.json``, ``eval_compare_session26.json``) found the real humanoids' ELS lower
+(0.943 -> 0.899, -0.052 [-0.109, -0.015]) with PMD no measurably different, so M's weights stay the
+default: two real validation characters are too few to foresee the eleven of the test suite.
 
     python benchmarks/skin_weights.py [--characters 12] [--frames 8] [--blends 0.25 0.5 0.75] [--reaches 0.08] [--ttt]
 

@@ -102,10 +102,9 @@ def test_prepare_puts_the_fitted_joints_in_and_can_keep_the_fields(bodies, model
     assert np.array_equal(fitted.subject.features.numpy(), field.subject.features.numpy())
     with pytest.raises(ValueError, match="joints must be one of"):
         prepare(bare, models, joints="rig")
-    assert (fitted.meta["joints"], fitted.meta["weights"]) == ("fit", "carried")  # the default
-    carried = fitted
-    m_only = prepare(bare, models, weights="field")
-    assert m_only.meta["weights"] == "field" and m_only.subject.carried_weights is None
+    assert fitted.meta["weights"] == "field" and fitted.subject.carried_weights is None  # the default: M's
+    carried = prepare(bare, models, weights="carried")
+    assert (carried.meta["joints"], carried.meta["weights"]) == ("fit", "carried")
     assert carried.subject.carried_weights.shape == (len(body.vertices), models.prior.n_joints)
     no_body = prepare(bare, models, joints="field", weights="carried")  # no fitted body: nothing carried
     assert no_body.meta["weights"] == "field" and no_body.subject.carried_weights is None

@@ -105,10 +105,10 @@ def _add_rest_option(parser) -> None:
     parser.add_argument("--joints", choices=["fit", "field"], default="fit",
                         help="where a human's joints come from: fit (default; the pose field's joints fitted again "
                              "on the character's surface, zpt_lib.joint_fit) or field (as the pose field finds them)")
-    parser.add_argument("--weights", choices=["field", "carried"], default="carried",
-                        help="where a human's skin weights come from: carried (default; with fitted joints: the pose "
-                             "field's mixed with a quarter share of those of the body fitted to the surface) or field "
-                             "(the pose field's alone)")
+    parser.add_argument("--weights", choices=["field", "carried"], default="field",
+                        help="where a human's skin weights come from: field (default; the pose field's) or carried "
+                             "(with fitted joints: the pose field's mixed with those of the body fitted to the "
+                             "surface; an experiment, see the README)")
 
 
 def _pose_codes_from(args, prior):

@@ -58,7 +58,10 @@ JOINT_FIT = {"steps": 100, "points": 2000, "lr": 0.03, "w_code": 1e-4, "w_propor
 #: carried share is full there is nothing left for it to tune. Round 3 (``skin_weights_round3.json``)
 #: posed every variant after TTT and judged ELS too: only a share of 0.25 everywhere passes (real 3.55
 #: -> 3.32, lower on both; stylized -0.05 [-0.11, -0.01]; clothed -0.03 [-0.06, -0.02]; game-like
-#: +0.03 [+0.01, +0.05], inside the margin; ELS no lower anywhere but game-like, -0.006).
+#: +0.03 [+0.01, +0.05], inside the margin; ELS no lower anywhere but game-like, -0.006). Read on the
+#: test suites (``eval_carried_quarter.json``, session 26) it too cost the real humanoids' surface, ELS
+#: 0.943 -> 0.899 (-0.052 [-0.109, -0.015], lower on 10 of 11), PMD no measurably different (-0.60
+#: [-1.46, +0.21]): the two real validation characters did not foresee the eleven, so it stays an option.
 CARRIED_WEIGHTS = {"share": 0.25, "reach": None}
 
 

@@ -96,15 +96,19 @@ REST_CHOICES = ("estimate", "t-pose")
 #: Where a character's joints come from: "fit" (humans: the field's joints fitted again on the
 #: surface, :mod:`zpt_lib.joint_fit`) or "field" (as the pose field finds them, as the paper's M would).
 JOINT_CHOICES = ("fit", "field")
-#: Where a character's skin weights come from: "carried" (the default; with fitted joints: the pose
-#: field's mixed with a quarter share of those carried over from the body fitted to the surface,
-#: :data:`zpt_lib.joint_fit.CARRIED_WEIGHTS`, chosen on the validation pools with TTT,
-#: ``benchmarks/skin_weights.py`` round 3) or "field" (the pose field's alone, as the paper's M).
+#: Where a character's skin weights come from: "field" (the pose field's alone, as the paper's M; the
+#: default) or "carried" (with fitted joints: the pose field's mixed with those carried over from the
+#: body fitted to the surface, :data:`zpt_lib.joint_fit.CARRIED_WEIGHTS`). Not the default: both shares
+#: chosen on the validation pools cost the real humanoids' surface on the test suites with TTT, with
+#: no measurable PMD gain: a full share near the body (round 2) ELS 0.943 -> 0.794
+#: (``eval_carried_weights.json``), a quarter share everywhere (round 3, chosen with TTT and an ELS
+#: clause) 0.943 -> 0.899, -0.052 [-0.109, -0.015] (``eval_carried_quarter.json``,
+#: ``eval_compare_session26.json``; ``benchmarks/skin_weights.py``).
 WEIGHT_CHOICES = ("field", "carried")
 
 
 def prepare(character, models: Models | None = None, progress: bool = False, rest: str = "estimate",
-            on_stage=None, joints: str = "fit", weights: str = "carried") -> Prepared:
+            on_stage=None, joints: str = "fit", weights: str = "field") -> Prepared:
     """Fit the character's shape code and parts (cached on disk by mesh hash), compute the pose
     field's features and joints for its vertices, and (humans) estimate how it rests: with
     ``rest="estimate"`` poses are then given relative to that rest, and with ``joints="fit"`` the
