@@ -11,6 +11,9 @@ rig's joints (what no method is given: the best joints can do for this field):
   REAL_SHAPE_TRAINING``: the shape decoder saw their occupancy, nothing ever read their rigs; they
   have no clips, so they are never in the real suite's pairs), posed by their own rig (its rest known,
   the codes taken relative to it, so that the rest estimate is not what is measured);
+* ``real-rested`` (session 26): the same two re-posed by their own rigs into A-poses
+  (:data:`REAL_RESTS`) and handed over as bare meshes at that rest, the codes absolute as a clip gives
+  them (so the rest estimate runs, as on the real suite, whose characters mostly rest in A-poses);
 * ``game``, ``stylized``, ``clothed``: validation characters of those pools, posed by their rigs;
 
 each x frames of validation clips (``benchmarks.ttt_sweep.validation_pairs``). Per character: PMD and
@@ -47,7 +50,12 @@ import numpy as np  # noqa: E402
 from benchmarks._record import record  # noqa: E402
 
 MARGIN = {"generated_pmd_share_below": 0.10}
-POOLS = ("real", "game", "stylized", "clothed")
+POOLS = ("real", "real-rested", "game", "stylized", "clothed")
+#: The rests of the ``real-rested`` pool (degrees, :func:`zpt_lib.rest.rest_rotations`): upper arms
+#: 40 and 60 degrees below horizontal, elbows, thighs and knees a little bent, as the real suite's
+#: characters rest (the Knight's arms 79 degrees down, the astronauts' about 45).
+REAL_RESTS = ({"arms": 40.0, "elbows": 10.0, "thighs": 4.0, "knees": 5.0},
+              {"arms": 60.0, "elbows": 15.0, "thighs": 8.0, "knees": 8.0})
 
 
 def validation_cases(characters: int, frames: int, prior) -> list:
@@ -68,12 +76,33 @@ def validation_cases(characters: int, frames: int, prior) -> list:
     for name in REAL_SHAPE_TRAINING:
         character = load_character(REALDATA / name)
         targets = E.rig_rest_targets(character, prior)
-        cases.append(("real", character, E.gt_rig_by_code(character, codes, prior, targets, rest_known=True),
-                      E.rest_relative_codes(prior, codes, targets), E.rig_joints(character, prior, targets)))
+        truth = E.gt_rig_by_code(character, codes, prior, targets, rest_known=True)
+        cases.append(("real", character, truth, E.rest_relative_codes(prior, codes, targets),
+                      E.rig_joints(character, prior, targets)))
+        for angles in REAL_RESTS:  # the codes absolute (None): the rest is estimated, as on the real suite
+            rested, rested_truth, rested_joints = rested_real(character, truth, prior, targets, angles)
+            cases.append(("real-rested", rested, rested_truth, None, rested_joints))
     for pool, kind in (("game", "game"), ("stylized", "human"), ("clothed", "clothed")):
         for character in validation_characters(characters, kind):
             cases.append((pool, character, pose_character(character, rotations), None, character.joints))
     return cases, codes
+
+
+def rested_real(character, truth, prior, targets, angles: dict):
+    """A real character re-posed by its own rig into the rest ``angles``, as a bare mesh normalised as
+    a loaded file is; the GT ``truth`` (T, N, 3, its own normalised frame) and its rig's joints at
+    that rest, both in the new frame: ``(character, truth, joints (J, 3))``."""
+    from zpt_lib import evaluate as E
+    from zpt_lib.character import Character
+    from zpt_lib.geometry import normalise
+    from zpt_lib.rest import rest_rotations
+
+    rotations = rest_rotations(list(prior.config.joint_names), **angles)[None]
+    rested, joints = E.gt_rig_posed(character, rotations, prior, targets, rest_known=True, with_joints=True)
+    vertices, transform = normalise(rested[0].astype(np.float32))
+    name = f"{character.name}_arms{angles['arms']:g}"
+    return (Character(vertices, character.faces, name=name), transform.to_normalised(truth).astype(np.float32),
+            transform.to_normalised(joints[0]).astype(np.float32))
 
 
 def posed_with_joints(field, subject, codes, joints, driving_body=None) -> np.ndarray:
@@ -133,10 +162,10 @@ def judged(pools: dict, variants: list) -> dict:
     """Per variant: admissible under the rule, and the mean over the pools' mean PMDs; the chosen one."""
     verdicts = {}
     for v in variants:
-        generated = [p for p in pools if p != "real"]
+        generated = [p for p in pools if not p.startswith("real")]
         ok = all(pools[p][v]["vs_field_share"] < MARGIN["generated_pmd_share_below"] for p in generated)
-        if "real" in pools:
-            ok = ok and pools["real"][v]["lower_on"] == pools["real"]["characters"]
+        for real in (p for p in pools if p.startswith("real")):
+            ok = ok and pools[real][v]["lower_on"] == pools[real]["characters"]
         verdicts[v] = {"admissible": bool(ok), "mean_of_pools": float(np.mean([pools[p][v]["pmd"] for p in pools]))}
     admissible = [v for v in variants if verdicts[v]["admissible"]]
     chosen = min(admissible, key=lambda v: verdicts[v]["mean_of_pools"]) if admissible else "field"

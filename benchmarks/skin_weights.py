@@ -13,7 +13,8 @@ and no test-time training, so that the weights are all that differs:
 * ``rig`` (generated pools only): the character's own rig's weights (the best weights can do here).
 
 Pools as ``benchmarks/joint_fit.py``: the two real shape-training characters posed by their own rigs
-(rest known), 12 game-like, 12 stylized, 12 clothed validation characters, 8 validation clip frames.
+(rest known) and, since session 26, the same two re-posed into A-poses (``real-rested``, the rest
+estimated), 12 game-like, 12 stylized, 12 clothed validation characters, 8 validation clip frames.
 The test pools and the real suite are not read.
 
 The rule, fixed before the run (session 25), the one ``benchmarks/joint_fit.py`` applied: a variant is
@@ -43,6 +44,12 @@ Round 3 (``skin_weights_round3.json``, ``--blends 0.25 0.5 --reaches 0.02 0.08 -
 ``eval_carried_quarter.json``, ``eval_compare_session26.json``) found the real humanoids' ELS lower
 (0.943 -> 0.899, -0.052 [-0.109, -0.015]) with PMD no measurably different, so M's weights stay the
 default: two real validation characters are too few to foresee the eleven of the test suite.
+
+Would A-posed copies of the two have foreseen it? ``skin_weights_rested.json`` (session 26, ``--characters 0
+--blends 0.25 --reaches 0.08 --ttt``: the real pools alone): no. On ``real-rested`` the quarter share's ELS
+moved by -0.001 [-0.002, -0.000] and round 2's full share within 0.08 by -0.009 [-0.010, -0.008], where
+the test suite's eleven lost 0.052 and 0.158: what the two lack is the eleven's shapes (mechs, helmets,
+bulky bodies), not their rests.
 
     python benchmarks/skin_weights.py [--characters 12] [--frames 8] [--blends 0.25 0.5 0.75] [--reaches 0.08] [--ttt]
 
@@ -118,13 +125,13 @@ def main(argv=None) -> int:
         everywhere = np.ones(len(body), np.float32)
         found = {"field": (None, None), "body": (body, everywhere),
                  **{k: (body, carried_share(distance, a, r)) for k, (a, r) in mixes.items()}}
-        if pool != "real":
+        if not pool.startswith("real"):
             found["rig"] = (character.skin_weights, everywhere)
         row = {"pool": pool, "character": character.name}
         for name, (carried, share) in found.items():
             posed = posed_with_weights(models, subject, given, carried, share, ttt=args.ttt)
             row[name] = {"pmd": pmd(posed, truth), "els": els(posed, truth, character.faces), "joint_error": 0.0}
-        if pool == "real":  # the summary's table wants a rig entry on every pool: the field's, marked
+        if pool.startswith("real"):  # the summary's table wants a rig entry on every pool: the field's, marked
             row["rig"] = dict(row["field"], note="no rig weights on our skeleton: the field's")
         rows.append(row)
         tqdm.write(f"{pool:9s} {character.name[:30]:30s} " + " ".join(f"{k} {v['pmd']:6.2f}" for k, v in row.items()

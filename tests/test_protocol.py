@@ -214,8 +214,15 @@ def test_choosing_settings_reads_no_test_data(monkeypatch):
         assert character.name.startswith("stylized_validation") and clip.shape[0] == 3
         assert len(pose_code_fit.validation_poses("quadruped", 1, 2)) == 2 * len(sys.modules["data_gen.quadruped_poses"].MOTIONS)
         cases, codes = joint_fit.validation_cases(1, 2, models.prior)  # the real ones: kept for shape training
-        assert [c[0] for c in cases] == ["real", "real", "game", "stylized", "clothed"] and len(codes) == 2
-        assert cases[2][1].name.startswith("game_validation") and cases[4][1].name.startswith("clothed_validation")
+        real = ["real", *["real-rested"] * len(joint_fit.REAL_RESTS)]
+        assert [c[0] for c in cases] == [*real, *real, "game", "stylized", "clothed"] and len(codes) == 2
+        assert cases[-3][1].name.startswith("game_validation") and cases[-1][1].name.startswith("clothed_validation")
+        (_, rested, truth, given, joints), (_, plain, plain_truth, _, plain_joints) = cases[1], cases[0]
+        assert given is None  # absolute codes: the rest is estimated
+        assert rested.skin_weights is None and rested.faces.shape == plain.faces.shape  # a bare mesh at an A-pose
+        assert truth.shape == plain_truth.shape and joints.shape == (models.prior.n_joints, 3)
+        hand = list(models.prior.config.joint_names).index("LeftHand")
+        assert joints[hand, 1] < plain_joints[hand, 1] - 0.1  # its arms hang: the hand well below the T-pose's
 
 
 def test_real_characters_in_training_leave_the_real_suite():

@@ -404,11 +404,12 @@ def gt_rig_by_code(character, codes, prior, targets, rest_known: bool = False) -
     return gt_rig_posed(character, rotations, prior, targets, rest_known)
 
 
-def gt_rig_posed(character, rotations, prior, targets, rest_known: bool = False) -> np.ndarray:
+def gt_rig_posed(character, rotations, prior, targets, rest_known: bool = False, with_joints: bool = False):
     """The character's own rig posed by our skeleton's local rotations (T, J, 3, 3), in the frame
     of ``targets`` (:func:`rig_rest_targets`). The rig's bones are read onto our skeleton
     (``targets.mapping``; a bone our skeleton lacks moves with its nearest mapped ancestor, a joint
-    the rig lacks sits on its parent); linear blend skinning with the rig's own weights."""
+    the rig lacks sits on its parent); linear blend skinning with the rig's own weights.
+    ``with_joints``: also our skeleton's joints so posed (T, J, 3), in the same frame."""
     import torch
 
     from zpt_lib.skeleton import lbs
@@ -429,8 +430,11 @@ def gt_rig_posed(character, rotations, prior, targets, rest_known: bool = False)
     if rest_known:
         rotations = _from_rig_rest(rotations, prior, targets)
     rest = character.vertices_in_file_frame().astype(np.float64) @ to_ours.T
-    posed, _ = lbs(rest, weights, rotations, joints, parents)
-    return np.stack([character.transform.to_normalised(v @ to_ours) for v in posed.numpy()])
+    posed, posed_joints = lbs(rest, weights, rotations, joints, parents)
+    vertices = np.stack([character.transform.to_normalised(v @ to_ours) for v in posed.numpy()])
+    if not with_joints:
+        return vertices
+    return vertices, np.stack([character.transform.to_normalised(j @ to_ours) for j in posed_joints.numpy()])
 
 
 def on_our_skeleton(rig_positions, prior, targets) -> np.ndarray:
