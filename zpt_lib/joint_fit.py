@@ -44,6 +44,9 @@ import numpy as np
 #: on the test suites afterwards (``eval_compare_session24.json``, with TTT): stylized -0.10 [-0.15,
 #: -0.05]; clothed and game-like no measurable difference; the real humanoids no measurable difference
 #: (+1.16 [-1.30, +4.24]), lower on 8 of 11 and much worse on three (an armless walker, a rest misread).
+#: Round 3 (session 26, after TTT, with the A-posed real pool; ``joint_fit_round3.json``): ``sigma`` 0.03
+#: is better on both real pools but not admissible (one game-like character 6.03 -> 10.56), and
+#: ``w_proportion`` 1e-4 no better: these settings stay.
 JOINT_FIT = {"steps": 100, "points": 2000, "lr": 0.03, "w_code": 1e-4, "w_proportion": 1e-3,
              "w_field": 3.0, "sigma": 0.05, "pose": "estimate"}
 
