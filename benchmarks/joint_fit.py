@@ -158,19 +158,23 @@ def els_judged(pools: dict, rows: list, variants: list, margin: float) -> dict:
     return out
 
 
-def judged(pools: dict, variants: list) -> dict:
-    """Per variant: admissible under the rule, and the mean over the pools' mean PMDs; the chosen one."""
+def judged(pools: dict, variants: list, rows: list | None = None, els_margin: float | None = None) -> dict:
+    """Per variant: admissible under the rule, and the mean over the pools' mean PMDs; the chosen one.
+    With ``els_margin`` (and the ``rows``) a variant must also pass :func:`els_judged`'s ELS clause."""
+    els = None if els_margin is None else els_judged(pools, rows, variants, els_margin)
     verdicts = {}
     for v in variants:
         generated = [p for p in pools if not p.startswith("real")]
         ok = all(pools[p][v]["vs_field_share"] < MARGIN["generated_pmd_share_below"] for p in generated)
         for real in (p for p in pools if p.startswith("real")):
             ok = ok and pools[real][v]["lower_on"] == pools[real]["characters"]
+        ok = ok and (els is None or els[v]["ok"])
         verdicts[v] = {"admissible": bool(ok), "mean_of_pools": float(np.mean([pools[p][v]["pmd"] for p in pools]))}
     admissible = [v for v in variants if verdicts[v]["admissible"]]
     chosen = min(admissible, key=lambda v: verdicts[v]["mean_of_pools"]) if admissible else "field"
-    return {"variants": verdicts, "chosen": chosen,
-            "field_mean_of_pools": float(np.mean([pools[p]["field"]["pmd"] for p in pools]))}
+    verdict = {"variants": verdicts, "chosen": chosen,
+               "field_mean_of_pools": float(np.mean([pools[p]["field"]["pmd"] for p in pools]))}
+    return verdict if els is None else {**verdict, "els": els}
 
 
 def print_verdict(pools: dict, variants: list, verdict: dict, width: int, joints: bool = False) -> None:

@@ -67,7 +67,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 import numpy as np  # noqa: E402
 
 from benchmarks._record import record  # noqa: E402
-from benchmarks.joint_fit import MARGIN, els_judged, judged, print_verdict, summary, validation_cases  # noqa: E402
+from benchmarks.joint_fit import MARGIN, judged, print_verdict, summary, validation_cases  # noqa: E402
 
 #: With ``--ttt`` (round 3), a variant must also keep ELS: on every pool (the real one included) the
 #: lower end of its paired ELS difference interval above -0.01.
@@ -137,14 +137,7 @@ def main(argv=None) -> int:
         tqdm.write(f"{pool:9s} {character.name[:30]:30s} " + " ".join(f"{k} {v['pmd']:6.2f}" for k, v in row.items()
                                                                        if isinstance(v, dict)))
     pools = summary(rows, variants)
-    verdict = judged(pools, variants)
-    if args.ttt:  # round 3: the ELS clause too
-        verdict["els"] = els_judged(pools, rows, variants, ELS_MARGIN)
-        for v in variants:
-            verdict["variants"][v]["admissible"] = verdict["variants"][v]["admissible"] and verdict["els"][v]["ok"]
-        admissible = [v for v in variants if verdict["variants"][v]["admissible"]]
-        verdict["chosen"] = min(admissible, key=lambda v: verdict["variants"][v]["mean_of_pools"]) \
-            if admissible else "field"
+    verdict = judged(pools, variants, rows, ELS_MARGIN if args.ttt else None)  # round 3: the ELS clause too
     written = record(args.record, {"frames": args.frames, "characters_per_pool": args.characters,
                                    "torch_threads": torch.get_num_threads(), "variants": variants, "ttt": args.ttt,
                                    "mixes": {k: {"share": a, "reach": r} for k, (a, r) in mixes.items()},
