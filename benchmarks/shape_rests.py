@@ -1,0 +1,115 @@
+"""How well a shape decoder reads characters that do not rest in a T-pose (#18 item 2): part
+accuracy and occupancy IoU of a new character's fitted code, for the shipped decoder and a
+candidate, on the A- and T-posed validation copies of ``rest_estimate.py`` (stylized validation
+characters, each at a rest drawn from ``data_gen.rests`` and at its T-pose, normalised and bare as a
+loaded file is). The fit is the one ``prepare`` runs (:func:`zpt_lib.shape.fit_character`, the
+decoder's default schedule, started from its training codes); the GT parts are the character's own.
+
+Why it matters: M reads every vertex through the shape decoder (its embedding and part
+probabilities, :meth:`zpt_lib.nets.PoseField.features`) and test-time training keeps the parts
+rigid, so a decoder that cannot fit a character's rest hands the field wrong features and TTT
+wrong parts. The shipped decoder was trained on T-posed bodies only.
+
+    python benchmarks/shape_rests.py [--candidate out/experiments/shape_rest/shape_human.pt] [--characters 12]
+        [--record shape_rests]
+
+Results: ``benchmarks/results/shape_rests.json`` (session 27, 12 characters): the shipped decoder reads the A-posed
+copies far worse than the T-posed ones (parts 66.4% against 92.1%, IoU 0.43 against 0.66). The candidate, the shipped
+decoder fine-tuned 4,000 steps with one drawn-rest copy of every labelled body (``zpt train shape --profile full --data
+data/full --game-copies 2 --real-characters --rest-copies 1 --start-from checkpoints/shape_human.pt --steps 4000``, 5.4
+min; log ``checkpoints/logs/experiment_shape_rest_shape.*``; the checkpoint is not kept), is no measurable better on
+the A-posed copies' parts (+4.3 [-3.7, +10.5]; IoU +0.033 [+0.002, +0.066]) and level on the T-posed ones; on its own
+training copies at a drawn rest a fitted code reaches IoU 0.67, so it is the stylized characters at a new rest that it
+does not generalise to.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+import numpy as np  # noqa: E402
+
+from benchmarks._record import record  # noqa: E402
+
+
+def read_copy(shape_model, init_codes, bare, truth_parts) -> dict:
+    """Part accuracy (%) and IoU of ``bare`` under a decoder, its code fitted as for a new character."""
+    import torch
+
+    from zpt_lib.geometry import sample_occupancy
+    from zpt_lib.metrics import part_accuracy
+    from zpt_lib.shape import fit_character, occupancy_iou
+
+    fit = fit_character(shape_model, bare, init=init_codes, cache=False)
+    points, inside = sample_occupancy(bare.vertices, bare.faces, 20_000, np.random.default_rng(5))
+    return {"part_accuracy": float(part_accuracy(fit.parts, truth_parts)),
+            "iou": float(occupancy_iou(shape_model, torch.as_tensor(fit.code), points, inside))}
+
+
+def summarise(rows: list, decoders: list) -> dict:
+    """Per rest kind: each decoder's means and, for the candidate, its paired difference to the shipped."""
+    from zpt_lib.metrics import paired_difference
+
+    out = {}
+    for kind in ("A", "T"):
+        hits = [r for r in rows if r["rest"] == kind]
+        out[kind] = {}
+        for name in decoders:
+            entry = {m: float(np.mean([r[name][m] for r in hits])) for m in ("part_accuracy", "iou")}
+            if name != "shipped":
+                entry.update({f"{m}_vs_shipped": paired_difference([r[name][m] for r in hits],
+                                                                   [r["shipped"][m] for r in hits])
+                              for m in ("part_accuracy", "iou")})
+            out[kind][name] = entry
+    return out
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--candidate", help="a shape checkpoint (shape_human.pt) to read beside the shipped one")
+    parser.add_argument("--characters", type=int, default=12)
+    parser.add_argument("--record", default="shape_rests", help="record name under benchmarks/results/")
+    args = parser.parse_args(argv)
+    from tqdm.auto import tqdm
+
+    from benchmarks.rest_estimate import drawn_rests, rested_copy
+    from benchmarks.shape_fit import validation_characters
+    from zpt_lib.pipeline import load_models
+    from zpt_lib.shape import load_shape
+
+    shipped = load_models()
+    decoders = {"shipped": (shipped.shape, shipped.shape_codes)}
+    if args.candidate:
+        model, codes, _ = load_shape(args.candidate)
+        decoders["candidate"] = (model, codes)
+    characters = validation_characters(args.characters, "human")
+    rows = []
+    for character, kind, angles in tqdm(drawn_rests(characters), total=2 * len(characters), desc="rested copies"):
+        bare, _ = rested_copy(character, angles, f"{character.name}_{kind}")
+        row = {"character": character.name, "rest": kind, "angles": angles}
+        row.update({name: read_copy(model, codes, bare, character.parts) for name, (model, codes) in decoders.items()})
+        rows.append(row)
+    summary = summarise(rows, list(decoders))
+    written = record(args.record, {
+        "candidate": args.candidate,
+        "pool": "stylized validation characters (benchmarks.shape_fit.validation_characters), each at a drawn rest (A) "
+                "and at its T-pose (T): benchmarks.rest_estimate.drawn_rests",
+        "characters": args.characters, "summary": summary, "per_character": rows})
+    for kind in ("A", "T"):
+        for name, s in summary[kind].items():
+            line = f"rest {kind}  {name:10s} parts {s['part_accuracy']:5.1f}%  IoU {s['iou']:.3f}"
+            if name != "shipped":
+                p, i = s["part_accuracy_vs_shipped"], s["iou_vs_shipped"]
+                line += (f"   vs shipped: parts {p['mean']:+.1f} [{p['interval'][0]:+.1f}, {p['interval'][1]:+.1f}]"
+                         f"  IoU {i['mean']:+.3f} [{i['interval'][0]:+.3f}, {i['interval'][1]:+.3f}]")
+            print(line)
+    print("written", written)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
