@@ -124,6 +124,16 @@ def test_weights_are_carried_from_the_nearest_body_vertices_and_mixed_by_distanc
     assert np.array_equal(JF.carried_share(np.array([0.0, 3.0]), 0.25), [0.25, 0.25])
 
 
+def test_parts_are_carried_by_the_nearest_body_vertices_vote():
+    body = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [5, 5, 5]])
+    body_parts = np.array([3, 1, 1, 0, 2])
+    probabilities, parts = JF.carried_parts(body[:4] + 1e-9, body, body_parts, n_parts=4)
+    assert probabilities.shape == (4, 4) and np.allclose(probabilities.sum(1), 1)
+    assert np.array_equal(parts, body_parts[:4])  # each on a body vertex: that vertex's part
+    near_two, near_two_parts = JF.carried_parts(np.array([[0.4, 0.4, 0.0]]), body, body_parts, 4)
+    assert near_two_parts[0] == 1 and near_two[0, 1] > 0.5  # two of its nearest say part 1
+
+
 def test_carried_weights_change_the_pose_only_where_they_are_shared(bodies, models):
     from dataclasses import replace
 

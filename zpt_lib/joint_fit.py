@@ -255,6 +255,17 @@ def carried_weights(vertices, body_vertices, body_weights, neighbours: int = 4):
     return weights, distance[:, 0].astype(np.float32)
 
 
+def carried_parts(vertices, body_vertices, body_parts, n_parts: int):
+    """Each vertex's part probabilities (N, n_parts) carried over from a body fitted to the mesh, as
+    :func:`carried_weights` carries its skin weights (each vertex votes with its nearest body vertices'
+    parts, by inverse distance: a hat takes the head's, a held sword the hand's), and the most likely
+    part (N,). On a character at a rest the shape decoder never saw (an A-pose) the decoder's parts
+    fall apart, the fitted body's do not (``benchmarks/carried_parts.py``)."""
+    one_hot = np.eye(n_parts, dtype=np.float32)[np.asarray(body_parts)]
+    probabilities, _ = carried_weights(vertices, body_vertices, one_hot)
+    return probabilities, probabilities.argmax(1)
+
+
 def carried_share(distance, share: float, reach: float | None = None) -> np.ndarray:
     """How much of each vertex's skin weights (N,) the carried ones make (the rest are the field's):
     ``share`` everywhere or, given a ``reach``, ``share * exp(-(distance / reach)^2)``: trusted where

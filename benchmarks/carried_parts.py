@@ -1,0 +1,228 @@
+"""Where a character's parts should come from: the shape decoder's, or carried over from the body fitted to it.
+
+The parts do two jobs. Test-time training's volume term holds pairs of points inside one part at
+their rest distance (a forearm stays rigid), and M reads each point's part probabilities beside the
+decoder's embedding (:meth:`zpt_lib.nets.PoseField.features`). The shipped decoder reads A-posed
+characters badly (``benchmarks/shape_rests.py``: parts 66% against 92% at a T-pose); on the real
+suite its parts are 30% right, and on some characters nearly every vertex is "spine", so the
+volume term holds the arms to the chest. The joint fit (``zpt_lib.joint_fit``) already covers the
+mesh with the rigged driving body at the character's rest; its parts can be carried over
+(:func:`zpt_lib.joint_fit.carried_parts`). Each variant poses the same pairs with the shipped
+models, fitted joints and M's weights (today's default), after the shipped test-time training:
+
+* ``field``: the decoder's parts everywhere (today's);
+* ``ttt``: the carried parts in test-time training's volume term;
+* ``features``: the carried part probabilities in M's features (in place of the decoder's);
+* ``both``: both.
+
+Pools as ``benchmarks/joint_fit.py``: the two real shape-training characters posed by their own rigs
+(rest known) and re-posed into A-poses (``real-rested``, the rest estimated), 12 game-like, 12
+stylized, 12 clothed validation characters, 8 validation clip frames. The test pools and the real
+suite are not read. Part accuracy (against each character's GT parts; the real ones' from their
+rigs, as ``zpt_lib.evaluate.real_characters`` makes them) is reported per pool for both sources.
+
+The rule, fixed before the run (session 27): ``benchmarks/skin_weights.py``'s round 3 (a variant is
+admissible when on each generated pool the upper end of its paired PMD difference interval stays
+below +10% of the field's PMD, on the real pools its PMD is lower on every character, and on every
+pool the lower end of its paired ELS difference interval is above -0.01); the chosen variant is the
+admissible one with the lowest mean over the pools' mean PMDs; none admissible: the decoder's parts stay.
+
+The second question (``--sources``, its rule written before it ran, after the first run had
+shown the carried parts better on the real pools and worse on the game-like one): which parts are
+most often right, with no posing: the decoder's, the carried ones, their mean, or their product
+(:func:`part_sources`). A source is admissible when on every pool the lower end of its paired
+part-accuracy difference against the decoder's is above -1 point (:data:`SOURCE_MARGIN`); the
+chosen one is the admissible one with the highest mean over the pools; none: the decoder's stay.
+
+    python benchmarks/carried_parts.py [--characters 12] [--frames 8]
+    python benchmarks/carried_parts.py --sources [--characters 12]
+
+Results: ``benchmarks/results/carried_parts.json`` and ``carried_parts_sources.json`` (``--record`` another name).
+Session 27 (2-core AMD EPYC, 12 characters per generated pool, 8 frames): no variant is admissible and no PMD moved
+measurably: on the real pools the carried part probabilities in M's features are lower on 1 of 2 (3.55 -> 3.31,
+-0.25 [-0.51, +0.01]) and on the A-posed real copies level (5.10 -> 5.09); on the generated pools every paired
+interval is within +-0.07. M reads the decoder's embedding, not its part probabilities, and the volume term moves
+little. The parts themselves: the carried ones are right more often on the real pools (73.6% -> 82.2%, A-posed
+62.1% -> 73.4%, +11.3 [+5.3, +19.3]) and less often on the game-like one (76.4% -> 67.7%, -8.7 [-12.6, -5.7]:
+chibi heads, mechs and big weapons lie far from any human body), stylized -1.1, clothed -1.5; the mean and the
+product of the two sources are not admissible either (game-like -6.9 and -2.6 [-4.4, -0.7]). The decoder's parts stay.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+import numpy as np  # noqa: E402
+
+from benchmarks._record import record  # noqa: E402
+from benchmarks.joint_fit import MARGIN, judged, print_verdict, summary, validation_cases  # noqa: E402
+from benchmarks.skin_weights import ELS_MARGIN  # noqa: E402
+
+VARIANTS = ("ttt", "features", "both")
+#: ``--sources``: a part source is admissible when on every pool the lower end of its paired
+#: part-accuracy difference against the decoder's is above minus this many points (the margin of
+#: ``benchmarks/shape_fit.py``).
+SOURCE_MARGIN = 1.0
+
+
+def with_parts(subject, parts, probabilities, in_ttt: bool, in_features: bool):
+    """``subject`` with the carried ``parts`` (N,) in test-time training and/or their
+    ``probabilities`` (N, P) in M's features (the features' last P columns are the part probabilities)."""
+    from dataclasses import replace
+
+    import torch
+
+    features = subject.features
+    if in_features:
+        features = features.clone()
+        features[:, -probabilities.shape[1]:] = torch.as_tensor(probabilities)
+    return replace(subject, parts=parts if in_ttt else subject.parts, features=features)
+
+
+def part_sources(decoder_probabilities, carried_probabilities) -> dict:
+    """The part per vertex (N,) from each source: the decoder's, the carried ones, their mean and
+    their product (each vertex's most likely part under both; the carried votes smoothed so that a
+    part no nearby body vertex has is unlikely, not ruled out)."""
+    d, c = np.asarray(decoder_probabilities), np.asarray(carried_probabilities)
+    return {"decoder": d.argmax(1), "carried": c.argmax(1), "mean": (d + c).argmax(1),
+            "product": (d * (c + 0.05)).argmax(1)}
+
+
+def decoder_probabilities(models, ready):
+    """The decoder's part probabilities (N, P) at a prepared character's vertices (M reads them)."""
+    return ready.subject.features[:, -models.shape.config.n_parts:].numpy()
+
+
+def gt_parts(character, real_parts: dict):
+    """The GT part per vertex: a generated character's own; a real one's (or its re-rested copy's:
+    the same vertices) from its rig."""
+    if character.parts is not None:
+        return character.parts
+    return next(parts for name, parts in real_parts.items() if character.name.startswith(name))
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--characters", type=int, default=12, help="characters per generated validation pool")
+    parser.add_argument("--frames", type=int, default=8)
+    parser.add_argument("--sources", action="store_true",
+                        help="the second question: which source's parts are most often right (no posing)")
+    parser.add_argument("--record", default=None, help="default: carried_parts, or carried_parts_sources")
+    args = parser.parse_args(argv)
+    if args.sources:
+        return main_sources(args)
+    args.record = args.record or "carried_parts"
+    import torch
+    from tqdm.auto import tqdm
+
+    from zpt_lib import evaluate as E
+    from zpt_lib.joint_fit import carried_parts, fit_joints
+    from zpt_lib.metrics import els, part_accuracy, pmd
+    from zpt_lib.pipeline import load_models, prepare
+    from zpt_lib.train import REAL_SHAPE_TRAINING
+    from zpt_lib.ttt import TTTConfig, deform_with, fine_tune
+
+    models = load_models()
+    n_parts = models.shape.config.n_parts
+    real_parts = {c.name: c.parts for c in E.real_characters(REAL_SHAPE_TRAINING)}
+    cases, codes = validation_cases(args.characters, args.frames, models.prior)
+    rows = []
+    for pool, character, truth, given, _ in tqdm(cases, desc="characters", unit="character"):
+        ready = prepare(E.without_rig(character), models)  # the default: fitted joints, M's weights
+        fitted = fit_joints(character.vertices, character.faces, models.driving_body, models.prior, ready.rest,
+                            prepare(E.without_rig(character), models, joints="field").subject.joints[0].numpy())
+        assert np.allclose(ready.subject.joints[0].numpy(), fitted.joints)  # the body prepare fitted
+        probabilities, parts = carried_parts(character.vertices, fitted.body_vertices, models.driving_body.parts,
+                                             n_parts)
+        given = ready.pose_codes(codes, models.prior) if given is None else given
+        truth_parts = gt_parts(character, real_parts)
+        row = {"pool": pool, "character": character.name,
+               "part_accuracy": {"decoder": part_accuracy(ready.parts, truth_parts),
+                                 "carried": part_accuracy(parts, truth_parts)}}
+        found = {"field": (False, False), "ttt": (True, False), "features": (False, True), "both": (True, True)}
+        for name, (in_ttt, in_features) in found.items():
+            subject = with_parts(ready.subject, parts, probabilities, in_ttt, in_features)
+            params = fine_tune(models.field, subject, models.driving_body, given, TTTConfig.for_category("human"))[0]
+            posed = deform_with(models.field, subject, given, params)
+            row[name] = {"pmd": pmd(posed, truth), "els": els(posed, truth, character.faces), "joint_error": 0.0}
+        row["rig"] = dict(row["field"], note="no rig variant here: the field's, for the summary's table")
+        rows.append(row)
+        tqdm.write(f"{pool:11s} {character.name[:30]:30s} parts {row['part_accuracy']['decoder']:5.1f} -> "
+                   f"{row['part_accuracy']['carried']:5.1f}  " + " ".join(f"{k} {row[k]['pmd']:6.2f}" for k in found))
+    pools = summary(rows, list(VARIANTS))
+    verdict = judged(pools, list(VARIANTS), rows, ELS_MARGIN)
+    parts_by_pool = {pool: {source: float(np.mean([r["part_accuracy"][source] for r in rows if r["pool"] == pool]))
+                            for source in ("decoder", "carried")} for pool in pools}
+    written = record(args.record, {"frames": args.frames, "characters_per_pool": args.characters,
+                                   "torch_threads": torch.get_num_threads(), "variants": list(VARIANTS),
+                                   "margin": MARGIN, "els_margin": ELS_MARGIN, "part_accuracy": parts_by_pool,
+                                   "pools": pools, "verdict": verdict, "rows": rows})
+    print_verdict(pools, list(VARIANTS), verdict, width=9)
+    for pool, p in parts_by_pool.items():
+        print(f"part accuracy {pool:11s} decoder {p['decoder']:5.1f}%  carried {p['carried']:5.1f}%")
+    print("wrote", written)
+    return 0
+
+
+def main_sources(args) -> int:
+    """Part accuracy of each of :func:`part_sources` on every validation pool, judged by
+    :data:`SOURCE_MARGIN`'s rule."""
+    from tqdm.auto import tqdm
+
+    from zpt_lib import evaluate as E
+    from zpt_lib.joint_fit import carried_parts, fit_joints
+    from zpt_lib.metrics import bootstrap_interval, paired_difference, part_accuracy
+    from zpt_lib.pipeline import load_models, prepare
+    from zpt_lib.train import REAL_SHAPE_TRAINING
+
+    models = load_models()
+    real_parts = {c.name: c.parts for c in E.real_characters(REAL_SHAPE_TRAINING)}
+    cases, _ = validation_cases(args.characters, args.frames, models.prior)
+    rows = []
+    for pool, character, _, _, _ in tqdm(cases, desc="characters", unit="character"):
+        ready = prepare(E.without_rig(character), models)
+        fitted = fit_joints(character.vertices, character.faces, models.driving_body, models.prior, ready.rest,
+                            prepare(E.without_rig(character), models, joints="field").subject.joints[0].numpy())
+        carried, _ = carried_parts(character.vertices, fitted.body_vertices, models.driving_body.parts,
+                                   models.shape.config.n_parts)
+        truth = gt_parts(character, real_parts)
+        rows.append({"pool": pool, "character": character.name,
+                     **{k: part_accuracy(p, truth) for k, p in
+                        part_sources(decoder_probabilities(models, ready), carried).items()}})
+    sources = [k for k in rows[0] if k not in ("pool", "character")]
+    pools = {}
+    for pool in dict.fromkeys(r["pool"] for r in rows):
+        per = [r for r in rows if r["pool"] == pool]
+        pools[pool] = {k: {"part_accuracy": float(np.mean([r[k] for r in per])),
+                           "interval": list(bootstrap_interval([r[k] for r in per])),
+                           "vs_decoder": paired_difference([r[k] for r in per], [r["decoder"] for r in per])}
+                       for k in sources}
+    verdicts = {k: {"admissible": all(pools[p][k]["vs_decoder"]["interval"][0] > -SOURCE_MARGIN for p in pools),
+                    "mean_of_pools": float(np.mean([pools[p][k]["part_accuracy"] for p in pools]))}
+                for k in sources if k != "decoder"}
+    admissible = [k for k, v in verdicts.items() if v["admissible"]]
+    chosen = max(admissible, key=lambda k: verdicts[k]["mean_of_pools"]) if admissible else "decoder"
+    written = record(args.record or "carried_parts_sources", {
+        "characters_per_pool": args.characters, "sources": sources, "margin_points": SOURCE_MARGIN,
+        "rule": f"admissible when on every pool the lower end of the paired part-accuracy difference against the "
+                f"decoder's is above -{SOURCE_MARGIN} points; the admissible one with the highest mean over the "
+                f"pools' part accuracies; none: the decoder's", "pools": pools, "verdicts": verdicts,
+        "chosen": chosen, "rows": rows})
+    for pool, entry in pools.items():
+        print(f"{pool:11s} " + "  ".join(f"{k} {v['part_accuracy']:5.1f} ({v['vs_decoder']['mean']:+.1f} "
+                                         f"[{v['vs_decoder']['interval'][0]:+.1f}, {v['vs_decoder']['interval'][1]:+.1f}])"
+                                         for k, v in entry.items()))
+    for k, v in verdicts.items():
+        print(f"{k:8s} admissible {v['admissible']}, mean of the pools {v['mean_of_pools']:.1f}")
+    print(f"decoder: mean of the pools {np.mean([pools[p]['decoder']['part_accuracy'] for p in pools]):.1f}; "
+          f"chosen: {chosen}")
+    print("wrote", written)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
