@@ -14,7 +14,10 @@ skinning transfer and doing nothing:
 * ``gt_rig_by_code_rest_known``: the same rig, each limb turned from where the rig rests instead
   (the spine, collars, neck, hands and feet are already read as turns from the rig's own rest);
 * ``ours_rest_known``: ours, given the pose relative to the rig's rest (the rest read off the GT
-  rig: an upper bound for a method that estimates the rest pose and undoes it).
+  rig: an upper bound for a method that estimates the rest pose and undoes it);
+* ``ours_rig_joints`` (since session 27): the same with the rig's own joints in place of the fitted
+  ones (``evaluate.with_rig_joints``), so the gap from ``ours_rest_known`` is what the joints cost
+  and the gap to ``gt_rig_by_code_rest_known`` what M's weights (and residual) cost.
 
 So ``gt_rig_by_code_rest_known`` is the best any method given this code could do (pose code and
 rest as they are), the gap to ``gt_rig_by_code`` what an A-pose rest costs a T-pose method, and the
@@ -25,6 +28,8 @@ characters; paired differences per character.
     python benchmarks/real_error_sources.py --suites real-quadruped    # -> results/real_error_sources_quadruped.json
     python benchmarks/real_error_sources.py --frames 1 --methods do_nothing ours ours_t_pose_rest skinning_transfer \
         --record real_rest_estimate    # the rest estimate on the real suite, one frame a clip (a quicker run)
+    python benchmarks/real_error_sources.py --methods do_nothing ours_rest_known ours_rig_joints \
+        gt_rig_by_code_rest_known --record real_error_sources_joints    # what the joints cost (session 27)
 
 Each clip's row is written to ``results/RECORD-SUITES_rows.jsonl`` as the clip ends; ``--resume`` goes on
 from a run that stopped (the same code, models and settings only: ``zpt_lib.evaluate.RowLog``).
@@ -49,12 +54,13 @@ from benchmarks._record import RESULTS, record  # noqa: E402
 #: Per suite, the methods and references run (the animals' codes are already relative to the source's
 #: rest, so there is no rest to undo: ``evaluate.SUITE_METHODS``).
 METHODS = {"real": ("do_nothing", "ours", "ours_t_pose_rest", "ours_no_ttt", "skinning_transfer", "gt_rig_by_code",
-                    "gt_rig_by_code_rest_known", "ours_rest_known"),
+                    "gt_rig_by_code_rest_known", "ours_rest_known", "ours_rig_joints"),
            "real-quadruped": ("do_nothing", "ours", "ours_no_ttt", "skinning_transfer", "gt_rig_by_code")}
 #: The differences the report is about: (a, b) is a - b per character.
 GAPS = {"real": (("ours", "do_nothing"), ("ours", "ours_t_pose_rest"), ("ours", "skinning_transfer"),
                  ("ours", "gt_rig_by_code_rest_known"), ("gt_rig_by_code", "gt_rig_by_code_rest_known"),
                  ("ours_rest_known", "ours"), ("ours_rest_known", "ours_t_pose_rest"),
+                 ("ours_rig_joints", "ours_rest_known"), ("ours_rig_joints", "gt_rig_by_code_rest_known"),
                  ("gt_rig_by_code_rest_known", "do_nothing")),
         "real-quadruped": (("ours", "do_nothing"), ("ours", "gt_rig_by_code"), ("gt_rig_by_code", "do_nothing"))}
 

@@ -278,3 +278,19 @@ def test_a_pose_relative_to_a_t_pose_rest_is_the_pose_itself(ctx):
                                              dtype=torch.float32)).double()
     relative = E._from_rig_rest(rotations, prior, t_pose)
     assert torch.allclose(relative, rotations, atol=1e-5)
+
+
+def test_the_rig_joints_reference_swaps_the_joints_and_nothing_else(ctx):
+    """``ours_rig_joints`` (benchmarks/real_error_sources.py): ours with the rig's own joints put in,
+    the features and weights left as they are, and the prepared character itself not touched."""
+    from zpt_lib.pipeline import prepare
+
+    prior = ctx.models.prior
+    knight, targets, _, _ = _knight_at_rest(prior)
+    prepared = {"ours": prepare(E.without_rig(knight), ctx.models)}
+    fitted = prepared["ours"].subject.joints.clone()
+    swapped = E.with_rig_joints(prepared, knight, prior, targets)["ours"]
+    assert np.allclose(swapped.subject.joints[0].numpy(), E.rig_joints(knight, prior, targets))
+    assert swapped.subject.features is prepared["ours"].subject.features
+    assert np.array_equal(prepared["ours"].subject.joints.numpy(), fitted.numpy())
+    assert E.JOINT_REFERENCE in E.REFERENCE_NOTES and E.JOINT_REFERENCE not in E.SUITE_METHODS["real"]

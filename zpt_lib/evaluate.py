@@ -81,10 +81,15 @@ RIG_REFERENCES = ("gt_rig_by_code", "gt_rig_by_code_rest_known")
 #: ... and ours given the pose relative to the rig's rest (the rest read off the GT rig, which no
 #: method is given: how much a rest-pose estimate could bring).
 REAL_REFERENCES = (*RIG_REFERENCES, "ours_rest_known")
+#: ... and ours given that rest and the rig's own joints in place of the fitted ones (what the joints
+#: cost; the rest of the gap to ``gt_rig_by_code_rest_known`` is the weights'): run by
+#: ``benchmarks/real_error_sources.py``, not by every evaluation.
+JOINT_REFERENCE = "ours_rig_joints"
 REFERENCE_NOTES = {"gt_rig_by_code": "the character's own rig posed by the decoded pose, its rest taken as our T-pose",
                    "gt_rig_by_code_rest_known": "the same, each limb whose rest is a pose (T or A arms, a stance) "
                                                 "turned from the rig's rest instead",
-                   "ours_rest_known": "ours given the pose relative to the rig's rest"}
+                   "ours_rest_known": "ours given the pose relative to the rig's rest",
+                   JOINT_REFERENCE: "the same with the rig's joints in place of the fitted ones"}
 MAIN_METHODS = ("do_nothing", "ours", "ours_no_ttt", "skinning_transfer", "rig_export", "paper_mlp_field")
 SUITE_METHODS = {
     "stylized": MAIN_METHODS,
@@ -536,16 +541,34 @@ def real_clip_row(suite: str, character, ctx: Context, clip: str, source, frames
     times = np.linspace(0, duration, frames + 2)[1:-1]  # inside the clip
     truth, codes = real_frames(character, clip, times, prior, source)
     methods = SUITE_METHODS[suite] if methods is None else methods
-    posed = posed_by_methods(ctx, bare, codes, [m for m in methods if m not in REAL_REFERENCES], prepared)
+    posed = posed_by_methods(ctx, bare, codes, [m for m in methods if m not in (*REAL_REFERENCES, JOINT_REFERENCE)],
+                             prepared)
     targets, fitted = real_reference_targets(character, clip, times, prior, source)
     row = {"pose_code_error_degrees": float(pose_code_error_degrees(prior, codes, *fitted).mean())}
     posed.update({m: gt_rig_by_code(character, codes, prior, targets, m.endswith("rest_known"))
                   for m in RIG_REFERENCES if m in methods})
-    if "ours_rest_known" in methods:
+    if {"ours_rest_known", JOINT_REFERENCE} & set(methods):
         relative = rest_relative_codes(prior, codes, targets)
+    if "ours_rest_known" in methods:
         posed["ours_rest_known"] = posed_by_methods(ctx, bare, relative, ("ours",), prepared, undo_rest=False)["ours"]
+    if JOINT_REFERENCE in methods:
+        posed[JOINT_REFERENCE] = posed_by_methods(ctx, bare, relative, ("ours",),
+                                                  with_rig_joints(prepared, character, prior, targets),
+                                                  undo_rest=False)["ours"]
     name = character.name + (f" <- {Path(source.path).stem}" if source is not None else "")
     return {"character": name, "clip": clip, "pairs": len(codes), **score(posed, truth, character.faces), **row}
+
+
+def with_rig_joints(prepared: dict, character, prior, targets) -> dict:
+    """:func:`prepare_for`'s ``ours`` with the character's own rig's joints (:func:`rig_joints`) in
+    place of the fitted ones: what no method is given."""
+    from dataclasses import replace
+
+    import torch
+
+    ours = prepared["ours"]
+    joints = torch.as_tensor(rig_joints(character, prior, targets))[None]
+    return {"ours": replace(ours, subject=replace(ours.subject, joints=joints))}
 
 
 def code_fingerprint(folder=None) -> str:
