@@ -138,7 +138,7 @@ def check_rest_copies_rebuilt(shape_data, pose_data):
 def test_training_and_watching_it_read_no_test_data(tiny_data, monkeypatch, tmp_path):
     from zpt_lib.pose import PoseFieldConfig
     from zpt_lib.prior import PriorTrainConfig
-    from zpt_lib.shape import ShapeConfig, load_shape
+    from zpt_lib.shape import ShapeConfig, fit_character, load_shape
     from zpt_lib.train import (
         REAL_SHAPE_TRAINING,
         PoseTrainConfig,
@@ -173,6 +173,12 @@ def test_training_and_watching_it_read_no_test_data(tiny_data, monkeypatch, tmp_
         without_games = load_pose_data(data_dir, tmp_path / "shape.pt", prior, profile_name="quick", game_pairs=False,
                                        progress=False)  # the game-like copies in the shape data only
         assert without_games.names == [n for n in pose_data.names if "#game" not in n and "#fitted_rest" not in n]
+        fitted = load_pose_data(data_dir, tmp_path / "shape.pt", prior, profile_name="quick", game_pairs=False,
+                                fitted_codes=True, progress=False)  # the codes as a new character gets them
+        assert fitted.names == without_games.names
+        assert not np.allclose(fitted.shape_codes, without_games.shape_codes)
+        learnt = load_shape(tmp_path / "shape.pt")[1]
+        assert np.array_equal(fitted.shape_codes[1], fit_character(shape_model, fitted.rest_of(1), init=learnt).code)
         eval_set = pose_eval_set(data_dir, shape_model, prior, n_bodies=1, frame_stride=80, n_vertices=100)
         field_config = PoseFieldConfig(prior=prior.config.to_dict(), shape=shape_model.config.to_dict(), hidden=16,
                                        weight_layers=1, residual_layers=1, joint_hidden=8)

@@ -541,7 +541,8 @@ class PoseTrainData:
 
 
 def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full", seed: int = 0,
-                   rest_copies: int = 0, game_pairs: bool = True, progress: bool = True) -> PoseTrainData:
+                   rest_copies: int = 0, game_pairs: bool = True, fitted_codes: bool = False,
+                   progress: bool = True) -> PoseTrainData:
     """Rigged training bodies with their shape codes, and the pose library encoded by ``prior``.
 
     When ``data_dir`` holds every body the shape checkpoint was trained on (the full dataset), the
@@ -558,6 +559,11 @@ def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full"
     ``game_pairs=False`` leaves out the game-like copies the shape checkpoint was trained on
     (``ShapeTrainConfig.game_copies``): the field then trains on the other bodies alone, read through
     a shape module that has seen game-like ones.
+
+    ``fitted_codes=True`` gives every body the code the shape module fits to it as to a new character
+    (:func:`zpt_lib.shape.fit_character`, cached on disk) in place of the one learnt for it in training:
+    the kind of code M is handed at test time, which the decoder reads less well (a learnt code is
+    tuned with the parts too, a fitted one to the occupancy alone).
     """
     from data_gen.build import load_character_file
     from data_gen.game import game_copy
@@ -618,6 +624,12 @@ def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full"
             bodies.append(rested.t_pose)
             rests.append(rested.body)
             body_codes.append(code)
+    if fitted_codes:
+        from tqdm.auto import tqdm
+
+        learnt = [i for i, name in enumerate(kept) if "#fitted_rest" not in name]  # the copies' are fitted already
+        for i in tqdm(learnt, desc="codes fitted as for a new character", disable=not progress):
+            body_codes[i] = fit_character(shape_model, rests[i], init=codes).code
     euler = pose_library(data_dir, PRIOR_CLIPS_PER_MOTION[profile_name], seed, category)
     rotations = euler_to_rotmat(euler).float().numpy()
     library_codes = np.concatenate([encode(prior, rotations[a:a + 8192]) for a in range(0, len(rotations), 8192)])
