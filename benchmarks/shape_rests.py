@@ -10,8 +10,20 @@ probabilities, :meth:`zpt_lib.nets.PoseField.features`) and test-time training k
 rigid, so a decoder that cannot fit a character's rest hands the field wrong features and TTT
 wrong parts. The shipped decoder was trained on T-posed bodies only.
 
+Un-posing (``--unpose``, session 27): #18 item 2's other reading, the rest undone on the mesh before the decoder
+reads it. Each A-posed copy is taken back to a T-pose by the body the joint fit leaves in it (:func:`unposed`: the
+estimated rest's rotations inverted about the fitted joints, with the carried skin weights, and with the character's
+own weights as a reference) and read by the shipped decoder; the T-posed copy is what a perfect un-posing would give.
+
     python benchmarks/shape_rests.py [--candidate out/experiments/shape_rest/shape_human.pt] [--characters 12]
         [--record shape_rests]
+    python benchmarks/shape_rests.py --unpose --record shape_rests_unposed
+
+``shape_rests_unposed.json`` (session 27, 12 characters): un-posed with the carried weights the A-posed copies read
+measurably better than as they rest (parts 66.4% -> 72.1%, +5.7 [+1.4, +11.2]; IoU 0.426 -> 0.472, +0.045 [+0.014,
++0.076]), with their own weights no better than that (73.8%, IoU 0.456), and far from their T-posed selves (92.1%,
+0.664): the estimated rest, not the weights, is what limits it (the estimate reads the arms, not the elbows, knees or
+the last degrees). Not yet tried through the pose field.
 
 Results: ``benchmarks/results/shape_rests.json`` (session 27, 12 characters): the shipped decoder reads the A-posed
 copies far worse than the T-posed ones (parts 66.4% against 92.1%, IoU 0.43 against 0.66). The candidate, the shipped
@@ -50,6 +62,39 @@ def read_copy(shape_model, init_codes, bare, truth_parts) -> dict:
             "iou": float(occupancy_iou(shape_model, torch.as_tensor(fit.code), points, inside))}
 
 
+def unposed(models, bare, weights=None):
+    """``bare`` taken back to a T-pose by the body fitted to it (#18 item 2's "undo the rest before the
+    field runs", on the mesh): the joint fit's joints at the estimated rest are carried back along the
+    inverse of the rest's world rotations, and each vertex is moved by the inverse of its blended
+    T-pose -> rest transform, with the carried skin weights (``weights`` (N, J): others, e.g. the
+    character's own as a reference)."""
+    import torch
+
+    from zpt_lib.character import Character
+    from zpt_lib.joint_fit import carried_weights, fit_joints, read_rest_rotations
+    from zpt_lib.pipeline import prepare
+    from zpt_lib.skeleton import forward_kinematics
+
+    prior, parents = models.prior, list(models.prior.config.parents)
+    ready = prepare(bare, models, joints="field")
+    fitted = fit_joints(bare.vertices, bare.faces, models.driving_body, prior, ready.rest,
+                        ready.subject.joints[0].numpy())
+    local = read_rest_rotations(prior, ready.rest)
+    world, at_rest = [None] * len(parents), fitted.joints.astype(np.float64)
+    t_pose = np.zeros_like(at_rest)
+    for j, p in enumerate(parents):
+        world[j] = local[j] if p < 0 else world[p] @ local[j]
+        t_pose[j] = at_rest[j] if p < 0 else t_pose[p] + world[p].T @ (at_rest[j] - at_rest[p])
+    _, transforms = forward_kinematics(torch.as_tensor(local[None], dtype=torch.float64), t_pose, parents)
+    if weights is None:
+        weights, _ = carried_weights(bare.vertices, fitted.body_vertices, models.driving_body.skin_weights)
+    blended = torch.einsum("nj,jrc->nrc", torch.as_tensor(weights, dtype=torch.float64), transforms[0])
+    points = torch.cat([torch.as_tensor(bare.vertices, dtype=torch.float64),
+                        torch.ones(len(bare.vertices), 1, dtype=torch.float64)], 1)
+    back = torch.linalg.solve(blended, points.unsqueeze(-1)).squeeze(-1)[:, :3]
+    return Character(back.numpy().astype(np.float32), bare.faces, name=f"{bare.name}_unposed")
+
+
 def summarise(rows: list, decoders: list) -> dict:
     """Per rest kind: each decoder's means and, for the candidate, its paired difference to the shipped."""
     from zpt_lib.metrics import paired_difference
@@ -59,6 +104,8 @@ def summarise(rows: list, decoders: list) -> dict:
         hits = [r for r in rows if r["rest"] == kind]
         out[kind] = {}
         for name in decoders:
+            if name not in hits[0]:  # the un-posed readings are of the A-posed copies only
+                continue
             entry = {m: float(np.mean([r[name][m] for r in hits])) for m in ("part_accuracy", "iou")}
             if name != "shipped":
                 entry.update({f"{m}_vs_shipped": paired_difference([r[name][m] for r in hits],
@@ -72,6 +119,9 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--candidate", help="a shape checkpoint (shape_human.pt) to read beside the shipped one")
     parser.add_argument("--characters", type=int, default=12)
+    parser.add_argument("--unpose", action="store_true",
+                        help="also read each A-posed copy un-posed to a T-pose by the fitted body (the shipped "
+                             "decoder; with the carried weights, and with the character's own as a reference)")
     parser.add_argument("--record", default="shape_rests", help="record name under benchmarks/results/")
     args = parser.parse_args(argv)
     from tqdm.auto import tqdm
@@ -92,13 +142,17 @@ def main(argv=None) -> int:
         bare, _ = rested_copy(character, angles, f"{character.name}_{kind}")
         row = {"character": character.name, "rest": kind, "angles": angles}
         row.update({name: read_copy(model, codes, bare, character.parts) for name, (model, codes) in decoders.items()})
+        if args.unpose and kind == "A":
+            for name, weights in (("unposed", None), ("unposed_own_weights", character.skin_weights)):
+                row[name] = read_copy(shipped.shape, shipped.shape_codes, unposed(shipped, bare, weights),
+                                      character.parts)
         rows.append(row)
-    summary = summarise(rows, list(decoders))
+    summary = summarise(rows, list(decoders) + (["unposed", "unposed_own_weights"] if args.unpose else []))
     written = record(args.record, {
         "candidate": args.candidate,
         "pool": "stylized validation characters (benchmarks.shape_fit.validation_characters), each at a drawn rest (A) "
                 "and at its T-pose (T): benchmarks.rest_estimate.drawn_rests",
-        "characters": args.characters, "summary": summary, "per_character": rows})
+        "characters": args.characters, "unpose": args.unpose, "summary": summary, "per_character": rows})
     for kind in ("A", "T"):
         for name, s in summary[kind].items():
             line = f"rest {kind}  {name:10s} parts {s['part_accuracy']:5.1f}%  IoU {s['iou']:.3f}"
