@@ -562,8 +562,8 @@ def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full"
 
     ``fitted_codes=True`` gives every body the code the shape module fits to it as to a new character
     (:func:`zpt_lib.shape.fit_character`, cached on disk) in place of the one learnt for it in training:
-    the kind of code M is handed at test time, which the decoder reads less well (a learnt code is
-    tuned with the parts too, a fitted one to the occupancy alone).
+    the kind of code M is handed at test time, which the decoder reads differently (a learnt code is
+    tuned with the parts too, a fitted one to the occupancy alone; ``benchmarks/candidate_field.py``).
     """
     from data_gen.build import load_character_file
     from data_gen.game import game_copy
