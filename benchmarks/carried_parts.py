@@ -120,7 +120,7 @@ def main(argv=None) -> int:
     from tqdm.auto import tqdm
 
     from zpt_lib import evaluate as E
-    from zpt_lib.joint_fit import carried_parts, fit_joints
+    from zpt_lib.joint_fit import carried_parts
     from zpt_lib.metrics import els, part_accuracy, pmd
     from zpt_lib.pipeline import load_models, prepare
     from zpt_lib.train import REAL_SHAPE_TRAINING
@@ -133,9 +133,7 @@ def main(argv=None) -> int:
     rows = []
     for pool, character, truth, given, _ in tqdm(cases, desc="characters", unit="character"):
         ready = prepare(E.without_rig(character), models)  # the default: fitted joints, M's weights
-        fitted = fit_joints(character.vertices, character.faces, models.driving_body, models.prior, ready.rest,
-                            prepare(E.without_rig(character), models, joints="field").subject.joints[0].numpy())
-        assert np.allclose(ready.subject.joints[0].numpy(), fitted.joints)  # the body prepare fitted
+        fitted = ready.joint_fit  # the body prepare fitted
         probabilities, parts = carried_parts(character.vertices, fitted.body_vertices, models.driving_body.parts,
                                              n_parts)
         given = ready.pose_codes(codes, models.prior) if given is None else given
@@ -174,7 +172,7 @@ def main_sources(args) -> int:
     from tqdm.auto import tqdm
 
     from zpt_lib import evaluate as E
-    from zpt_lib.joint_fit import carried_parts, fit_joints
+    from zpt_lib.joint_fit import carried_parts
     from zpt_lib.metrics import bootstrap_interval, paired_difference, part_accuracy
     from zpt_lib.pipeline import load_models, prepare
     from zpt_lib.train import REAL_SHAPE_TRAINING
@@ -185,8 +183,7 @@ def main_sources(args) -> int:
     rows = []
     for pool, character, _, _, _ in tqdm(cases, desc="characters", unit="character"):
         ready = prepare(E.without_rig(character), models)
-        fitted = fit_joints(character.vertices, character.faces, models.driving_body, models.prior, ready.rest,
-                            prepare(E.without_rig(character), models, joints="field").subject.joints[0].numpy())
+        fitted = ready.joint_fit
         carried, _ = carried_parts(character.vertices, fitted.body_vertices, models.driving_body.parts,
                                    models.shape.config.n_parts)
         truth = gt_parts(character, real_parts)

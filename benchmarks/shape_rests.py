@@ -63,36 +63,21 @@ def read_copy(shape_model, init_codes, bare, truth_parts) -> dict:
 
 
 def unposed(models, bare, weights=None):
-    """``bare`` taken back to a T-pose by the body fitted to it (#18 item 2's "undo the rest before the
-    field runs", on the mesh): the joint fit's joints at the estimated rest are carried back along the
-    inverse of the rest's world rotations, and each vertex is moved by the inverse of its blended
-    T-pose -> rest transform, with the carried skin weights (``weights`` (N, J): others, e.g. the
-    character's own as a reference)."""
-    import torch
-
+    """``bare`` taken back to a T-pose by the body fitted to it (:func:`zpt_lib.joint_fit.unposed`, as
+    ``prepare(rest="unpose")`` does), with the carried skin weights or ``weights`` (N, J): others, e.g.
+    the character's own as a reference."""
     from zpt_lib.character import Character
-    from zpt_lib.joint_fit import carried_weights, fit_joints, read_rest_rotations
+    from zpt_lib.joint_fit import carried_weights, read_rest_rotations
+    from zpt_lib.joint_fit import unposed as unposed_vertices
     from zpt_lib.pipeline import prepare
-    from zpt_lib.skeleton import forward_kinematics
 
-    prior, parents = models.prior, list(models.prior.config.parents)
-    ready = prepare(bare, models, joints="field")
-    fitted = fit_joints(bare.vertices, bare.faces, models.driving_body, prior, ready.rest,
-                        ready.subject.joints[0].numpy())
-    local = read_rest_rotations(prior, ready.rest)
-    world, at_rest = [None] * len(parents), fitted.joints.astype(np.float64)
-    t_pose = np.zeros_like(at_rest)
-    for j, p in enumerate(parents):
-        world[j] = local[j] if p < 0 else world[p] @ local[j]
-        t_pose[j] = at_rest[j] if p < 0 else t_pose[p] + world[p].T @ (at_rest[j] - at_rest[p])
-    _, transforms = forward_kinematics(torch.as_tensor(local[None], dtype=torch.float64), t_pose, parents)
+    ready = prepare(bare, models)
+    fitted = ready.joint_fit
     if weights is None:
         weights, _ = carried_weights(bare.vertices, fitted.body_vertices, models.driving_body.skin_weights)
-    blended = torch.einsum("nj,jrc->nrc", torch.as_tensor(weights, dtype=torch.float64), transforms[0])
-    points = torch.cat([torch.as_tensor(bare.vertices, dtype=torch.float64),
-                        torch.ones(len(bare.vertices), 1, dtype=torch.float64)], 1)
-    back = torch.linalg.solve(blended, points.unsqueeze(-1)).squeeze(-1)[:, :3]
-    return Character(back.numpy().astype(np.float32), bare.faces, name=f"{bare.name}_unposed")
+    back, _ = unposed_vertices(bare.vertices, fitted.joints, read_rest_rotations(models.prior, ready.rest),
+                               list(models.prior.config.parents), weights)
+    return Character(back, bare.faces, name=f"{bare.name}_unposed")
 
 
 def summarise(rows: list, decoders: list) -> dict:

@@ -105,7 +105,7 @@ def main(argv=None) -> int:
     from tqdm.auto import tqdm
 
     from zpt_lib import evaluate as E
-    from zpt_lib.joint_fit import carried_share, carried_weights, fit_joints
+    from zpt_lib.joint_fit import carried_share, carried_weights
     from zpt_lib.metrics import els, pmd
     from zpt_lib.pipeline import load_models, prepare
 
@@ -115,12 +115,9 @@ def main(argv=None) -> int:
     cases, codes = validation_cases(args.characters, args.frames, models.prior)
     rows = []
     for pool, character, truth, given, _ in tqdm(cases, desc="characters", unit="character"):
-        field_only = prepare(E.without_rig(character), models, joints="field")
-        fitted = fit_joints(character.vertices, character.faces, models.driving_body, models.prior,
-                            field_only.rest, field_only.subject.joints[0].numpy())  # what prepare(joints="fit") puts in
-        subject = prepare(E.without_rig(character), models, weights="field").subject
-        assert np.allclose(subject.joints[0].numpy(), fitted.joints)
-        given = field_only.pose_codes(codes, models.prior) if given is None else given
+        ready = prepare(E.without_rig(character), models, weights="field")
+        subject, fitted = ready.subject, ready.joint_fit  # its joints the fitted body's
+        given = ready.pose_codes(codes, models.prior) if given is None else given
         body, distance = carried_weights(character.vertices, fitted.body_vertices, models.driving_body.skin_weights)
         everywhere = np.ones(len(body), np.float32)
         found = {"field": (None, None), "body": (body, everywhere),

@@ -294,3 +294,25 @@ def test_the_rig_joints_reference_swaps_the_joints_and_nothing_else(ctx):
     assert swapped.subject.features is prepared["ours"].subject.features
     assert np.array_equal(prepared["ours"].subject.joints.numpy(), fitted.numpy())
     assert E.JOINT_REFERENCE in E.REFERENCE_NOTES and E.JOINT_REFERENCE not in E.SUITE_METHODS["real"]
+
+
+def test_an_unposing_run_changes_ours_and_leaves_the_references_as_they_were(ctx):
+    """``zpt eval --rest unpose``: ours (and the rig it exports) read the Knight un-posed; the paper's
+    field and ``ours_t_pose_rest`` are posed from the character as the default prepares it."""
+    from dataclasses import replace
+
+    from zpt_lib.prior import encode
+
+    knight, _, _, _ = _knight_at_rest(ctx.models.prior)
+    bare = E.without_rig(knight)
+    unposing = replace(ctx, rest="unpose")
+    prepared = E.prepare_for(unposing, bare)
+    assert prepared["ours"].undone_rest is not None and prepared["ours_estimate"].rest is not None
+    assert "ours_estimate" not in E.prepare_for(ctx, bare)
+    codes = encode(ctx.models.prior, E.evaluation_poses(1, salt=0))
+    methods = ("ours_no_ttt", "ours_t_pose_rest", "paper_mlp_field")
+    default = E.posed_by_methods(ctx, bare, codes, methods)
+    unposed = E.posed_by_methods(unposing, bare, codes, methods, prepared)
+    assert np.abs(default["ours_no_ttt"] - unposed["ours_no_ttt"]).max() > 0.01
+    for name in set(methods[1:]) & set(default):
+        assert np.allclose(default[name], unposed[name], atol=1e-6), name

@@ -159,3 +159,80 @@ def test_the_hold_is_a_spring_near_and_lets_go_far():
     assert held[0] == 0 and abs(held[1] - 0.01 / 1.01) < 1e-12 and held[2] == 0.5
     assert 0.99 < held[3] < held[4] < 1.0
     assert np.allclose(JF.robust_hold(torch.as_tensor(d), 0.05).numpy(), held)
+
+
+def test_unposing_undoes_a_rest_given_its_rotations_joints_and_weights(bodies):
+    from data_gen.rests import rested_body
+    from zpt_lib.rest import rest_rotations
+
+    angles = {"arms": 45.0, "elbows": 12.0, "thighs": 6.0, "knees": 8.0}
+    rested = rested_body(bodies[-1], angles)
+    local = np.asarray(rest_rotations(list(rested.body.joint_names), **angles)).reshape(-1, 3, 3)
+    back, joints = JF.unposed(rested.body.vertices, rested.body.joints, local, list(rested.body.joint_parents),
+                              rested.body.skin_weights)
+    assert back.shape == rested.body.vertices.shape and back.dtype == np.float32
+    assert np.abs(joints - rested.t_pose.joints).max() < 1e-5  # each bone carried back, its length kept
+    assert np.abs(back - rested.t_pose.vertices).max() < 1e-4  # every vertex back where it was at the T-pose
+    assert np.abs(rested.body.vertices - rested.t_pose.vertices).max() > 0.1  # and the rest was far from it
+    same, _ = JF.unposed(rested.t_pose.vertices, rested.t_pose.joints, np.broadcast_to(np.eye(3), local.shape),
+                         list(rested.body.joint_parents), rested.body.skin_weights)
+    assert np.allclose(same, rested.t_pose.vertices, atol=1e-6)  # a T-pose is left as it is
+
+
+def test_prepare_can_undo_the_rest_on_the_mesh(bodies, models):
+    from data_gen.rests import rested_body
+    from zpt_lib.character import Character
+    from zpt_lib.pipeline import prepare, transfer
+
+    rested = rested_body(bodies[-1], {"arms": 50.0, "elbows": 0.0, "thighs": 0.0, "knees": 0.0})
+    bare = Character(rested.body.vertices, rested.body.faces, name="A-posed held-out body")
+    relative, undone = prepare(bare, models), prepare(bare, models, rest="unpose")
+    assert relative.rest is not None and relative.undone_rest is None and relative.joint_fit is not None
+    assert undone.rest is None and undone.undone_rest is not None and undone.meta["rest"] == "unpose"
+    assert np.array_equal(undone.character.vertices, bare.vertices)  # the file's mesh is kept as it was
+    hands = [list(models.prior.config.joint_names).index(n) for n in ("LeftHand", "RightHand")]
+    lifted = undone.subject.joints[0].numpy()[hands, 1] - relative.subject.joints[0].numpy()[hands, 1]
+    assert (lifted > 0.1).all()  # the hands carried up from 50 degrees down towards the T-pose
+    truth = np.abs(undone.subject.vertices - rested.t_pose.vertices).max(1)
+    assert np.median(truth) < 0.02 and truth.max() < np.abs(bare.vertices - rested.t_pose.vertices).max()
+    codes = np.zeros((2, models.prior.config.latent_dim), np.float32)
+    assert np.array_equal(undone.pose_codes(codes, models.prior), codes)  # poses stay absolute
+    posed = transfer(undone, codes, ttt=False)
+    assert posed.shape == (2, *bare.vertices.shape)
+    with pytest.raises(ValueError, match="needs joints='fit'"):
+        prepare(bare, models, rest="unpose", joints="field")
+
+
+def _sheet(x: float, y_range, facing: float, n: int = 6):
+    """A square sheet of triangles in the plane x = ``x``, y over ``y_range``, z over [0, 1], its
+    normals along +x (``facing`` 1) or -x (-1)."""
+    ys, zs = np.meshgrid(np.linspace(*y_range, n), np.linspace(0, 1, n), indexing="ij")
+    vertices = np.stack([np.full(ys.size, x), ys.ravel(), zs.ravel()], 1)
+    k = np.arange(n * n).reshape(n, n)
+    quads = np.stack([k[:-1, :-1].ravel(), k[1:, :-1].ravel(), k[:-1, 1:].ravel(), k[1:, 1:].ravel()], 1)
+    faces = np.concatenate([quads[:, [0, 1, 2]], quads[:, [2, 1, 3]]])  # (+y, +z): normals +x
+    return vertices, faces if facing > 0 else faces[:, ::-1]
+
+
+def test_inpainted_weights_skip_a_nearer_surface_that_faces_the_other_way():
+    """A torso's side (facing +x) with an arm hanging against its lower half: the arm's inner surface
+    (facing -x) is the nearest body surface there, so the plain carry hands those torso vertices the
+    arm's weights; matched by normals and inpainted, they take the torso's."""
+    torso, torso_faces = _sheet(-0.03, (0.0, 1.0), +1)  # the fitted body's torso, a little inside the mesh
+    arm, arm_faces = _sheet(0.01, (0.0, 0.5), -1)  # the body's arm, its inner side against the mesh
+    body = np.concatenate([torso, arm])
+    body_faces = np.concatenate([torso_faces, arm_faces + len(torso)])
+    body_weights = np.eye(2, dtype=np.float32)[[0] * len(torso) + [1] * len(arm)]
+    mesh, mesh_faces = _sheet(0.0, (0.0, 1.0), +1, n=11)
+    plain, _ = JF.carried_weights(mesh, body, body_weights)
+    robust, matched = JF.inpainted_weights(mesh, mesh_faces, body, body_faces, body_weights)
+    lower = mesh[:, 1] < 0.45
+    assert plain[lower, 1].mean() > 0.5  # the plain carry: the arm's
+    assert not matched[lower].any() and matched[~lower].any()
+    assert np.allclose(robust.sum(1), 1, atol=1e-5) and robust.min() >= 0
+    assert np.allclose(robust[:, 0], 1, atol=1e-4)  # every vertex the torso's
+    far = mesh + [0.0, 0.0, 5.0]  # a second piece, far from any body: nothing to match, the plain carry kept
+    both, _ = JF.inpainted_weights(np.concatenate([mesh, far]), np.concatenate([mesh_faces, mesh_faces + len(mesh)]),
+                                   body, body_faces, body_weights)
+    assert np.allclose(both[:len(mesh)], robust, atol=1e-5)
+    assert np.allclose(both[len(mesh):], JF.carried_weights(far, body, body_weights)[0], atol=1e-5)

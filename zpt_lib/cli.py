@@ -67,8 +67,6 @@ def _prepare(args) -> int:
     from zpt_lib.character import MeshError
     from zpt_lib.parts import CATEGORY_PART_NAMES
     from zpt_lib.pipeline import prepare
-    from zpt_lib.rest import describe_rest
-
     try:
         character = _load_input_character(args.file, args.up, args.category)
         models = _models(args)
@@ -82,7 +80,7 @@ def _prepare(args) -> int:
     print(f"{args.file}: {character.n_vertices} vertices, shape code fitted in {prepared.seconds:.1f} s"
           + (" (cached)" if prepared.meta["cached"] else ""))
     print("  parts: " + ", ".join(f"{part_names[k]} {c}" for k, c in enumerate(counts) if c))
-    print("  " + describe_rest(prepared.rest, models.prior))
+    print("  " + prepared.rest_in_words(models.prior))
     print("  joints: " + ("fitted on the surface (zpt_lib.joint_fit)" if prepared.meta["joints"] == "fit"
                           else "as the pose field finds them"))
     print("  skin weights: " + ("the pose field's, mixed with the fitted body's carried over"
@@ -98,10 +96,11 @@ def _prepare(args) -> int:
 
 
 def _add_rest_option(parser) -> None:
-    parser.add_argument("--rest", choices=["estimate", "t-pose"], default="estimate",
+    parser.add_argument("--rest", choices=["estimate", "t-pose", "unpose"], default="estimate",
                         help="how the character rests: estimate (default; a human's upper arms, read off the mesh, "
-                             "so that an A-posed character's arms go where the pose puts them) or t-pose (as the "
-                             "paper assumes)")
+                             "so that an A-posed character's arms go where the pose puts them), t-pose (as the "
+                             "paper assumes) or unpose (the estimated rest undone on the mesh before the shape "
+                             "module and the pose field read it; an experiment, see the README)")
     parser.add_argument("--joints", choices=["fit", "field"], default="fit",
                         help="where a human's joints come from: fit (default; the pose field's joints fitted again "
                              "on the character's surface, zpt_lib.joint_fit) or field (as the pose field finds them)")
@@ -187,7 +186,6 @@ def _transfer(args) -> int:
     from zpt_lib.character import MeshError
     from zpt_lib.io import save_animated_glb, save_mesh, save_sequence
     from zpt_lib.pipeline import prepare, transfer_clip
-    from zpt_lib.rest import describe_rest
     from zpt_lib.retarget import UnmappedJointsError
 
     out = Path(args.output)
@@ -207,7 +205,7 @@ def _transfer(args) -> int:
         return _error(err, EXIT_NO_MODELS)
     prepared = prepare(character, models, progress=True, rest=args.rest, joints=args.joints, weights=args.weights,
                        on_stage=stages.done)
-    print("  " + describe_rest(prepared.rest, models.prior))
+    print("  " + prepared.rest_in_words(models.prior))
     once = args.all_frames and len(codes) > 1 and not args.ttt_every_frame
     ttt_config = None if args.ttt_steps is None else TTTConfig.for_category(models.category, steps=args.ttt_steps)
     frames = transfer_clip(prepared, codes, ttt=not args.no_ttt, batch=args.batch, models=models, ttt_config=ttt_config,
@@ -267,7 +265,6 @@ def _rig(args) -> int:
     from zpt_lib.bvh import BVHError
     from zpt_lib.character import MeshError
     from zpt_lib.pipeline import prepare, rig
-    from zpt_lib.rest import describe_rest
     from zpt_lib.retarget import UnmappedJointsError
     from zpt_lib.rig_export import save_rigged_glb
 
@@ -286,7 +283,7 @@ def _rig(args) -> int:
         return _error(err, EXIT_NO_MODELS)
     prepared = prepare(character, models, progress=True, rest=args.rest, joints=args.joints, weights=args.weights,
                        on_stage=stages.done)
-    print("  " + describe_rest(prepared.rest, models.prior))
+    print("  " + prepared.rest_in_words(models.prior))
     result = rig(prepared, clips, models, names=args.names, ttt=not args.no_ttt)
     stages.done("joints, weights" + ("" if args.no_ttt else " (tuned by test-time training)") + " and clips")
     save_rigged_glb(out, result)
@@ -372,19 +369,20 @@ def _eval(args) -> int:
     # the full report is the recorded one; a quick run goes beside the other outputs
     # (a run of some suites only, or of other models, goes beside the other outputs too)
     other_models = Path(args.checkpoints).resolve() != _default_checkpoints().resolve()
-    recorded = name == "full" and not args.suites and not other_models
-    out = Path(args.out or (REPO_ROOT / ("benchmarks/results" if recorded else f"out/eval_{name}")))
+    recorded = name == "full" and not args.suites and not other_models and args.rest == "estimate"
+    out = Path(args.out or (REPO_ROOT / ("benchmarks/results" if recorded else
+                                         f"out/eval_{name}" + ("" if args.rest == "estimate" else f"_{args.rest}"))))
     suites = args.suites.split(",") if args.suites else None
     try:
         metrics = evaluate(name, folder=args.checkpoints, log=out / "eval_rows.jsonl", resume=args.resume,
-                           suites=suites)
+                           suites=suites, rest=args.rest)
     except FileNotFoundError as err:
         return _error(err, EXIT_NO_MODELS)
     except ValueError as err:
         return _error(err, EXIT_BAD_INPUT)
     command = (f"zpt eval --profile {name}" + (f" --suites {args.suites}" if args.suites else "")
                + (f" --checkpoints {args.checkpoints}" if other_models else "")
-               + (" --resume" if args.resume else ""))
+               + (f" --rest {args.rest}" if args.rest != "estimate" else "") + (" --resume" if args.resume else ""))
     paths = write_report(metrics, out, command=command)
     print(Path(paths["markdown"]).read_text().split("## per character")[0].rstrip())
     print("wrote", ", ".join(str(p) for p in paths.values()))
@@ -614,6 +612,10 @@ def main(argv=None) -> int:
     ev.add_argument("--resume", action="store_true",
                     help="go on from the cases OUT/eval_rows.jsonl holds (each case's rows are written there as it "
                          "ends), when the same code, models and profile wrote them; without it the run starts afresh")
+    ev.add_argument("--rest", choices=["estimate", "unpose"], default="estimate",
+                    help="how ours reads a human character's rest: estimate (default: poses taken relative to it) "
+                         "or unpose (the rest undone on the mesh first; an experiment, see the README); "
+                         "a run with unpose writes to out/eval_<profile>_unpose/")
     ev.set_defaults(func=_eval)
 
     train = sub.add_parser("train", help="train a module on a dataset built by 'python -m data_gen build'")

@@ -154,9 +154,12 @@ class Context:
     baseline: object
     paper_field: object = None
     paper_shape: tuple | None = None
+    #: how ``ours`` (and its variants, the exported rig) read a character's rest: ``prepare``'s ``rest``
+    #: (:data:`zpt_lib.pipeline.REST_CHOICES`; ``zpt eval --rest``)
+    rest: str = "estimate"
 
     @classmethod
-    def load(cls, folder=None, category: str = "human") -> "Context":
+    def load(cls, folder=None, category: str = "human", rest: str = "estimate") -> "Context":
         from zpt_lib.baselines import SkinningTransfer
         from zpt_lib.pipeline import DEFAULT_CHECKPOINTS, load_models
         from zpt_lib.pose import load_pose_field
@@ -170,19 +173,25 @@ class Context:
         paper_field = load_pose_field(paper_path)[0] if paper_path.is_file() else None
         paper_shape_path = paper_path.with_name(PAPER_MLP_SHAPE.format(category=category))
         paper_shape = load_shape(paper_shape_path)[:2] if paper_field is not None and paper_shape_path.is_file() else None
-        return cls(models, no_inverse, SkinningTransfer.from_subject(models.driving_body), paper_field, paper_shape)
+        return cls(models, no_inverse, SkinningTransfer.from_subject(models.driving_body), paper_field, paper_shape,
+                   rest)
 
 
 def prepare_for(ctx: Context, character) -> dict:
     """The character prepared (shape code, parts, M's features) by each set of models there is:
     ``ours`` and, when its models are there, ``ours_no_inverse``; and when the paper's MLP reads
     another decoder's codes, that decoder's fit (a :class:`zpt_lib.shape.CharacterFit`) under
-    ``paper_mlp_field``. Done once per character."""
+    ``paper_mlp_field``. With a rest reading other than the default's (``ctx.rest``), also the default's
+    under ``ours_estimate``: what the references given poses relative to a rest read (``ours_rest_known``,
+    the rig's joints), ``ours_t_pose_rest`` and the paper's field are posed from, so that only ours and
+    its variants change. Done once per character."""
     from zpt_lib.pipeline import prepare
     from zpt_lib.shape import fit_character
 
     runs = {"ours": ctx.models, "ours_no_inverse": ctx.no_inverse}
-    prepared = {name: prepare(character, models) for name, models in runs.items() if models is not None}
+    prepared = {name: prepare(character, models, rest=ctx.rest) for name, models in runs.items() if models is not None}
+    if ctx.rest != "estimate":
+        prepared["ours_estimate"] = prepare(character, ctx.models)
     if ctx.paper_shape is not None:
         decoder, codes = ctx.paper_shape
         prepared["paper_mlp_field"] = fit_character(decoder, character, init=codes)
@@ -222,7 +231,7 @@ def posed_by_methods(ctx: Context, character, codes, methods, prepared: dict | N
                 from zpt_lib.pose import deform
 
                 code = prepared.get("paper_mlp_field", prepared["ours"]).code  # its own decoder's code
-                posed[name] = deform(ctx.paper_field, character.vertices, code, field_codes("ours"))
+                posed[name] = deform(ctx.paper_field, character.vertices, code, field_codes(_estimated(prepared)))
         elif name in ("skinning_transfer", "rig_export"):
             with torch.no_grad():
                 rotations = prior.decode(torch.as_tensor(absolute)).numpy()
@@ -238,7 +247,7 @@ def posed_by_methods(ctx: Context, character, codes, methods, prepared: dict | N
                 rig = character_rig(ctx.models, ours.subject, ours.parts, tuning_poses(field_codes("ours")))
                 posed[name] = rig.pose(rotations)
         else:
-            key = "ours_no_inverse" if name == "ours_no_inverse" else "ours"
+            key = {"ours_no_inverse": "ours_no_inverse", "ours_t_pose_rest": _estimated(prepared)}.get(name, "ours")
             if key not in prepared:
                 continue
             models = ctx.no_inverse if key == "ours_no_inverse" else ctx.models
@@ -250,6 +259,12 @@ def posed_by_methods(ctx: Context, character, codes, methods, prepared: dict | N
                 params, _ = fine_tune(models.field, subject, models.driving_body, codes, cfg)
             posed[name] = deform_with(models.field, subject, codes, params)
     return posed
+
+
+def _estimated(prepared: dict) -> str:
+    """Which of :func:`prepare_for`'s results holds the character as the default reads it (its rest
+    estimated, the mesh as it rests)."""
+    return "ours_estimate" if "ours_estimate" in prepared else "ours"
 
 
 def predicted_parts(ctx: Context, character, prepared: dict | None = None) -> dict:
@@ -549,11 +564,13 @@ def real_clip_row(suite: str, character, ctx: Context, clip: str, source, frames
                   for m in RIG_REFERENCES if m in methods})
     if {"ours_rest_known", JOINT_REFERENCE} & set(methods):
         relative = rest_relative_codes(prior, codes, targets)
+    as_it_rests = {"ours": prepared[_estimated(prepared)]}  # the references' poses are relative to the mesh's rest
     if "ours_rest_known" in methods:
-        posed["ours_rest_known"] = posed_by_methods(ctx, bare, relative, ("ours",), prepared, undo_rest=False)["ours"]
+        posed["ours_rest_known"] = posed_by_methods(ctx, bare, relative, ("ours",), as_it_rests,
+                                                    undo_rest=False)["ours"]
     if JOINT_REFERENCE in methods:
         posed[JOINT_REFERENCE] = posed_by_methods(ctx, bare, relative, ("ours",),
-                                                  with_rig_joints(prepared, character, prior, targets),
+                                                  with_rig_joints(as_it_rests, character, prior, targets),
                                                   undo_rest=False)["ours"]
     name = character.name + (f" <- {Path(source.path).stem}" if source is not None else "")
     return {"character": name, "clip": clip, "pairs": len(codes), **score(posed, truth, character.faces), **row}
@@ -595,7 +612,7 @@ class RowLog:
     first line says which code, models and profile wrote the rows; a log of other ones is started
     afresh. ``path`` None: no log."""
 
-    def __init__(self, path, profile_name: str, folder=None, resume: bool = False):
+    def __init__(self, path, profile_name: str, folder=None, resume: bool = False, rest: str = "estimate"):
         import json
 
         from zpt_lib.io import atomic_path
@@ -605,6 +622,8 @@ class RowLog:
         if self.path is None:
             return
         header = {"profile": profile_name, "fingerprint": code_fingerprint(folder)}
+        if rest != "estimate":  # rows of another rest reading are other rows (the default's header as it was)
+            header["rest"] = rest
         lines = self.path.read_text().splitlines() if resume and self.path.is_file() else []
         if lines and _json_or_none(lines[0]) == header:
             entries = [_json_or_none(line) for line in lines[1:]]
@@ -643,12 +662,12 @@ def _json_or_none(line: str):
 
 
 def evaluate(profile_name: str = "quick", folder=None, progress: bool = True, log=None,
-             resume: bool = False, suites=None) -> dict:
+             resume: bool = False, suites=None, rest: str = "estimate") -> dict:
     """Run every suite of the profile (``suites``: only those of :data:`RUNNABLE_SUITES`); returns
     the report's metrics (see :func:`write_report`). The quadruped suites run when the quadruped
     checkpoints are in ``folder``. ``log``: a :class:`RowLog` path that every case's rows are
     written to as it ends; ``resume``: go on from the cases it already holds (the same code, models
-    and profile only)."""
+    and profile only). ``rest``: how ours reads a character's rest (:attr:`Context.rest`)."""
     from tqdm.auto import tqdm
 
     chosen = set(RUNNABLE_SUITES if suites is None else suites)
@@ -656,10 +675,10 @@ def evaluate(profile_name: str = "quick", folder=None, progress: bool = True, lo
         raise ValueError(f"unknown suite(s) {', '.join(sorted(chosen - set(RUNNABLE_SUITES)))}: "
                          f"choose among {', '.join(RUNNABLE_SUITES)}")
     prof = PROFILES[profile_name]
-    ctx = Context.load(folder)
+    ctx = Context.load(folder, rest=rest)
     quad = quadruped_context(folder) if chosen & set(QUADRUPED_SUITES) else None
     rows = {suite: [] for suite in (*SUITE_METHODS, "parts")}
-    row_log = RowLog(log, profile_name, folder, resume)
+    row_log = RowLog(log, profile_name, folder, resume, rest)
 
     def add(found: dict):
         for suite, suite_rows in found.items():

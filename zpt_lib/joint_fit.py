@@ -255,6 +255,64 @@ def carried_weights(vertices, body_vertices, body_weights, neighbours: int = 4):
     return weights, distance[:, 0].astype(np.float32)
 
 
+#: Which of a mesh's vertices take their skin weights straight from the fitted body in
+#: :func:`inpainted_weights`: within ``distance`` of a body vertex (the character is 1 tall) whose
+#: normal is within ``degrees`` of its own. The values of Abdrashitov et al. 2023 ("Robust skin weights
+#: transfer via weight inpainting": 5% of the size, 30 degrees), not tuned here.
+INPAINT_MATCH = {"distance": 0.05, "degrees": 30.0}
+
+
+def inpainted_weights(vertices, faces, body_vertices, body_faces, body_weights, distance: float | None = None,
+                      degrees: float | None = None):
+    """Skin weights (N, J) carried over from a body fitted to a mesh the robust way (Abdrashitov et
+    al. 2023): a vertex near a body vertex that faces its way (:data:`INPAINT_MATCH`) takes that body
+    vertex's weights; every other vertex's weights are inpainted, the harmonic interpolation of the
+    matched ones over the mesh's own edges. So a torso vertex that touches a hanging arm's body is not
+    given the arm's weights (the arm's surface there faces the other way) and takes its torso
+    neighbours' instead, where :func:`carried_weights` would hand it the arm's. A piece of the mesh
+    with no matched vertex keeps :func:`carried_weights`' weights. Returns ``(weights, matched (N,) bool)``."""
+    distance = INPAINT_MATCH["distance"] if distance is None else distance
+    degrees = INPAINT_MATCH["degrees"] if degrees is None else degrees
+    # on the mesh with the copies of a vertex at one place welded (flat-shaded, UV seams), so that
+    # its pieces are what is connected on the surface, and each vertex has one smooth normal
+    where, weld = np.unique(np.round(np.asarray(vertices, np.float64), 6), axis=0, return_inverse=True)
+    weld = weld.ravel()
+    weights, matched = _inpainted(where, weld[np.asarray(faces)], body_vertices, body_faces,
+                                  np.asarray(body_weights, np.float64), distance, degrees)
+    return weights[weld].astype(np.float32), matched[weld]
+
+
+def _inpainted(vertices, faces, body_vertices, body_faces, body_weights, distance, degrees):
+    import scipy.sparse as sp
+    import trimesh
+    from scipy.sparse.csgraph import connected_components
+    from scipy.sparse.linalg import spsolve
+    from scipy.spatial import cKDTree
+
+    normals = trimesh.Trimesh(vertices, faces, process=False).vertex_normals
+    body_normals = trimesh.Trimesh(np.asarray(body_vertices, np.float64), body_faces, process=False).vertex_normals
+    gap, nearest = cKDTree(np.asarray(body_vertices)).query(vertices)
+    matched = (gap < distance) & ((normals * body_normals[nearest]).sum(1) > np.cos(np.radians(degrees)))
+    weights, _ = carried_weights(vertices, body_vertices, body_weights)
+    weights = weights.astype(np.float64)
+    weights[matched] = body_weights[nearest[matched]]
+    edges = np.unique(np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)
+    edges = edges[edges[:, 0] != edges[:, 1]]  # a face's welded corners
+    n = len(vertices)
+    adjacency = sp.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n)).tocsr()
+    adjacency = adjacency + adjacency.T
+    _, piece = connected_components(adjacency, directed=False)
+    anchored = np.isin(piece, np.unique(piece[matched]))
+    free = np.flatnonzero(~matched & anchored)  # inpainted; pieces with no match keep the carried weights
+    if len(free):
+        laplacian = (sp.diags(np.asarray(adjacency.sum(1)).ravel()) - adjacency).tocsr()
+        fixed = np.flatnonzero(~np.isin(np.arange(n), free))
+        rhs = -laplacian[free][:, fixed] @ weights[fixed]
+        solved = spsolve(laplacian[free][:, free].tocsc(), rhs)
+        weights[free] = np.clip(np.asarray(solved).reshape(len(free), -1), 0.0, None)
+    return weights / np.maximum(weights.sum(1, keepdims=True), 1e-12), matched
+
+
 def carried_parts(vertices, body_vertices, body_parts, n_parts: int):
     """Each vertex's part probabilities (N, n_parts) carried over from a body fitted to the mesh, as
     :func:`carried_weights` carries its skin weights (each vertex votes with its nearest body vertices'
@@ -264,6 +322,31 @@ def carried_parts(vertices, body_vertices, body_parts, n_parts: int):
     one_hot = np.eye(n_parts, dtype=np.float32)[np.asarray(body_parts)]
     probabilities, _ = carried_weights(vertices, body_vertices, one_hot)
     return probabilities, probabilities.argmax(1)
+
+
+def unposed(vertices, joints, rest_rotations, parents, weights):
+    """A mesh resting at ``rest_rotations`` (our skeleton's local rotations (J, 3, 3) of the rest it
+    stands in, :func:`read_rest_rotations`), its joints there (J, 3), taken back to a T-pose (#18 item 2:
+    the rest undone on the mesh before the shape decoder and the field read it). The joints are carried
+    back along the inverse of the rest's world rotations (each bone keeps its length), and each vertex
+    is moved by the inverse of its blended T-pose -> rest transform under ``weights`` (N, J): the skin
+    weights carried over from the fitted body (:func:`carried_weights`). Returns ``(vertices (N, 3),
+    joints (J, 3))`` at the T-pose, float32, in the mesh's order and frame."""
+    import torch
+
+    from zpt_lib.skeleton import forward_kinematics
+
+    local, at_rest = np.array(rest_rotations, np.float64), np.asarray(joints, np.float64)
+    world, t_pose = [None] * len(parents), np.zeros_like(at_rest)
+    for j, p in enumerate(parents):
+        world[j] = local[j] if p < 0 else world[p] @ local[j]
+        t_pose[j] = at_rest[j] if p < 0 else t_pose[p] + world[p].T @ (at_rest[j] - at_rest[p])
+    _, transforms = forward_kinematics(torch.as_tensor(local[None]), t_pose, parents)
+    blended = torch.einsum("nj,jrc->nrc", torch.as_tensor(np.asarray(weights, np.float64)), transforms[0])
+    points = torch.cat([torch.as_tensor(np.asarray(vertices, np.float64)),
+                        torch.ones(len(vertices), 1, dtype=torch.float64)], 1)
+    back = torch.linalg.solve(blended, points.unsqueeze(-1)).squeeze(-1)[:, :3]
+    return back.numpy().astype(np.float32), t_pose.astype(np.float32)
 
 
 def carried_share(distance, share: float, reach: float | None = None) -> np.ndarray:

@@ -78,6 +78,11 @@ class Prepared:
     seconds: float
     meta: dict = field(default_factory=dict)
     rest: object = None
+    #: the :class:`zpt_lib.joint_fit.JointFit` its joints came from (``joints="fit"``), or None
+    joint_fit: object = None
+    #: with ``rest="unpose"``: the rest estimate that was undone on the mesh (the subject is the mesh
+    #: taken back to a T-pose, and poses are absolute), or None
+    undone_rest: object = None
 
     def pose_codes(self, codes, prior) -> np.ndarray:
         """The pose codes (B, latent) the pose field is given for absolute poses ``codes``: taken
@@ -85,14 +90,24 @@ class Prepared:
         rest, not from a T-pose), as they are otherwise."""
         return codes if self.rest is None else self.rest.relative_codes(prior, codes)
 
+    def rest_in_words(self, prior) -> str:
+        """How its rest was read, and what poses are taken from (:func:`zpt_lib.rest.describe_rest`)."""
+        from zpt_lib.rest import describe_rest
+
+        if self.undone_rest is None:
+            return describe_rest(self.rest, prior)
+        return describe_rest(self.undone_rest, prior).split(";")[0] + "; undone on the mesh (--rest unpose), poses absolute"
+
     def pose_rotations(self, rotations, prior) -> np.ndarray:
         """:meth:`pose_codes` for local rotations (T, J, 3, 3): what a rig bound at the rest plays."""
         return np.asarray(rotations) if self.rest is None else self.rest.relative_rotations(prior, rotations)
 
 
-#: How a character's rest is read: "estimate" (:func:`zpt_lib.rest.estimate_rest`, humans) or
-#: "t-pose" (as the paper and the pose field's training bodies rest).
-REST_CHOICES = ("estimate", "t-pose")
+#: How a character's rest is read: "estimate" (:func:`zpt_lib.rest.estimate_rest`, humans; poses are
+#: taken relative to it), "t-pose" (as the paper and the pose field's training bodies rest) or
+#: "unpose" (humans, with fitted joints: the estimated rest undone on the mesh, which the shape decoder
+#: and the field then read at a T-pose, :func:`zpt_lib.joint_fit.unposed`; poses stay absolute).
+REST_CHOICES = ("estimate", "t-pose", "unpose")
 #: Where a character's joints come from: "fit" (humans: the field's joints fitted again on the
 #: surface, :mod:`zpt_lib.joint_fit`) or "field" (as the pose field finds them, as the paper's M would).
 JOINT_CHOICES = ("fit", "field")
@@ -105,10 +120,17 @@ JOINT_CHOICES = ("fit", "field")
 #: clause) 0.943 -> 0.899, -0.052 [-0.109, -0.015] (``eval_carried_quarter.json``,
 #: ``eval_compare_session26.json``; ``benchmarks/skin_weights.py``).
 WEIGHT_CHOICES = ("field", "carried")
+#: How ``rest="unpose"`` takes a mesh back to a T-pose: ``rounds`` of reading its rest and undoing it,
+#: then its ``joints`` fitted again on the un-posed mesh ("refit") or the last fit's carried back with
+#: it ("carried"); the skin weights it un-poses by: the fitted body's "carried" by distance
+#: (:func:`zpt_lib.joint_fit.carried_weights`) or "inpainted" where the surfaces do not face the same
+#: way (:func:`zpt_lib.joint_fit.inpainted_weights`). Measured on the validation pools:
+#: ``benchmarks/candidate_field.py``.
+UNPOSE = {"rounds": 1, "joints": "refit", "weights": "carried"}
 
 
 def prepare(character, models: Models | None = None, progress: bool = False, rest: str = "estimate",
-            on_stage=None, joints: str = "fit", weights: str = "field") -> Prepared:
+            on_stage=None, joints: str = "fit", weights: str = "field", unpose: dict | None = None) -> Prepared:
     """Fit the character's shape code and parts (cached on disk by mesh hash), compute the pose
     field's features and joints for its vertices, and (humans) estimate how it rests: with
     ``rest="estimate"`` poses are then given relative to that rest, and with ``joints="fit"`` the
@@ -118,7 +140,8 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
     estimate runs beside the shape fit, in a thread (the same results, about 1.5 s sooner on 2 cores:
     ``benchmarks/prepare_overlap.py``). ``progress``: a progress bar over the fit. ``on_stage``:
     called with the name of each stage as it ends (the command line times them; "read the rest" is
-    then what is left of it after the fit)."""
+    then what is left of it after the fit). ``unpose``: with ``rest="unpose"``, settings other than
+    :data:`UNPOSE`."""
     from zpt_lib.rest import estimate_rest
     from zpt_lib.shape import fit_character
     from zpt_lib.ttt import make_subject
@@ -129,6 +152,8 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
         raise ValueError(f"joints must be one of {JOINT_CHOICES}, got {joints!r}")
     if weights not in WEIGHT_CHOICES:
         raise ValueError(f"weights must be one of {WEIGHT_CHOICES}, got {weights!r}")
+    if rest == "unpose" and joints != "fit":
+        raise ValueError("rest='unpose' needs joints='fit': the mesh is un-posed by the body fitted to it")
     models = models or load_models()
     on_stage = on_stage or (lambda stage: None)
     human = models.category == "human"
@@ -136,7 +161,7 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
     # that leave a core partly idle, so it runs in a thread beside the fit (benchmarks/prepare_overlap.py).
     with ThreadPoolExecutor(max_workers=1) as beside:
         estimate = None
-        if human and (rest == "estimate" or joints == "fit"):
+        if human and (rest != "t-pose" or joints == "fit"):
             estimate = beside.submit(estimate_rest, character.vertices, character.faces, models.driving_body,
                                      models.prior)
         fit = fit_character(models.shape, character, init=models.shape_codes, progress=progress)
@@ -145,31 +170,90 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
         if estimate is not None:
             estimate = estimate.result()
             on_stage("read the rest")
-    meta = {"cached": fit.meta.get("cached", False), "joints": "field", "weights": "field"}
+    meta = {"cached": fit.meta.get("cached", False), "joints": "field", "weights": "field", "rest": rest}
+    fitted = None
     if estimate is not None and joints == "fit":
-        subject = _with_fitted_joints(subject, character, models, estimate, carry=weights == "carried")
+        fitted = fit_joints_of(subject, character, models, estimate)
+        subject = _with_joints(subject, fitted.joints, character, models, fitted, carry=weights == "carried")
         meta["joints"], meta["weights"] = "fit", weights
         on_stage("fit the joints")
+    if rest == "unpose" and human:
+        settings = {**UNPOSE, **(unpose or {})}
+        if (set(settings) != set(UNPOSE) or settings["joints"] not in ("refit", "carried") or settings["rounds"] < 1
+                or settings["weights"] not in ("carried", "inpainted")):
+            raise ValueError("unpose settings are rounds (>= 1), joints ('refit' or 'carried') and weights "
+                             f"('carried' or 'inpainted'), got {unpose!r}")
+        return _prepared_unposed(character, models, estimate, fitted, meta, progress, carry=weights == "carried",
+                                 on_stage=on_stage, seconds=fit.seconds, **settings)
     return Prepared(character, fit.code, fit.parts, subject, fit.seconds, meta,
-                    estimate if rest == "estimate" else None)
+                    estimate if rest == "estimate" else None, fitted)
 
 
-def _with_fitted_joints(subject, character, models: Models, estimate, carry: bool):
-    """``subject`` with its joints fitted on the character's surface (:func:`zpt_lib.joint_fit.fit_joints`)
-    and, with ``carry``, the fitted body's skin weights carried over to it."""
+def fit_joints_of(subject, character, models: Models, estimate):
+    """The :class:`zpt_lib.joint_fit.JointFit` of a character from its rest estimate, held near the
+    joints the field found on it (``subject``)."""
+    from zpt_lib.joint_fit import fit_joints
+
+    return fit_joints(character.vertices, character.faces, models.driving_body, models.prior, estimate,
+                      subject.joints[0].numpy())
+
+
+def _with_joints(subject, joints, character, models: Models, fitted, carry: bool):
+    """``subject`` with ``joints`` (J, 3) put in and, with ``carry``, the fitted body's skin weights
+    carried over to it (``character``'s vertices, in the subject's order)."""
     from dataclasses import replace
 
     import torch
 
-    from zpt_lib.joint_fit import CARRIED_WEIGHTS, carried_share, carried_weights, fit_joints
+    from zpt_lib.joint_fit import CARRIED_WEIGHTS, carried_share, carried_weights
 
-    fitted = fit_joints(character.vertices, character.faces, models.driving_body, models.prior, estimate,
-                        subject.joints[0].numpy())
-    subject = replace(subject, joints=torch.as_tensor(fitted.joints)[None])
+    subject = replace(subject, joints=torch.as_tensor(np.asarray(joints, np.float32))[None])
     if not carry:
         return subject
     carried, distance = carried_weights(character.vertices, fitted.body_vertices, models.driving_body.skin_weights)
     return replace(subject, carried_weights=carried, carried_share=carried_share(distance, **CARRIED_WEIGHTS))
+
+
+def _prepared_unposed(character, models: Models, estimate, fitted, meta: dict, progress: bool, carry: bool,
+                      on_stage, seconds: float, rounds: int, joints: str, weights: str) -> Prepared:
+    """``rest="unpose"``: the character taken back to a T-pose by the body fitted to it
+    (:func:`zpt_lib.joint_fit.unposed`, by its skin weights carried or inpainted), ``rounds`` times (each round reads the
+    rest of the mesh the last one left), its shape code and parts fitted and M's features computed on
+    that mesh; its joints fitted again there (``joints="refit"``) or the last fit's carried back
+    (``"carried"``). The file's vertex order and frame are kept, so posed results map back to the file
+    as they do otherwise."""
+    from zpt_lib.character import Character
+    from zpt_lib.joint_fit import carried_weights, inpainted_weights, read_rest_rotations, unposed
+    from zpt_lib.rest import estimate_rest
+    from zpt_lib.shape import fit_character
+    from zpt_lib.ttt import make_subject
+
+    first, mesh, subject = estimate, character, None
+    for k in range(rounds):
+        if k:  # the rest the last round left, read again
+            estimate = estimate_rest(mesh.vertices, mesh.faces, models.driving_body, models.prior)
+            if not estimate.turned(models.prior):
+                break
+            fitted = fit_joints_of(subject, mesh, models, estimate)
+        body = fitted.body_vertices, models.driving_body.skin_weights
+        by = (inpainted_weights(mesh.vertices, mesh.faces, body[0], models.driving_body.faces, body[1])[0]
+              if weights == "inpainted" else carried_weights(mesh.vertices, *body)[0])
+        back, t_joints = unposed(mesh.vertices, fitted.joints, read_rest_rotations(models.prior, estimate),
+                                 list(models.prior.config.parents), by)
+        before, mesh = mesh, Character(back, character.faces, name=f"{character.name} (un-posed)",
+                                       transform=character.transform)
+        fit = fit_character(models.shape, mesh, init=models.shape_codes, progress=progress)
+        seconds += fit.seconds
+        subject = make_subject(models.field, back, character.faces, fit.code, parts=fit.parts)
+    if joints == "refit":
+        before = mesh
+        fitted = fit_joints_of(subject, mesh, models, estimate_rest(mesh.vertices, mesh.faces, models.driving_body,
+                                                                    models.prior))
+        t_joints = fitted.joints
+    subject = _with_joints(subject, t_joints, before, models, fitted, carry)
+    on_stage("un-pose the mesh")
+    meta = {**meta, "unpose": {"rounds": rounds, "joints": joints, "weights": weights}}
+    return Prepared(character, fit.code, fit.parts, subject, seconds, meta, None, fitted, first)
 
 
 def as_pose_codes(pose, prior) -> np.ndarray:
