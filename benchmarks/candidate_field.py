@@ -74,6 +74,7 @@ from benchmarks.skin_weights import ELS_MARGIN  # noqa: E402
 
 
 #: round 2's variants: prepare's ``unpose`` settings
+ROUND_1 = {"rounds": 1, "joints": "carried", "weights": "carried"}  # --rest unpose's first round
 ROUND_2 = {"unpose_refit": {"rounds": 1, "joints": "refit"}, "unpose_twice": {"rounds": 2, "joints": "refit"}}
 ROUND_3 = {"unpose_inpainted": {"rounds": 1, "joints": "refit", "weights": "inpainted"}}
 #: round 2: on the T-posed real pool a variant may be this much higher on a character (a tie)
@@ -138,7 +139,7 @@ def main(argv=None) -> int:
     elif args.rest == "estimate":
         parser.error("give a --candidate folder, or a --rest other than the default's")
     cases, codes = validation_cases(args.characters, args.frames, shipped.prior)
-    variants = {"candidate": (candidate, args.rest, None)}
+    variants = {"candidate": (candidate, args.rest, ROUND_1 if args.rest == "unpose" else None)}
     if args.round > 1:
         if args.rest != "unpose":
             parser.error("--round 2 and 3 are rounds of --rest unpose")
