@@ -75,7 +75,8 @@ from benchmarks.skin_weights import ELS_MARGIN  # noqa: E402
 
 #: round 2's variants: prepare's ``unpose`` settings
 ROUND_1 = {"rounds": 1, "joints": "carried", "weights": "carried"}  # --rest unpose's first round
-ROUND_2 = {"unpose_refit": {"rounds": 1, "joints": "refit"}, "unpose_twice": {"rounds": 2, "joints": "refit"}}
+ROUND_2 = {"unpose_refit": {"rounds": 1, "joints": "refit", "weights": "carried"},
+           "unpose_twice": {"rounds": 2, "joints": "refit", "weights": "carried"}}
 ROUND_3 = {"unpose_inpainted": {"rounds": 1, "joints": "refit", "weights": "inpainted"}}
 #: round 2: on the T-posed real pool a variant may be this much higher on a character (a tie)
 TIE = 0.01

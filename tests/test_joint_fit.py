@@ -199,8 +199,14 @@ def test_prepare_can_undo_the_rest_on_the_mesh(bodies, models):
     assert np.array_equal(undone.pose_codes(codes, models.prior), codes)  # poses stay absolute
     posed = transfer(undone, codes, ttt=False)
     assert posed.shape == (2, *bare.vertices.shape)
+    assert "undone on the mesh, poses absolute" in undone.rest_in_words(models.prior)
+    assert "relative to it" in relative.rest_in_words(models.prior)
     with pytest.raises(ValueError, match="needs joints='fit'"):
         prepare(bare, models, rest="unpose", joints="field")
+    with pytest.raises(ValueError, match="are for rest='unpose'"):
+        prepare(bare, models, unpose={"rounds": 2})
+    with pytest.raises(ValueError, match="unpose settings are"):
+        prepare(bare, models, rest="unpose", unpose={"weights": "own"})
 
 
 def _sheet(x: float, y_range, facing: float, n: int = 6):

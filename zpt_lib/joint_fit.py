@@ -303,10 +303,10 @@ def _inpainted(vertices, faces, body_vertices, body_faces, body_weights, distanc
     adjacency = adjacency + adjacency.T
     _, piece = connected_components(adjacency, directed=False)
     anchored = np.isin(piece, np.unique(piece[matched]))
-    free = np.flatnonzero(~matched & anchored)  # inpainted; pieces with no match keep the carried weights
+    inpainted = ~matched & anchored  # pieces with no match keep the carried weights
+    free, fixed = np.flatnonzero(inpainted), np.flatnonzero(~inpainted)
     if len(free):
         laplacian = (sp.diags(np.asarray(adjacency.sum(1)).ravel()) - adjacency).tocsr()
-        fixed = np.flatnonzero(~np.isin(np.arange(n), free))
         rhs = -laplacian[free][:, fixed] @ weights[fixed]
         solved = spsolve(laplacian[free][:, free].tocsc(), rhs)
         weights[free] = np.clip(np.asarray(solved).reshape(len(free), -1), 0.0, None)

@@ -96,7 +96,7 @@ class Prepared:
 
         if self.undone_rest is None:
             return describe_rest(self.rest, prior)
-        return describe_rest(self.undone_rest, prior).split(";")[0] + "; undone on the mesh (--rest unpose), poses absolute"
+        return describe_rest(self.undone_rest, prior, undone=True)
 
     def pose_rotations(self, rotations, prior) -> np.ndarray:
         """:meth:`pose_codes` for local rotations (T, J, 3, 3): what a rig bound at the rest plays."""
@@ -154,6 +154,13 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
         raise ValueError(f"weights must be one of {WEIGHT_CHOICES}, got {weights!r}")
     if rest == "unpose" and joints != "fit":
         raise ValueError("rest='unpose' needs joints='fit': the mesh is un-posed by the body fitted to it")
+    if unpose is not None and rest != "unpose":
+        raise ValueError(f"unpose settings {unpose!r} are for rest='unpose', not rest={rest!r}")
+    settings = {**UNPOSE, **(unpose or {})}
+    if (set(settings) != set(UNPOSE) or settings["joints"] not in ("refit", "carried") or settings["rounds"] < 1
+            or settings["weights"] not in ("carried", "inpainted")):
+        raise ValueError("unpose settings are rounds (>= 1), joints ('refit' or 'carried') and weights "
+                         f"('carried' or 'inpainted'), got {unpose!r}")
     models = models or load_models()
     on_stage = on_stage or (lambda stage: None)
     human = models.category == "human"
@@ -174,15 +181,12 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
     fitted = None
     if estimate is not None and joints == "fit":
         fitted = fit_joints_of(subject, character, models, estimate)
-        subject = _with_joints(subject, fitted.joints, character, models, fitted, carry=weights == "carried")
+        # un-posed, the weights are carried onto the un-posed mesh instead (_prepared_unposed)
+        subject = _with_joints(subject, fitted.joints, character, models, fitted,
+                               carry=weights == "carried" and rest != "unpose")
         meta["joints"], meta["weights"] = "fit", weights
         on_stage("fit the joints")
     if rest == "unpose" and human:
-        settings = {**UNPOSE, **(unpose or {})}
-        if (set(settings) != set(UNPOSE) or settings["joints"] not in ("refit", "carried") or settings["rounds"] < 1
-                or settings["weights"] not in ("carried", "inpainted")):
-            raise ValueError("unpose settings are rounds (>= 1), joints ('refit' or 'carried') and weights "
-                             f"('carried' or 'inpainted'), got {unpose!r}")
         return _prepared_unposed(character, models, estimate, fitted, meta, progress, carry=weights == "carried",
                                  on_stage=on_stage, seconds=fit.seconds, **settings)
     return Prepared(character, fit.code, fit.parts, subject, fit.seconds, meta,

@@ -72,14 +72,17 @@ def _degrees_forward(direction) -> float:
     return float(np.degrees(np.arcsin(np.clip(direction[2], -1.0, 1.0))))
 
 
-def describe_rest(estimate: RestEstimate | None, prior) -> str:
-    """How a character's rest was read, in words: what poses are taken relative to."""
+def describe_rest(estimate: RestEstimate | None, prior, undone: bool = False) -> str:
+    """How a character's rest was read, in words: what poses are taken relative to (``undone``: the
+    rest was undone on the mesh instead, ``--rest unpose``)."""
     if estimate is None:
         return "rest: read as a T-pose (not estimated: --rest t-pose, or a four-legged character)"
     arms, turned = estimate.upper_arm_degrees(), estimate.turned(prior)
+    what = (f"{len(turned)} limbs turned: {', '.join(turned)}" if turned else "none turned")
+    then = (f"undone on the mesh, poses absolute ({what})" if undone else
+            f"poses are taken relative to it ({what})" if turned else "read as a T-pose")
     return (f"rest: estimated, upper arms {round(arms['Left']):d} / {round(arms['Right']):d} degrees below horizontal "
-            "(left / right); " + (f"poses are taken relative to it ({len(turned)} limbs turned: {', '.join(turned)})"
-                                  if turned else "read as a T-pose"))
+            "(left / right); " + then)
 
 
 def t_pose_directions(prior, bones) -> np.ndarray:
