@@ -137,6 +137,66 @@ def test_an_arm_read_apart_from_the_other_puts_both_back_to_our_rest(models):
     assert np.allclose(R.plausible(prior, bones, directions), directions)
 
 
+def test_a_swept_rest_turns_the_lowered_arms_forward_or_back_and_no_sweep_changes_nothing(models):
+    """``rest_rotations(sweep=...)``: both upper arms keep hanging ``arms`` below horizontal and turn
+    forward (+z) for a positive sweep, back for a negative one, by the same angle on both sides; no
+    sweep gives the very matrices of before."""
+    from zpt_lib.retarget import below_horizontal_degrees
+
+    prior = models.prior
+    names, bones = prior.config.joint_names, R.limb_bones(prior)
+    row = {b: k for k, (b, _) in enumerate(bones)}
+    assert np.array_equal(R.rest_rotations(names, arms=50, sweep=0.0), R.rest_rotations(names, arms=50))
+    for sweep in (30.0, -30.0):
+        directions = _directions(prior, R.rest_rotations(names, arms=50, sweep=sweep), bones)
+        for side in ("LeftArm", "RightArm"):
+            d = directions[row[side]]
+            assert below_horizontal_degrees(0.0, d) == pytest.approx(50.0, abs=1e-3)
+            # turned about the vertical by `sweep`: the arm's forward share is cos(50) sin(sweep)
+            assert d[2] == pytest.approx(np.cos(np.radians(50)) * np.sin(np.radians(sweep)), abs=1e-4)
+
+
+def test_the_arm_sweep_limit_decides_whether_a_swept_arm_is_read(models):
+    """Arms 50 degrees down and swept back until 25 degrees out of the side plane: past today's
+    20-degree limit both are read as our T-pose; under a 30-degree limit (``limits``) they are kept.
+    The thighs' limit is its own: a 25-degree thigh still goes back under the wider arm limit."""
+    prior = models.prior
+    names, bones = prior.config.joint_names, R.limb_bones(prior)
+    row = {b: k for k, (b, _) in enumerate(bones)}
+    sweep = -np.degrees(np.arcsin(np.sin(np.radians(25)) / np.cos(np.radians(50))))  # 25 out of the plane
+    rotations = R.rest_rotations(names, arms=50, sweep=sweep)
+    rotations[names.index("LeftUpLeg")] = R._axis_rotation("x", -25)  # the left thigh 25 degrees forward
+    directions = _directions(prior, rotations, bones)
+    canonical = R.t_pose_directions(prior, bones)
+    default, wider = R.plausible(prior, bones, directions), R.plausible(prior, bones, directions, {"arm_sweep": 30.0})
+    for arm in ("LeftArm", "RightArm"):
+        assert np.allclose(default[row[arm]], canonical[row[arm]])
+        assert np.allclose(wider[row[arm]], directions[row[arm]])
+    assert np.allclose(wider[row["LeftUpLeg"]], canonical[row["LeftUpLeg"]])
+
+
+def test_the_closest_plausible_start_is_read_when_the_closest_is_not(models):
+    """Two starts' fits: the closer one with both arms swept far forward (no rest), the other with
+    its arms 40 degrees down. ``closest_plausible`` reads the second (its code, its distance); with the
+    closer one plausible it hands the estimate back as it was."""
+    from zpt_lib.prior import encode
+
+    prior = models.prior
+    names, bones = prior.config.joint_names, R.limb_bones(prior)
+    rotations = np.stack([R.rest_rotations(names, arms=40, sweep=60), R.rest_rotations(names, arms=40)])
+    starts = {"codes": np.asarray(encode(prior, rotations), np.float32), "log_scales": np.zeros((2, 3), np.float32),
+              "shifts": np.zeros((2, 3), np.float32), "chamfers": np.array([0.05, 0.06], np.float32)}
+    every = R.start_directions(prior, starts)
+    assert abs(np.degrees(np.arcsin(every[0][bones.index(("LeftArm", dict(bones)["LeftArm"]))][2]))) > 20  # past the limit
+    estimate = R.RestEstimate(starts["codes"][0], bones, every[0], 0.05, starts=starts)
+    read = R.closest_plausible(prior, estimate)
+    assert read.chamfer == pytest.approx(0.06) and np.array_equal(read.code, starts["codes"][1])
+    assert read.upper_arm_degrees()["Left"] == pytest.approx(40.0, abs=5.0)
+    level = R.RestEstimate(starts["codes"][1], bones, every[1], 0.06,
+                           starts={**starts, "chamfers": np.array([0.07, 0.06], np.float32)})
+    assert R.closest_plausible(prior, level) is level
+
+
 def test_rows_kept_from_an_adam_run_go_on_exactly_as_they_would_have():
     """Three independent fits in one Adam run; after 5 steps one row goes on alone (the rest
     estimate's race, ``REST_RACE``): its next 10 steps are the ones it takes in the full run."""

@@ -125,13 +125,17 @@ def _axis_rotation(axis: str, degrees: float) -> np.ndarray:
             "z": np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])}[axis]
 
 
-def rest_rotations(names, arms: float = 0.0, elbows: float = 0.0, thighs: float = 0.0, knees: float = 0.0):
+def rest_rotations(names, arms: float = 0.0, elbows: float = 0.0, thighs: float = 0.0, knees: float = 0.0,
+                   sweep: float = 0.0):
     """Our skeleton's local rotations (J, 3, 3) of a rest, in degrees: upper arms ``arms`` below
     horizontal, elbows bent forward, thighs out to the side, knees bent back (0: our T-pose; our
-    frame is x left, y up, z forward, the left arm along +x)."""
+    frame is x left, y up, z forward, the left arm along +x); ``sweep`` then turns each lowered upper
+    arm about the vertical axis, forward (> 0) or back (< 0) of the body's side plane."""
     local = np.tile(np.eye(3), (len(names), 1, 1))
     for side, sign in (("Left", 1.0), ("Right", -1.0)):
         local[names.index(f"{side}Arm")] = _axis_rotation("z", -sign * arms)
+        if sweep:
+            local[names.index(f"{side}Arm")] = _axis_rotation("y", -sign * sweep) @ local[names.index(f"{side}Arm")]
         local[names.index(f"{side}ForeArm")] = _axis_rotation("y", -sign * elbows)
         local[names.index(f"{side}UpLeg")] = _axis_rotation("z", sign * thighs)
         local[names.index(f"{side}Leg")] = _axis_rotation("x", knees)
@@ -155,6 +159,11 @@ START_ARMS = (0.0, 40.0, 80.0)
 #: (``rest_estimate_sweep.json``, ``benchmarks/rest_estimate_speed.py --round sweep --characters 40``).
 REST_LIMBS = "arms_side"
 LIMB_CHOICES = ("arms", "arms_side", "all")
+#: Which start's fit the estimate reads: "closest" (the lowest chamfer distance) or "plausible" (the
+#: closest whose reading of the limbs it keeps :func:`plausible` leaves as it is; the closest when
+#: none is: :func:`closest_plausible`). Measured on the validation pool: ``benchmarks/rest_arm_sweep.py``.
+START_CHOICE = "closest"
+START_CHOICES = ("closest", "plausible")
 #: what an estimate keeps of each start's final fit (:attr:`RestEstimate.starts`)
 START_FIT_KEYS = ("codes", "log_scales", "shifts", "chamfers")
 
@@ -186,13 +195,15 @@ REST_RACE = None
 
 def estimate_rest(vertices, faces, driving_body, prior, steps: int = REST_STEPS, points: int = 2000,
                   lr: float = 0.03, w_code: float = 1e-4, seed: int = 0, starts=START_ARMS, cache: bool = True,
-                  limbs: str = REST_LIMBS, race: int | None = REST_RACE) -> RestEstimate:
+                  limbs: str = REST_LIMBS, race: int | None = REST_RACE, limits: dict | None = None,
+                  start_choice: str = START_CHOICE) -> RestEstimate:
     """Fit the driving body (a :class:`zpt_lib.ttt.Subject` with its rig) to the mesh (normalised
     frame): a pose code, a scale per axis and a shift, ``steps`` Adam steps on the symmetric chamfer
     distance between ``points`` surface samples of each, from each of ``starts`` (upper-arm angles;
     the codes held near their start by ``w_code``), all at once (after ``race`` steps, only the one
-    closest so far goes on: :data:`REST_RACE`); the closest fit is kept, and any
-    limb outside what a rest can be (:func:`plausible`) is put back to our rest; ``limbs="arms"``
+    closest so far goes on: :data:`REST_RACE`); the closest fit is kept (``start_choice="plausible"``:
+    the closest plausible one, :func:`closest_plausible`), and any
+    limb outside what a rest can be (:func:`plausible`; ``limits`` over :data:`PLAUSIBLE`) is put back to our rest; ``limbs="arms"``
     keeps only the upper arms (:func:`arms_only`), ``"arms_side"`` only how far they hang down. Deterministic for a given ``seed``; cached on
     disk by mesh, body and settings (``.cache/rest_estimates``), since it runs once per character
     (about 5 s on 2 cores)."""
@@ -203,6 +214,8 @@ def estimate_rest(vertices, faces, driving_body, prior, steps: int = REST_STEPS,
 
     if limbs not in LIMB_CHOICES:
         raise ValueError(f"limbs must be one of {LIMB_CHOICES}, got {limbs!r}")
+    if start_choice not in START_CHOICES:
+        raise ValueError(f"start_choice must be one of {START_CHOICES}, got {start_choice!r}")
     settings = repr((steps, points, lr, w_code, seed, tuple(starts), race, mesh_hash(driving_body.vertices, driving_body.faces),
                      model_hash(prior), "starts kept"))
     key = f"{mesh_hash(vertices, faces)}-{hashlib.sha1(settings.encode()).hexdigest()[:16]}"
@@ -219,7 +232,9 @@ def estimate_rest(vertices, faces, driving_body, prior, steps: int = REST_STEPS,
             with atomic_path(path) as tmp:
                 with open(tmp, "wb") as fh:
                     np.savez(fh, code=fitted.code, directions=fitted.directions, chamfer=fitted.chamfer, **fitted.starts)
-    directions = plausible(prior, fitted.bones, fitted.directions)
+    if start_choice == "plausible":
+        fitted = closest_plausible(prior, fitted, limits, limbs)
+    directions = plausible(prior, fitted.bones, fitted.directions, limits)
     if limbs != "all":
         directions = arms_only(prior, fitted.bones, directions, sweep=limbs == "arms")
     return replace(fitted, directions=directions)
@@ -233,12 +248,18 @@ def estimate_rest(vertices, faces, driving_body, prior, steps: int = REST_STEPS,
 #: as our rest instead (arm: T-pose; forearm or shin: straight on from its parent). The asymmetry
 #: check came from the real suite (notebook 06: a ball on two legs read with one arm 31 degrees down
 #: and the other at a T-pose, and our PMD 25.5 against 6.1); it changes no reading on the validation
-#: pool, whose arms were read at most 4.7 degrees apart (``rest_estimate_speed.json``).
-PLAUSIBLE = {"arm_above": 15.0, "sweep": 20.0, "bend": 45.0, "asymmetry": 15.0}
+#: pool, whose arms were read at most 4.7 degrees apart (``rest_estimate_speed.json``). The upper
+#: arms' limit ("arm_sweep") was measured against 30, 45 and none on validation copies whose arms are
+#: swept, and against reading the closest plausible start (``benchmarks/rest_arm_sweep.py``): none
+#: passed its rule (a wider limit lets one wrong fit through; the plausible start turns T-posed copies).
+PLAUSIBLE = {"arm_above": 15.0, "arm_sweep": 20.0, "sweep": 20.0, "bend": 45.0, "asymmetry": 15.0}
 
 
-def plausible(prior, bones, directions) -> np.ndarray:
-    """``directions`` (bones, 3) with every implausible limb (:data:`PLAUSIBLE`) put back to our rest."""
+def plausible(prior, bones, directions, limits: dict | None = None) -> np.ndarray:
+    """``directions`` (bones, 3) with every implausible limb put back to our rest: outside ``limits``
+    (:data:`PLAUSIBLE` by default; "arm_sweep" is the upper arms' forward or backward limit, "sweep"
+    the thighs')."""
+    limits = PLAUSIBLE if limits is None else {**PLAUSIBLE, **limits}
     from zpt_lib.retarget import below_horizontal_degrees, skeleton_for
 
     child = skeleton_for(prior.config.joint_names).primary_child
@@ -247,21 +268,54 @@ def plausible(prior, bones, directions) -> np.ndarray:
     row = {b: k for k, (b, _) in enumerate(bones)}
     for side in ("Left", "Right"):
         arm, fore = row[f"{side}Arm"], row[f"{side}ForeArm"]
-        if (below_horizontal_degrees(0.0, out[arm]) < -PLAUSIBLE["arm_above"]
-                or abs(_degrees_forward(out[arm])) > PLAUSIBLE["sweep"]):
+        if (below_horizontal_degrees(0.0, out[arm]) < -limits["arm_above"]
+                or abs(_degrees_forward(out[arm])) > limits["arm_sweep"]):
             out[arm], out[fore] = canonical[arm], canonical[fore]
         thigh, shin = row[f"{side}UpLeg"], row[f"{side}Leg"]
-        if abs(_degrees_forward(out[thigh])) > PLAUSIBLE["sweep"]:
+        if abs(_degrees_forward(out[thigh])) > limits["sweep"]:
             out[thigh], out[shin] = canonical[thigh], canonical[shin]
         for upper in (f"{side}Arm", f"{side}UpLeg"):
             lower = row[child[upper]]
-            if np.degrees(np.arccos(np.clip(out[row[upper]] @ out[lower], -1, 1))) > PLAUSIBLE["bend"]:
+            if np.degrees(np.arccos(np.clip(out[row[upper]] @ out[lower], -1, 1))) > limits["bend"]:
                 out[lower] = out[row[upper]]
     arms_below = [below_horizontal_degrees(0.0, out[row[f"{side}Arm"]]) for side in ("Left", "Right")]
-    if abs(arms_below[0] - arms_below[1]) > PLAUSIBLE["asymmetry"]:
+    if abs(arms_below[0] - arms_below[1]) > limits["asymmetry"]:
         for name in ("LeftArm", "LeftForeArm", "RightArm", "RightForeArm"):
             out[row[name]] = canonical[row[name]]
     return out
+
+
+def start_directions(prior, starts) -> np.ndarray:
+    """Every start's limb-bone directions (S, bones, 3) as the mesh is stretched, unit length
+    (``starts``: :attr:`RestEstimate.starts`; the bones of :func:`limb_bones`)."""
+    import torch
+
+    from zpt_lib.retarget import bone_directions
+
+    bones, out = limb_bones(prior), []
+    with torch.no_grad():
+        for code, log_scale in zip(torch.as_tensor(starts["codes"]), torch.as_tensor(starts["log_scales"])):
+            directions = bone_directions(prior, prior.decode(code[None]), bones)[0] * log_scale.exp()
+            out.append(torch.nn.functional.normalize(directions, dim=-1).double().numpy())
+    return np.stack(out)
+
+
+def closest_plausible(prior, estimate: RestEstimate, limits: dict | None = None, limbs: str = REST_LIMBS) -> RestEstimate:
+    """The estimate read from its closest start whose limbs :func:`plausible` keeps as they are (only
+    the upper arms count unless ``limbs="all"``: the others are not read), instead of from the closest
+    start outright; the estimate as it is when the closest is plausible, or when no start is. A fit
+    can end closest with its arms where no rest has them (swept out of the side plane) while another
+    start read the rest in a plausible place."""
+    rows = [k for k, (b, _) in enumerate(estimate.bones) if limbs == "all" or b in ("LeftArm", "RightArm")]
+    chamfers = np.asarray(estimate.starts["chamfers"])
+    every = start_directions(prior, estimate.starts)
+    for s in np.argsort(chamfers, kind="stable"):
+        if np.allclose(plausible(prior, estimate.bones, every[s], limits)[rows], every[s][rows]):
+            if s == int(chamfers.argmin()):
+                return estimate
+            return replace(estimate, code=np.asarray(estimate.starts["codes"][s]), directions=every[s],
+                           chamfer=float(chamfers[s]))
+    return estimate
 
 
 def arms_only(prior, bones, directions, sweep: bool = True) -> np.ndarray:
@@ -316,7 +370,6 @@ def _fit_rest(vertices, faces, driving_body, prior, steps, points, lr, w_code, s
     import torch
 
     from zpt_lib.prior import encode
-    from zpt_lib.retarget import bone_directions
     from zpt_lib.skeleton import lbs
 
     target, target_tree, body_points, weights = fit_samples(vertices, faces, driving_body, points, seed)
@@ -340,13 +393,11 @@ def _fit_rest(vertices, faces, driving_body, prior, steps, points, lr, w_code, s
         (chamfers.sum() + w_code * (code - start).pow(2).sum()).backward()
         optimiser.step()
     best = int(chamfers.argmin())
-    bones = limb_bones(prior)
-    with torch.no_grad():  # as the mesh is stretched
-        directions = bone_directions(prior, prior.decode(code[best:best + 1]), bones)[0] * log_scale[best].exp()
-    directions = torch.nn.functional.normalize(directions, dim=-1).double().numpy()
     kept = {"codes": code, "log_scales": log_scale[:, 0], "shifts": shift[:, 0], "chamfers": chamfers}
-    return RestEstimate(code.detach()[best].numpy(), bones, directions, float(chamfers[best].detach()),
-                        starts={k: v.detach().numpy().copy() for k, v in kept.items()})
+    kept = {k: v.detach().numpy().copy() for k, v in kept.items()}
+    directions = start_directions(prior, {k: kept[k][best:best + 1] for k in ("codes", "log_scales")})[0]
+    return RestEstimate(kept["codes"][best], limb_bones(prior), directions, float(kept["chamfers"][best]),
+                        starts=kept)
 
 
 def turned_limbs(prior, bones, rest_directions, t_pose_degrees: float = 0.0) -> dict:
