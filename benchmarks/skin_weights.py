@@ -51,7 +51,22 @@ moved by -0.001 [-0.002, -0.000] and round 2's full share within 0.08 by -0.009 
 the test suite's eleven lost 0.052 and 0.158: what the two lack is the eleven's shapes (mechs, helmets,
 bulky bodies), not their rests.
 
-    python benchmarks/skin_weights.py [--characters 12] [--frames 8] [--blends 0.25 0.5 0.75] [--reaches 0.08] [--ttt]
+Round 4 (session 29, written before it ran): the weights mixed in are not carried from the fitted body
+but made on the character's own surface from its fitted joints by bone heat (``--heat``,
+``zpt_lib.joint_fit.heat_weights``): smooth over the surface, where the carried ones jump wherever a
+vertex's nearest body vertices change, which round 3 and the test suites blamed for the lost ELS. The
+variants ``heat`` (alone) and ``heat blend 0.25`` and ``0.5``, every one after TTT, judged by round 3's
+rule (its ELS clause included); the chosen is round 3's way, and the field's weights stay the default
+when none is admissible. ``--heat --blends 0.25 0.5 --ttt --record skin_weights_round4``.
+Result (``skin_weights_round4.json``, 2-core AMD EPYC, 42 characters, 8 frames): ``heat blend 0.25`` is
+admissible and chosen (mean over the pools 2.952 against the field's 3.004): the two real characters
+-0.25 [-0.48, -0.01] (lower on both; the witch 4.83 -> 4.35), their A-posed copies -0.02 [-0.04,
+-0.01] (lower on 4 of 4), clothed -0.02 [-0.04, -0.00], stylized no measurable difference, game-like
++0.05 [+0.02, +0.09] (measurably worse, inside the margin of +0.29); ELS higher everywhere but
+game-like (-0.003, inside -0.01). Bone heat alone is not admissible (game-like +0.39 [+0.23, +0.55],
+ELS -0.017), nor a half share (lower on one real character of two: the adventurer 2.28 -> 2.30).
+
+    python benchmarks/skin_weights.py [--characters 12] [--frames 8] [--blends 0.25 0.5 0.75] [--reaches 0.08] [--ttt] [--heat]
 
 Result: ``benchmarks/results/skin_weights.json`` (``--record`` another name).
 """
@@ -99,18 +114,23 @@ def main(argv=None) -> int:
                              "(zpt_lib.joint_fit.carried_share)")
     parser.add_argument("--ttt", action="store_true", help="pose after the shipped test-time training, and judge "
                                                             "ELS too (round 3)")
+    parser.add_argument("--heat", action="store_true", help="the weights mixed in are bone heat's on the fitted "
+                                                             "joints (zpt_lib.joint_fit.heat_weights) instead of "
+                                                             "the fitted body's (round 4)")
     parser.add_argument("--record", default="skin_weights")
     args = parser.parse_args(argv)
     import torch
     from tqdm.auto import tqdm
 
     from zpt_lib import evaluate as E
-    from zpt_lib.joint_fit import carried_share, carried_weights
+    from zpt_lib.joint_fit import carried_share, carried_weights, heat_weights
     from zpt_lib.metrics import els, pmd
     from zpt_lib.pipeline import load_models, prepare
 
-    mixes = {**{f"blend {a:g}": (a, None) for a in args.blends}, **{f"reach {r:g}": (1.0, r) for r in args.reaches}}
-    variants = ["body", *mixes]
+    source = "heat" if args.heat else "body"
+    mixes = {**{f"{source} blend {a:g}" if args.heat else f"blend {a:g}": (a, None) for a in args.blends},
+             **{f"reach {r:g}": (1.0, r) for r in args.reaches}}
+    variants = [source, *mixes]
     models = load_models()
     cases, codes = validation_cases(args.characters, args.frames, models.prior)
     rows = []
@@ -119,8 +139,10 @@ def main(argv=None) -> int:
         subject, fitted = ready.subject, ready.joint_fit  # its joints the fitted body's
         given = ready.pose_codes(codes, models.prior) if given is None else given
         body, distance = carried_weights(character.vertices, fitted.body_vertices, models.driving_body.skin_weights)
+        if args.heat:
+            body = heat_weights(character.vertices, character.faces, fitted.joints, models.prior.config.parents)
         everywhere = np.ones(len(body), np.float32)
-        found = {"field": (None, None), "body": (body, everywhere),
+        found = {"field": (None, None), source: (body, everywhere),
                  **{k: (body, carried_share(distance, a, r)) for k, (a, r) in mixes.items()}}
         if not pool.startswith("real"):
             found["rig"] = (character.skin_weights, everywhere)

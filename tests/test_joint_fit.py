@@ -106,6 +106,10 @@ def test_prepare_puts_the_fitted_joints_in_and_can_keep_the_fields(bodies, model
     carried = prepare(bare, models, weights="carried")
     assert (carried.meta["joints"], carried.meta["weights"]) == ("fit", "carried")
     assert carried.subject.carried_weights.shape == (len(body.vertices), models.prior.n_joints)
+    heat = prepare(bare, models, weights="heat")  # bone heat's from the fitted joints, a share of them
+    assert heat.meta["weights"] == "heat" and heat.subject.carried_weights.shape == carried.subject.carried_weights.shape
+    assert np.allclose(heat.subject.carried_share, JF.HEAT_WEIGHTS["share"])
+    assert np.array_equal(heat.subject.joints.numpy(), fitted.subject.joints.numpy())
     no_body = prepare(bare, models, joints="field", weights="carried")  # no fitted body: nothing carried
     assert no_body.meta["weights"] == "field" and no_body.subject.carried_weights is None
     with pytest.raises(ValueError, match="weights must be one of"):
@@ -242,3 +246,33 @@ def test_inpainted_weights_skip_a_nearer_surface_that_faces_the_other_way():
                                    body, body_faces, body_weights)
     assert np.allclose(both[:len(mesh)], robust, atol=1e-5)
     assert np.allclose(both[len(mesh):], JF.carried_weights(far, body, body_weights)[0], atol=1e-5)
+
+
+def _tube(x0: float, x1: float, radius: float = 0.1, rings: int = 21, sections: int = 12):
+    """A closed tube along x from ``x0`` to ``x1`` (its two ends capped): vertices, faces."""
+    import trimesh
+
+    tube = trimesh.creation.cylinder(radius=radius, segment=[[x0, 0, 0], [x1, 0, 0]], sections=sections)
+    tube = tube.subdivide().subdivide()
+    return np.asarray(tube.vertices), np.asarray(tube.faces)
+
+
+def test_heat_weights_follow_the_nearest_bone_and_blend_smoothly_at_the_joint():
+    """An arm as a tube along x with joints at 0, 1 and 2: bone heat gives the first bone's joint
+    the near half and the second's the far half, blends them around the elbow, sums to one, and a
+    piece of its own (a bracelet held near the far bone) takes the far bone's weights. Copies of a
+    vertex at one place (a flat-shaded split) get the same weights."""
+    vertices, faces = _tube(0.0, 2.0)
+    joints, parents = np.array([[0.0, 0, 0], [1.0, 0, 0], [2.0, 0, 0]]), [-1, 0, 1]
+    bracelet, bracelet_faces = _tube(1.6, 1.7, radius=0.2)
+    every = np.concatenate([vertices, bracelet, vertices[:3]])  # the last three: split copies of the first
+    all_faces = np.concatenate([faces, bracelet_faces + len(vertices), [[len(every) - 3, len(every) - 2, len(every) - 1]]])
+    weights = JF.heat_weights(every, all_faces, joints, parents)
+    assert weights.shape == (len(every), 3) and weights.min() >= 0 and np.allclose(weights.sum(1), 1, atol=1e-5)
+    arm = weights[:len(vertices)]
+    x = vertices[:, 0]
+    assert arm[(x > 0.1) & (x < 0.6), 0].min() > 0.9 and arm[(x > 1.4) & (x < 1.9), 1].min() > 0.9
+    elbow = arm[np.abs(x - 1.0) < 0.05]
+    assert 0.2 < elbow[:, 0].mean() < 0.8  # blended across the joint, not a hard cut
+    assert weights[len(vertices):len(vertices) + len(bracelet), 1].min() > 0.9
+    assert np.array_equal(weights[-3:], weights[:3])

@@ -83,8 +83,9 @@ def _prepare(args) -> int:
     print("  " + prepared.rest_in_words(models.prior))
     print("  joints: " + ("fitted on the surface (zpt_lib.joint_fit)" if prepared.meta["joints"] == "fit"
                           else "as the pose field finds them"))
-    print("  skin weights: " + ("the pose field's, mixed with the fitted body's carried over"
-                                if prepared.meta["weights"] == "carried" else "the pose field's"))
+    print("  skin weights: " + {"carried": "the pose field's, mixed with the fitted body's carried over",
+                                "heat": "the pose field's, mixed with bone heat's from the fitted joints"}.get(
+                                    prepared.meta["weights"], "the pose field's"))
     if args.parts_out:
         from zpt_lib.io import atomic_path
 
@@ -104,10 +105,11 @@ def _add_rest_option(parser) -> None:
     parser.add_argument("--joints", choices=["fit", "field"], default="fit",
                         help="where a human's joints come from: fit (default; the pose field's joints fitted again "
                              "on the character's surface, zpt_lib.joint_fit) or field (as the pose field finds them)")
-    parser.add_argument("--weights", choices=["field", "carried"], default="field",
-                        help="where a human's skin weights come from: field (default; the pose field's) or carried "
+    parser.add_argument("--weights", choices=["field", "carried", "heat"], default="field",
+                        help="where a human's skin weights come from: field (default; the pose field's), carried "
                              "(with fitted joints: the pose field's mixed with those of the body fitted to the "
-                             "surface; an experiment, see the README)")
+                             "surface) or heat (the pose field's mixed with bone heat's from the fitted joints); "
+                             "the last two are experiments, see the README")
 
 
 def _pose_codes_from(args, prior):

@@ -67,6 +67,14 @@ JOINT_FIT = {"steps": 100, "points": 2000, "lr": 0.03, "w_code": 1e-4, "w_propor
 #: [-1.46, +0.21]): the two real validation characters did not foresee the eleven, so it stays an option.
 CARRIED_WEIGHTS = {"share": 0.25, "reach": None}
 
+#: How much of each vertex's skin weights bone heat's make (:func:`heat_weights`, mixed with the
+#: field's by :func:`zpt_lib.ttt.with_carried`) when ``prepare(..., weights="heat")`` asks for them.
+#: Chosen on the validation pools by round 3's rule with TTT (``benchmarks/skin_weights.py --heat``, round 4,
+#: ``skin_weights_round4.json``): a quarter share is admissible (the two real characters -0.25 [-0.48,
+#: -0.01], lower on both; clothed -0.02 [-0.04, -0.00]; game-like +0.05 [+0.02, +0.09], inside the
+#: margin; ELS no lower but game-like's -0.003); bone heat alone costs the game-like pool (+0.39).
+HEAT_WEIGHTS = {"share": 0.25}
+
 
 @dataclass(frozen=True)
 class JointFit:
@@ -273,13 +281,24 @@ def inpainted_weights(vertices, faces, body_vertices, body_faces, body_weights, 
     with no matched vertex keeps :func:`carried_weights`' weights. Returns ``(weights, matched (N,) bool)``."""
     distance = INPAINT_MATCH["distance"] if distance is None else distance
     degrees = INPAINT_MATCH["degrees"] if degrees is None else degrees
-    # on the mesh with the copies of a vertex at one place welded (flat-shaded, UV seams), so that
-    # its pieces are what is connected on the surface, and each vertex has one smooth normal
-    where, weld = np.unique(np.round(np.asarray(vertices, np.float64), 6), axis=0, return_inverse=True)
-    weld = weld.ravel()
+    where, weld = welded(vertices)
     weights, matched = _inpainted(where, weld[np.asarray(faces)], body_vertices, body_faces,
                                   np.asarray(body_weights, np.float64), distance, degrees)
     return weights[weld].astype(np.float32), matched[weld]
+
+
+def welded(vertices):
+    """The mesh's vertices with the copies of one place welded (flat-shaded splits, UV seams), so that
+    its pieces are what is connected on the surface and each vertex has one smooth normal: ``(places
+    (M, 3) float64, weld (N,))``, vertex ``i`` at ``places[weld[i]]``."""
+    where, weld = np.unique(np.round(np.asarray(vertices, np.float64), 6), axis=0, return_inverse=True)
+    return where, weld.ravel()
+
+
+def _edges(faces) -> np.ndarray:
+    """The mesh's edges (E, 2), each once, without a face's welded corners."""
+    edges = np.unique(np.sort(np.asarray(faces)[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)
+    return edges[edges[:, 0] != edges[:, 1]]
 
 
 def _inpainted(vertices, faces, body_vertices, body_faces, body_weights, distance, degrees):
@@ -296,8 +315,7 @@ def _inpainted(vertices, faces, body_vertices, body_faces, body_weights, distanc
     weights, _ = carried_weights(vertices, body_vertices, body_weights)
     weights = weights.astype(np.float64)
     weights[matched] = body_weights[nearest[matched]]
-    edges = np.unique(np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)
-    edges = edges[edges[:, 0] != edges[:, 1]]  # a face's welded corners
+    edges = _edges(faces)
     n = len(vertices)
     adjacency = sp.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n)).tocsr()
     adjacency = adjacency + adjacency.T
@@ -311,6 +329,91 @@ def _inpainted(vertices, faces, body_vertices, body_faces, body_weights, distanc
         solved = spsolve(laplacian[free][:, free].tocsc(), rhs)
         weights[free] = np.clip(np.asarray(solved).reshape(len(free), -1), 0.0, None)
     return weights / np.maximum(weights.sum(1, keepdims=True), 1e-12), matched
+
+
+def heat_weights(vertices, faces, joints, parents):
+    """Skin weights (N, J) from the character's own surface and skeleton, by bone heat (Baran and
+    Popovic 2007, "Automatic rigging and animation of 3D characters"; Blender's automatic weights):
+    each joint's weights are the equilibrium of heat diffusing over the (welded) surface, every
+    vertex heated by its nearest bone with a strength falling as the inverse square of its distance,
+    ``(-L + A H) w_j = A H p_j`` (``L`` the cotangent Laplacian, ``A`` the vertex areas, ``H`` the
+    heat, ``p_j`` 1 where bone j is nearest). A joint's bones are the segments to its children (a
+    leaf's, a short one on along its parent's direction). Weights are smooth over the surface and
+    each piece of the mesh (a helmet, a held sword) takes those of the bones nearest to it. Not
+    done: Pinocchio's visibility test (a bone counts only if the segment to it stays inside the
+    mesh), so a hand hanging against a thigh heats the thigh's near side."""
+    import scipy.sparse as sp
+    from scipy.sparse.linalg import splu
+
+    places, weld = welded(vertices)
+    faces = weld[np.asarray(faces)]
+    faces = faces[(faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])]
+    joints, n = np.asarray(joints, np.float64), len(places)
+    starts, ends, owner = _bones(joints, parents)
+    distance = _segment_distances(places, starts, ends)  # (M, bones)
+    nearest = distance.min(1)
+    heat = 1.0 / np.maximum(nearest, 1e-4) ** 2
+    closest = distance <= nearest[:, None] * (1 + 1e-6)  # ties share the heat
+    per_joint = np.zeros((n, len(joints)))
+    np.add.at(per_joint.T, owner, (closest / closest.sum(1, keepdims=True)).T)
+    laplacian, area = _cotangent_laplacian(places, faces)
+    system = (-laplacian + sp.diags(area * heat)).tocsc()
+    moved = np.flatnonzero(per_joint.any(0))
+    solved = splu(system).solve((area * heat)[:, None] * per_joint[:, moved])
+    weights = np.zeros((n, len(joints)))
+    weights[:, moved] = np.clip(solved, 0.0, None)
+    weights /= np.maximum(weights.sum(1, keepdims=True), 1e-12)
+    return weights[weld].astype(np.float32)
+
+
+def _bones(joints, parents):
+    """Segments (starts (B, 3), ends (B, 3), the joint each belongs to (B,)): a joint's bones run to
+    each of its children; a leaf's runs on half its parent's length along the parent's direction."""
+    children = {j: [c for c, p in enumerate(parents) if p == j] for j in range(len(parents))}
+    starts, ends, owner = [], [], []
+    for j, p in enumerate(parents):
+        for end in ([joints[c] for c in children[j]] or
+                    [joints[j] + 0.5 * (joints[j] - joints[p]) if p >= 0 else joints[j]]):
+            starts.append(joints[j])
+            ends.append(end)
+            owner.append(j)
+    return np.array(starts), np.array(ends), np.array(owner)
+
+
+def _segment_distances(points, starts, ends, chunk: int = 20000) -> np.ndarray:
+    """Distance (N, B) from each point to each segment."""
+    out = np.empty((len(points), len(starts)))
+    along = ends - starts
+    length2 = np.maximum((along ** 2).sum(1), 1e-12)
+    for i in range(0, len(points), chunk):
+        rel = points[i:i + chunk, None, :] - starts[None]  # (n, B, 3)
+        t = np.clip((rel * along[None]).sum(-1) / length2, 0.0, 1.0)
+        out[i:i + chunk] = np.linalg.norm(rel - t[..., None] * along[None], axis=-1)
+    return out
+
+
+def _cotangent_laplacian(vertices, faces):
+    """The cotangent Laplacian (M, M; rows summing to zero, off-diagonal weights >= 0: each cotangent
+    clipped to [0, 1e3], so that thin or obtuse triangles of a low-poly mesh keep it an M-matrix and
+    the weights within [0, 1]) and each vertex's area (a third of its faces', floored)."""
+    import scipy.sparse as sp
+
+    n = len(vertices)
+    corners = vertices[faces]  # (F, 3, 3)
+    rows, cols, values = [], [], []
+    for k in range(3):  # the angle at corner k faces the edge (k+1, k+2)
+        a, b = corners[:, (k + 1) % 3] - corners[:, k], corners[:, (k + 2) % 3] - corners[:, k]
+        cot = (a * b).sum(1) / np.maximum(np.linalg.norm(np.cross(a, b), axis=1), 1e-12)
+        cot = np.clip(cot, 0.0, 1e3) / 2
+        i, j = faces[:, (k + 1) % 3], faces[:, (k + 2) % 3]
+        rows += [i, j]
+        cols += [j, i]
+        values += [cot, cot]
+    off = sp.coo_matrix((np.concatenate(values), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)).tocsr()
+    laplacian = off - sp.diags(np.asarray(off.sum(1)).ravel())
+    face_area = np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1) / 2
+    area = np.bincount(faces.ravel(), np.repeat(face_area / 3, 3), minlength=n)
+    return laplacian, np.maximum(area, 1e-8)
 
 
 def carried_parts(vertices, body_vertices, body_parts, n_parts: int):

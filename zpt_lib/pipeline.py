@@ -118,8 +118,10 @@ JOINT_CHOICES = ("fit", "field")
 #: no measurable PMD gain: a full share near the body (round 2) ELS 0.943 -> 0.794
 #: (``eval_carried_weights.json``), a quarter share everywhere (round 3, chosen with TTT and an ELS
 #: clause) 0.943 -> 0.899, -0.052 [-0.109, -0.015] (``eval_carried_quarter.json``,
-#: ``eval_compare_session26.json``; ``benchmarks/skin_weights.py``).
-WEIGHT_CHOICES = ("field", "carried")
+#: ``eval_compare_session26.json``; ``benchmarks/skin_weights.py``). Or "heat" (with fitted joints: the
+#: pose field's mixed with bone heat's on the character's own surface, :func:`zpt_lib.joint_fit.heat_weights`,
+#: by :data:`zpt_lib.joint_fit.HEAT_WEIGHTS`).
+WEIGHT_CHOICES = ("field", "carried", "heat")
 #: How ``rest="unpose"`` takes a mesh back to a T-pose: ``rounds`` of reading its rest and undoing it,
 #: then its ``joints`` fitted again on the un-posed mesh ("refit") or the last fit's carried back with
 #: it ("carried"); the skin weights it un-poses by: the fitted body's "carried" by distance
@@ -136,7 +138,8 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
     ``rest="estimate"`` poses are then given relative to that rest, and with ``joints="fit"`` the
     field's joints are fitted again on the surface from it (:mod:`zpt_lib.joint_fit`), and with
     ``weights="carried"`` too the fitted body's skin weights are carried over and mixed with the
-    field's (:func:`zpt_lib.ttt.with_carried`; no fitted joints, no carried weights). The rest
+    field's (:func:`zpt_lib.ttt.with_carried`; no fitted joints, no carried weights), with
+    ``weights="heat"`` bone heat's from the fitted joints (:func:`zpt_lib.joint_fit.heat_weights`). The rest
     estimate runs beside the shape fit, in a thread (the same results, about 1.5 s sooner on 2 cores:
     ``benchmarks/prepare_overlap.py``). ``progress``: a progress bar over the fit. ``on_stage``:
     called with the name of each stage as it ends (the command line times them; "read the rest" is
@@ -183,11 +186,11 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
         fitted = fit_joints_of(subject, character, models, estimate)
         # un-posed, the weights are carried onto the un-posed mesh instead (_prepared_unposed)
         subject = _with_joints(subject, fitted.joints, character, models, fitted,
-                               carry=weights == "carried" and rest != "unpose")
+                               weights="field" if rest == "unpose" else weights)
         meta["joints"], meta["weights"] = "fit", weights
         on_stage("fit the joints")
     if rest == "unpose" and human:
-        return _prepared_unposed(character, models, estimate, fitted, meta, progress, carry=weights == "carried",
+        return _prepared_unposed(character, models, estimate, fitted, meta, progress, mixed=weights,
                                  on_stage=on_stage, seconds=fit.seconds, **settings)
     return Prepared(character, fit.code, fit.parts, subject, fit.seconds, meta,
                     estimate if rest == "estimate" else None, fitted)
@@ -202,23 +205,27 @@ def fit_joints_of(subject, character, models: Models, estimate):
                       subject.joints[0].numpy())
 
 
-def _with_joints(subject, joints, character, models: Models, fitted, carry: bool):
-    """``subject`` with ``joints`` (J, 3) put in and, with ``carry``, the fitted body's skin weights
-    carried over to it (``character``'s vertices, in the subject's order)."""
+def _with_joints(subject, joints, character, models: Models, fitted, weights: str):
+    """``subject`` with ``joints`` (J, 3) put in and, as ``weights`` says (:data:`WEIGHT_CHOICES`), skin
+    weights to mix with the field's: the fitted body's carried over to it ("carried") or bone heat's
+    from those joints ("heat"), on ``character``'s vertices, in the subject's order."""
     from dataclasses import replace
 
     import torch
 
-    from zpt_lib.joint_fit import CARRIED_WEIGHTS, carried_share, carried_weights
+    from zpt_lib.joint_fit import CARRIED_WEIGHTS, HEAT_WEIGHTS, carried_share, carried_weights, heat_weights
 
     subject = replace(subject, joints=torch.as_tensor(np.asarray(joints, np.float32))[None])
-    if not carry:
+    if weights == "field":
         return subject
+    if weights == "heat":
+        mixed = heat_weights(character.vertices, character.faces, joints, models.prior.config.parents)
+        return replace(subject, carried_weights=mixed, carried_share=np.full(len(mixed), HEAT_WEIGHTS["share"], np.float32))
     carried, distance = carried_weights(character.vertices, fitted.body_vertices, models.driving_body.skin_weights)
     return replace(subject, carried_weights=carried, carried_share=carried_share(distance, **CARRIED_WEIGHTS))
 
 
-def _prepared_unposed(character, models: Models, estimate, fitted, meta: dict, progress: bool, carry: bool,
+def _prepared_unposed(character, models: Models, estimate, fitted, meta: dict, progress: bool, mixed: str,
                       on_stage, seconds: float, rounds: int, joints: str, weights: str) -> Prepared:
     """``rest="unpose"``: the character taken back to a T-pose by the body fitted to it
     (:func:`zpt_lib.joint_fit.unposed`, by its skin weights carried or inpainted), ``rounds`` times (each round reads the
@@ -254,7 +261,7 @@ def _prepared_unposed(character, models: Models, estimate, fitted, meta: dict, p
         fitted = fit_joints_of(subject, mesh, models, estimate_rest(mesh.vertices, mesh.faces, models.driving_body,
                                                                     models.prior))
         t_joints = fitted.joints
-    subject = _with_joints(subject, t_joints, before, models, fitted, carry)
+    subject = _with_joints(subject, t_joints, before, models, fitted, mixed)
     on_stage("un-pose the mesh")
     meta = {**meta, "unpose": {"rounds": rounds, "joints": joints, "weights": weights}}
     return Prepared(character, fit.code, fit.parts, subject, seconds, meta, None, fitted, first)
