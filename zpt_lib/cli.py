@@ -105,7 +105,7 @@ def _add_rest_option(parser) -> None:
     parser.add_argument("--joints", choices=["fit", "field"], default="fit",
                         help="where a human's joints come from: fit (default; the pose field's joints fitted again "
                              "on the character's surface, zpt_lib.joint_fit) or field (as the pose field finds them)")
-    parser.add_argument("--weights", choices=["field", "carried", "heat"], default="heat",
+    parser.add_argument("--weights", choices=["field", "carried", "heat"], default="field",
                         help="where a human's skin weights come from: field (default; the pose field's), carried "
                              "(with fitted joints: the pose field's mixed with those of the body fitted to the "
                              "surface) or heat (the pose field's mixed with bone heat's from the fitted joints); "

@@ -132,7 +132,7 @@ UNPOSE = {"rounds": 1, "joints": "refit", "weights": "carried"}
 
 
 def prepare(character, models: Models | None = None, progress: bool = False, rest: str = "estimate",
-            on_stage=None, joints: str = "fit", weights: str = "heat", unpose: dict | None = None) -> Prepared:
+            on_stage=None, joints: str = "fit", weights: str = "field", unpose: dict | None = None) -> Prepared:
     """Fit the character's shape code and parts (cached on disk by mesh hash), compute the pose
     field's features and joints for its vertices, and (humans) estimate how it rests: with
     ``rest="estimate"`` poses are then given relative to that rest, and with ``joints="fit"`` the
