@@ -148,3 +148,24 @@ def test_the_carried_weights_check(capsys):
     E.check_carried_weights(lambda v, b, w, k: np.einsum("nk,nkj->nj", 1 / nearest(v, b, w, k)[0],
                                                          w[nearest(v, b, w, k)[1]]))
     assert "sum to 1" in _said(capsys)
+
+
+def test_the_bone_heat_check(capsys):
+    def heat_of(distance, owner, n_joints, power=2, ties=True):
+        closest = distance.min(1)
+        tied = distance <= closest[:, None] * (1 + 1e-6) if ties else distance == closest[:, None]
+        if not ties:  # the first nearest bone alone
+            tied = np.eye(distance.shape[1], dtype=bool)[distance.argmin(1)]
+        nearest = np.zeros((len(distance), n_joints))
+        for b, j in enumerate(owner):
+            nearest[:, j] += tied[:, b] / tied.sum(1)
+        return 1.0 / np.maximum(closest, 1e-4) ** power, nearest
+
+    E.check_bone_heat(heat_of)
+    assert _said(capsys).startswith("Correct!")
+    E.check_bone_heat(lambda d, o, n: heat_of(d, o, n, power=1))
+    assert "not its square" in _said(capsys)
+    E.check_bone_heat(lambda d, o, n: heat_of(d, o, n, ties=False))
+    assert "each gets half" in _said(capsys)
+    E.check_bone_heat(lambda d, o, n: (heat_of(d, o, n)[0], np.eye(d.shape[1])[d.argmin(1)][:, :n]))
+    assert _said(capsys).startswith("Not yet")

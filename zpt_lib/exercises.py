@@ -382,3 +382,34 @@ def check_carried_weights(my_carried_weights) -> None:
         return _report(False, "my_carried_weights still raises NotImplementedError; fill it in.")
     return _report(True, "your weights match the library's: each vertex takes its nearest body vertices' weights, "
                          "the nearer ones counted more.")
+
+
+def check_bone_heat(my_bone_heat) -> None:
+    """Exercise (04): bone heat's sources, each vertex heated by its nearest bone by one over the
+    squared distance, for that bone's joint (:func:`zpt_lib.joint_fit.bone_heat`)."""
+    from zpt_lib.joint_fit import bone_heat
+
+    rng = np.random.default_rng(5)
+    distance = rng.uniform(0.01, 0.5, size=(30, 7))
+    distance[3, [1, 4]] = 0.005  # two bones equally near: they share the vertex
+    owner = np.array([0, 0, 1, 2, 3, 3, 4])  # two joints with two bones each
+    want_heat, want_nearest = bone_heat(distance, owner, 5)
+    try:
+        heat, nearest = (np.asarray(x, np.float64) for x in my_bone_heat(distance, owner, 5))
+    except NotImplementedError:
+        return _report(False, "my_bone_heat still raises NotImplementedError; fill it in.")
+    if heat.shape != want_heat.shape or nearest.shape != want_nearest.shape:
+        return _report(False, f"my_bone_heat gave shapes {heat.shape} and {nearest.shape}; expected "
+                              f"{want_heat.shape} (a heat per vertex) and {want_nearest.shape} (a row per vertex, "
+                              "a column per joint)")
+    if not np.allclose(heat, want_heat, rtol=1e-9):
+        k = int(np.argmax(np.abs(heat - want_heat)))
+        hint = " (one over the distance, not its square?)" if np.isclose(heat[k], 1 / distance[k].min()) else ""
+        return _report(False, f"vertex {k}'s heat is {heat[k]:.4g}, expected {want_heat[k]:.4g}{hint}")
+    if not np.allclose(nearest, want_nearest, atol=1e-9):
+        k = int(np.argmax(np.abs(nearest - want_nearest).max(1)))
+        hint = (" (two bones are equally near it: each gets half)" if k == 3 else
+                " (a bone's share goes to its owner joint: several bones can belong to one joint)")
+        return _report(False, f"vertex {k}'s row of nearest joints differs from the library's{hint}")
+    return _report(True, "your heat and sources match the library's: the nearest bone heats each vertex by 1/d^2, "
+                         "for the joint it belongs to.")

@@ -350,12 +350,7 @@ def heat_weights(vertices, faces, joints, parents):
     faces = faces[(faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])]
     joints, n = np.asarray(joints, np.float64), len(places)
     starts, ends, owner = _bones(joints, parents)
-    distance = _segment_distances(places, starts, ends)  # (M, bones)
-    nearest = distance.min(1)
-    heat = 1.0 / np.maximum(nearest, 1e-4) ** 2
-    closest = distance <= nearest[:, None] * (1 + 1e-6)  # ties share the heat
-    per_joint = np.zeros((n, len(joints)))
-    np.add.at(per_joint.T, owner, (closest / closest.sum(1, keepdims=True)).T)
+    heat, per_joint = bone_heat(_segment_distances(places, starts, ends), owner, len(joints))
     laplacian, area = _cotangent_laplacian(places, faces)
     system = (-laplacian + sp.diags(area * heat)).tocsc()
     moved = np.flatnonzero(per_joint.any(0))
@@ -364,6 +359,20 @@ def heat_weights(vertices, faces, joints, parents):
     weights[:, moved] = np.clip(solved, 0.0, None)
     weights /= np.maximum(weights.sum(1, keepdims=True), 1e-12)
     return weights[weld].astype(np.float32)
+
+
+def bone_heat(distance, owner, n_joints: int):
+    """Bone heat's sources: each vertex is heated by its nearest bone, ``1 / d^2`` for that bone's
+    distance ``d`` (floored at 1e-4), and the heat is that bone's joint's. ``distance`` (N, B): each
+    vertex's distance to each bone; ``owner`` (B,): the joint each bone belongs to. Returns ``(heat
+    (N,), nearest (N, n_joints))``, ``nearest`` 1 on the joint whose bone is nearest (bones equally
+    near share it), 0 elsewhere: the ``H`` and ``p_j`` of :func:`heat_weights`."""
+    distance = np.asarray(distance, np.float64)
+    closest = distance.min(1)
+    tied = distance <= closest[:, None] * (1 + 1e-6)
+    nearest = np.zeros((len(distance), n_joints))
+    np.add.at(nearest.T, np.asarray(owner), (tied / tied.sum(1, keepdims=True)).T)
+    return 1.0 / np.maximum(closest, 1e-4) ** 2, nearest
 
 
 def _bones(joints, parents):
