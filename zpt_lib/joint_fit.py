@@ -73,6 +73,10 @@ CARRIED_WEIGHTS = {"share": 0.25, "reach": None}
 #: ``skin_weights_round4.json``): a quarter share is admissible (the two real characters -0.25 [-0.48,
 #: -0.01], lower on both; clothed -0.02 [-0.04, -0.00]; game-like +0.05 [+0.02, +0.09], inside the
 #: margin; ELS no lower but game-like's -0.003); bone heat alone costs the game-like pool (+0.39).
+#: Read on the test suites as the gate for a default (session 29, ``eval_heat_quarter.json``,
+#: ``eval_compare_session29.json``): the real humanoids' PMD no measurably different (15.15 -> 14.64,
+#: -0.48 [-1.32, +0.37], lower on 8 of 11), their ELS measurably lower (0.943 -> 0.934, -0.009 [-0.014,
+#: -0.003]); clothed -0.02 [-0.02, -0.01]; stylized and game-like no measurable difference. An option.
 HEAT_WEIGHTS = {"share": 0.25}
 
 
