@@ -285,24 +285,14 @@ def inpainted_weights(vertices, faces, body_vertices, body_faces, body_weights, 
     with no matched vertex keeps :func:`carried_weights`' weights. Returns ``(weights, matched (N,) bool)``."""
     distance = INPAINT_MATCH["distance"] if distance is None else distance
     degrees = INPAINT_MATCH["degrees"] if degrees is None else degrees
-    where, weld = welded(vertices)
-    weights, matched = _inpainted(where, weld[np.asarray(faces)], body_vertices, body_faces,
+    from zpt_lib.geometry import weld
+
+    # on the mesh with the copies of a vertex at one place welded (flat-shaded, UV seams), so that
+    # its pieces are what is connected on the surface, and each vertex has one smooth normal
+    where, welded_faces, index = weld(vertices, np.asarray(faces))
+    weights, matched = _inpainted(where.astype(np.float64), welded_faces, body_vertices, body_faces,
                                   np.asarray(body_weights, np.float64), distance, degrees)
-    return weights[weld].astype(np.float32), matched[weld]
-
-
-def welded(vertices):
-    """The mesh's vertices with the copies of one place welded (flat-shaded splits, UV seams), so that
-    its pieces are what is connected on the surface and each vertex has one smooth normal: ``(places
-    (M, 3) float64, weld (N,))``, vertex ``i`` at ``places[weld[i]]``."""
-    where, weld = np.unique(np.round(np.asarray(vertices, np.float64), 6), axis=0, return_inverse=True)
-    return where, weld.ravel()
-
-
-def _edges(faces) -> np.ndarray:
-    """The mesh's edges (E, 2), each once, without a face's welded corners."""
-    edges = np.unique(np.sort(np.asarray(faces)[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)
-    return edges[edges[:, 0] != edges[:, 1]]
+    return weights[index].astype(np.float32), matched[index]
 
 
 def _inpainted(vertices, faces, body_vertices, body_faces, body_weights, distance, degrees):
@@ -312,6 +302,8 @@ def _inpainted(vertices, faces, body_vertices, body_faces, body_weights, distanc
     from scipy.sparse.linalg import spsolve
     from scipy.spatial import cKDTree
 
+    from zpt_lib.metrics import mesh_edges
+
     normals = trimesh.Trimesh(vertices, faces, process=False).vertex_normals
     body_normals = trimesh.Trimesh(np.asarray(body_vertices, np.float64), body_faces, process=False).vertex_normals
     gap, nearest = cKDTree(np.asarray(body_vertices)).query(vertices)
@@ -319,7 +311,8 @@ def _inpainted(vertices, faces, body_vertices, body_faces, body_weights, distanc
     weights, _ = carried_weights(vertices, body_vertices, body_weights)
     weights = weights.astype(np.float64)
     weights[matched] = body_weights[nearest[matched]]
-    edges = _edges(faces)
+    edges = mesh_edges(faces)
+    edges = edges[edges[:, 0] != edges[:, 1]]  # a face's welded corners
     n = len(vertices)
     adjacency = sp.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n)).tocsr()
     adjacency = adjacency + adjacency.T
@@ -349,8 +342,10 @@ def heat_weights(vertices, faces, joints, parents):
     import scipy.sparse as sp
     from scipy.sparse.linalg import splu
 
-    places, weld = welded(vertices)
-    faces = weld[np.asarray(faces)]
+    from zpt_lib.geometry import weld
+
+    places, faces, index = weld(vertices, np.asarray(faces))
+    places = places.astype(np.float64)
     faces = faces[(faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])]
     joints, n = np.asarray(joints, np.float64), len(places)
     starts, ends, owner = _bones(joints, parents)
@@ -362,7 +357,7 @@ def heat_weights(vertices, faces, joints, parents):
     weights = np.zeros((n, len(joints)))
     weights[:, moved] = np.clip(solved, 0.0, None)
     weights /= np.maximum(weights.sum(1, keepdims=True), 1e-12)
-    return weights[weld].astype(np.float32)
+    return weights[index].astype(np.float32)
 
 
 def bone_heat(distance, owner, n_joints: int):
