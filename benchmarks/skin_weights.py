@@ -66,7 +66,21 @@ admissible and chosen (mean over the pools 2.952 against the field's 3.004): the
 game-like (-0.003, inside -0.01). Bone heat alone is not admissible (game-like +0.39 [+0.23, +0.55],
 ELS -0.017), nor a half share (lower on one real character of two: the adventurer 2.28 -> 2.30).
 
+Round 5 (session 30, written before it ran): two changes to bone heat, each for a reason round 4 and the test
+suites gave. (a) Pinocchio's visibility test (``--visible``, ``heat_weights(..., visible=True)``): each vertex
+heated by its nearest bone *that it sees*, for the game-like pool's +0.39 under bone heat alone (held weapons,
+mitten hands against the hips). (b) TTT tunes the share too (``--tuned-blends``, ``TTTConfig.share_lr`` 0.05:
+one shift of every vertex's share per pose, up to about 0.3 in 6 steps), for the real humanoids' ELS that every
+fixed share lowered after TTT on the test suites (TTT tunes M's part of the weights only, so a fixed share is a
+part it cannot smooth). Variants, all after TTT and with the visibility test: ``heat`` (alone), ``heat blend
+0.25`` (fixed), ``heat blend 0.25 tuned`` and ``heat blend 0.5 tuned``; judged by round 3's rule (its ELS clause
+included); the chosen is the admissible one with the lowest mean over the pools' mean PMDs over rounds 3-5, so a
+round-5 variant displaces round 4's ``heat blend 0.25`` (2.952) only with a lower mean. Whatever is chosen goes
+to the test suites as a gate (session 26's standard) before it becomes a default.
+``--heat --visible --blends 0.25 --tuned-blends 0.25 0.5 --ttt --record skin_weights_round5``.
+
     python benchmarks/skin_weights.py [--characters 12] [--frames 8] [--blends 0.25 0.5 0.75] [--reaches 0.08] [--ttt] [--heat]
+        [--visible] [--tuned-blends 0.25] [--share-lr 0.05]
 
 Result: ``benchmarks/results/skin_weights.json`` (``--record`` another name).
 """
@@ -89,17 +103,19 @@ from benchmarks.joint_fit import MARGIN, judged, print_verdict, summary, validat
 ELS_MARGIN = 0.01
 
 
-def posed_with_weights(models, subject, codes, carried=None, share=None, ttt: bool = False) -> np.ndarray:
+def posed_with_weights(models, subject, codes, carried=None, share=None, ttt: bool = False,
+                       share_lr: float = 0.0) -> np.ndarray:
     """The field's pose of ``subject`` with ``carried`` weights (N, J) mixed in by ``share`` (N,)
     (:func:`zpt_lib.ttt.with_carried`), or the field's own without them; with ``ttt``, after
-    the shipped test-time training (which tunes the field's share of the weights, not the carried)."""
+    the shipped test-time training (which tunes the field's share of the weights, not the carried,
+    unless ``share_lr`` > 0: then the share too, ``TTTConfig.share_lr``)."""
     from dataclasses import replace
 
     from zpt_lib.ttt import TTTConfig, deform_with, fine_tune
 
     subject = replace(subject, carried_weights=carried, carried_share=share)
-    params = fine_tune(models.field, subject, models.driving_body, codes, TTTConfig.for_category("human"))[0] \
-        if ttt else None
+    config = TTTConfig.for_category("human", share_lr=share_lr)
+    params = fine_tune(models.field, subject, models.driving_body, codes, config)[0] if ttt else None
     return deform_with(models.field, subject, codes, params)
 
 
@@ -117,6 +133,11 @@ def main(argv=None) -> int:
     parser.add_argument("--heat", action="store_true", help="the weights mixed in are bone heat's on the fitted "
                                                              "joints (zpt_lib.joint_fit.heat_weights) instead of "
                                                              "the fitted body's (round 4)")
+    parser.add_argument("--visible", action="store_true", help="with --heat: bone heat with the visibility test "
+                                                                "(heat_weights(..., visible=True); round 5)")
+    parser.add_argument("--tuned-blends", type=float, nargs="*", default=[],
+                        help="with --ttt: shares everywhere that TTT tunes too (TTTConfig.share_lr; round 5)")
+    parser.add_argument("--share-lr", type=float, default=0.05, help="the step size of --tuned-blends' shares")
     parser.add_argument("--record", default="skin_weights")
     args = parser.parse_args(argv)
     import torch
@@ -128,8 +149,12 @@ def main(argv=None) -> int:
     from zpt_lib.pipeline import load_models, prepare
 
     source = "heat" if args.heat else "body"
+    if args.tuned_blends and not args.ttt:
+        parser.error("--tuned-blends needs --ttt: the share is tuned by test-time training")
     mixes = {**{f"{source} blend {a:g}" if args.heat else f"blend {a:g}": (a, None) for a in args.blends},
              **{f"reach {r:g}": (1.0, r) for r in args.reaches}}
+    tuned = {f"{source} blend {a:g} tuned": (a, None) for a in args.tuned_blends}
+    mixes.update(tuned)
     variants = [source, *mixes]
     models = load_models()
     cases, codes = validation_cases(args.characters, args.frames, models.prior)
@@ -140,7 +165,8 @@ def main(argv=None) -> int:
         given = ready.pose_codes(codes, models.prior) if given is None else given
         body, distance = carried_weights(character.vertices, fitted.body_vertices, models.driving_body.skin_weights)
         if args.heat:
-            body = heat_weights(character.vertices, character.faces, fitted.joints, models.prior.config.parents)
+            body = heat_weights(character.vertices, character.faces, fitted.joints, models.prior.config.parents,
+                                visible=args.visible)
         everywhere = np.ones(len(body), np.float32)
         found = {"field": (None, None), source: (body, everywhere),
                  **{k: (body, carried_share(distance, a, r)) for k, (a, r) in mixes.items()}}
@@ -148,7 +174,8 @@ def main(argv=None) -> int:
             found["rig"] = (character.skin_weights, everywhere)
         row = {"pool": pool, "character": character.name}
         for name, (carried, share) in found.items():
-            posed = posed_with_weights(models, subject, given, carried, share, ttt=args.ttt)
+            posed = posed_with_weights(models, subject, given, carried, share, ttt=args.ttt,
+                                       share_lr=args.share_lr if name in tuned else 0.0)
             row[name] = {"pmd": pmd(posed, truth), "els": els(posed, truth, character.faces), "joint_error": 0.0}
         if pool.startswith("real"):  # the summary's table wants a rig entry on every pool: the field's, marked
             row["rig"] = dict(row["field"], note="no rig weights on our skeleton: the field's")
@@ -159,7 +186,8 @@ def main(argv=None) -> int:
     verdict = judged(pools, variants, rows, ELS_MARGIN if args.ttt else None)  # round 3: the ELS clause too
     written = record(args.record, {"frames": args.frames, "characters_per_pool": args.characters,
                                    "torch_threads": torch.get_num_threads(), "variants": variants, "ttt": args.ttt,
-                                   "mixes": {k: {"share": a, "reach": r} for k, (a, r) in mixes.items()},
+                                   "visible": args.visible, "share_lr": args.share_lr,
+                                   "mixes": {k: {"share": a, "reach": r, "tuned": k in tuned} for k, (a, r) in mixes.items()},
                                    "margin": MARGIN, "pools": pools, "verdict": verdict, "rows": rows})
     print_verdict(pools, variants, verdict, width=12)
     print("wrote", written)

@@ -328,7 +328,7 @@ def _inpainted(vertices, faces, body_vertices, body_faces, body_weights, distanc
     return weights / np.maximum(weights.sum(1, keepdims=True), 1e-12), matched
 
 
-def heat_weights(vertices, faces, joints, parents):
+def heat_weights(vertices, faces, joints, parents, visible: bool = False):
     """Skin weights (N, J) from the character's own surface and skeleton, by bone heat (Baran and
     Popovic 2007, "Automatic rigging and animation of 3D characters"; Blender's automatic weights):
     each joint's weights are the equilibrium of heat diffusing over the (welded) surface, every
@@ -336,9 +336,11 @@ def heat_weights(vertices, faces, joints, parents):
     ``(-L + A H) w_j = A H p_j`` (``L`` the cotangent Laplacian, ``A`` the vertex areas, ``H`` the
     heat, ``p_j`` 1 where bone j is nearest). A joint's bones are the segments to its children (a
     leaf's, a short one on along its parent's direction). Weights are smooth over the surface and
-    each piece of the mesh (a helmet, a held sword) takes those of the bones nearest to it. Not
-    done: Pinocchio's visibility test (a bone counts only if the segment to it stays inside the
-    mesh), so a hand hanging against a thigh heats the thigh's near side."""
+    each piece of the mesh (a helmet, a held sword) takes those of the bones nearest to it.
+    ``visible``: Pinocchio's visibility test (:func:`visible_bones`): a vertex is heated by its
+    nearest bone that it *sees* (the segment to the bone stays inside the mesh), so a hand hanging
+    against a thigh heats the hand, not the thigh's near side; a vertex that sees none of its nearest
+    bones (a loose piece: a hat, a cape's hem) is heated by its nearest, as without the test."""
     import scipy.sparse as sp
     from scipy.sparse.linalg import splu
 
@@ -349,7 +351,11 @@ def heat_weights(vertices, faces, joints, parents):
     faces = faces[(faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])]
     joints, n = np.asarray(joints, np.float64), len(places)
     starts, ends, owner = _bones(joints, parents)
-    heat, per_joint = bone_heat(_segment_distances(places, starts, ends), owner, len(joints))
+    distance = _segment_distances(places, starts, ends)
+    if visible:
+        seen = visible_bones(places, faces, starts, ends, distance)
+        distance = np.where(seen | ~seen.any(1, keepdims=True), distance, np.inf)
+    heat, per_joint = bone_heat(distance, owner, len(joints))
     laplacian, area = _cotangent_laplacian(places, faces)
     system = (-laplacian + sp.diags(area * heat)).tocsc()
     moved = np.flatnonzero(per_joint.any(0))
@@ -372,6 +378,32 @@ def bone_heat(distance, owner, n_joints: int):
     nearest = np.zeros((len(distance), n_joints))
     np.add.at(nearest.T, np.asarray(owner), (tied / tied.sum(1, keepdims=True)).T)
     return 1.0 / np.maximum(closest, 1e-4) ** 2, nearest
+
+
+#: The visibility test's settings: how many of a vertex's nearest bones are tested, and where along
+#: the segment from the vertex to each bone's nearest point the mesh's inside is checked (shares of it).
+VISIBILITY = {"nearest": 4, "along": (0.2, 0.4, 0.6, 0.8)}
+
+
+def visible_bones(vertices, faces, starts, ends, distance, nearest: int = VISIBILITY["nearest"],
+                  along=VISIBILITY["along"]):
+    """Which bones (N, B, bool) each vertex sees: of its ``nearest`` bones by ``distance`` (N, B),
+    those whose segment from the vertex to the bone's nearest point stays inside the mesh (the
+    generalised winding number above 1/2 at each share ``along`` it: well defined on open and
+    many-piece meshes). Bones further than the ``nearest`` are not tested and count as unseen."""
+    from zpt_lib.geometry import occupancy
+
+    vertices = np.asarray(vertices, np.float64)
+    order = np.argsort(distance, axis=1)[:, :nearest]  # (N, K)
+    a, b = starts[order], ends[order]  # (N, K, 3)
+    t = np.clip(((vertices[:, None] - a) * (b - a)).sum(-1) / np.maximum(((b - a) ** 2).sum(-1), 1e-12), 0.0, 1.0)
+    closest = a + t[..., None] * (b - a)
+    shares = np.asarray(along, np.float64)[:, None, None, None]
+    probes = vertices[None, :, None] + shares * (closest - vertices[:, None])[None]  # (S, N, K, 3)
+    inside = occupancy(vertices, faces, probes.reshape(-1, 3)).reshape(probes.shape[:-1]).all(0)
+    seen = np.zeros(distance.shape, bool)
+    np.put_along_axis(seen, order, inside, axis=1)
+    return seen
 
 
 def _bones(joints, parents):

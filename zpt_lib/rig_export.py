@@ -103,7 +103,7 @@ def skinning_weights(field, subject, driving_body=None, pose_codes=None, ttt_con
         for a in range(0, len(subject.vertices), chunk):
             feats = subject.features[a:a + chunk][None].expand(B, -1, -1)
             w = with_carried(torch.softmax(field.head("W", feats, params), dim=-1),
-                             carried_mix(subject, slice(a, a + chunk)))
+                             carried_mix(subject, slice(a, a + chunk)), params)
             weights[a:a + chunk] = w.mean(0).double().numpy()
     return weights
 

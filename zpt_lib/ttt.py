@@ -107,6 +107,11 @@ class TTTConfig:
     #: The joints the driving body is skinned about in the driving term: "rig" (its own rig's,
     #: which it has) or "predicted" (M's joint head on it, as on the character; before 2026-12-21).
     driving_joints: str = "rig"
+    #: The step size of a shift of the mixed-in weights' share (:func:`with_carried`; one shift per
+    #: pose copy, every vertex's share moved by it), tuned beside the heads: 0, the share stays as
+    #: ``prepare`` set it and TTT tunes M's part of the weights only; with 6 Adam steps a step size
+    #: ``s`` moves it by up to about ``6 s``.
+    share_lr: float = 0.0
     seed: int = 0
 
     @classmethod
@@ -158,12 +163,16 @@ def carried_mix(subject: Subject, index=slice(None)):
             torch.as_tensor(np.asarray(subject.carried_share[index], np.float32))[:, None])
 
 
-def with_carried(field_weights, mix):
+def with_carried(field_weights, mix, params=None):
     """M's skin weights (B, n, J, torch) mixed with a :func:`carried_mix`: ``(1 - a) M + a carried``,
-    ``a`` per vertex (:func:`zpt_lib.joint_fit.carried_share`); M's as they are when ``mix`` is None."""
+    ``a`` per vertex (:func:`zpt_lib.joint_fit.carried_share`); M's as they are when ``mix`` is None.
+    Where the tuned ``params`` hold a :data:`SHARE_SHIFT` (B, 1) (``TTTConfig.share_lr``), each pose's
+    copy moves every vertex's share by it (clipped to [0, 1])."""
     if mix is None:
         return field_weights
     carried, share = mix
+    if params is not None and SHARE_SHIFT in params:
+        share = (share + params[SHARE_SHIFT][:, None, :]).clamp(0.0, 1.0)
     return (1 - share) * field_weights + share * carried
 
 
@@ -324,7 +333,8 @@ class _Pair:
         import torch
 
         x, feats, joints, motions, w_in, r_in, mix = self.sides[side]
-        weights = with_carried(torch.softmax(field.head("W", w_in, params, start=self.starts["W"]), dim=-1), mix)
+        weights = with_carried(torch.softmax(field.head("W", w_in, params, start=self.starts["W"]), dim=-1), mix,
+                               params)
         skinned = field.skin(x, feats, self.m, joints, weights=weights, motions=motions)[0]
         return skinned - x + field.head("R", r_in, params, start=self.starts["R"])
 
@@ -376,9 +386,13 @@ def fine_tune(field, character: Subject, body: Subject, pose_codes, cfg: TTTConf
     B = len(pose_codes)
     pair = tuning_pair(field, character, body, pose_codes, cfg)
     params = head_copies(field, 1 if shared else B, cfg.heads, cfg.layers)
+    groups = [{"params": list(params.values()), "lr": cfg.lr}]
+    if cfg.share_lr > 0 and character.carried_weights is not None:  # the mixed weights' share tuned too
+        params[SHARE_SHIFT] = torch.zeros(1 if shared else B, 1, requires_grad=True)
+        groups.append({"params": [params[SHARE_SHIFT]], "lr": cfg.share_lr})
     best = {k: v.detach().clone() for k, v in params.items()}
     best_objective = torch.full((1 if shared else B,), float("inf"))
-    opt = torch.optim.Adam(params.values(), lr=cfg.lr)
+    opt = torch.optim.Adam(groups)
     history = []
     for step in range(cfg.steps + 1):
         terms = ttt_losses(field, pair, for_each_pose(params, B))
@@ -396,6 +410,9 @@ def fine_tune(field, character: Subject, body: Subject, pose_codes, cfg: TTTConf
         opt.step()
     return best, history
 
+
+#: The key of the mixed weights' share shift among the tuned parameters (``TTTConfig.share_lr``).
+SHARE_SHIFT = "share_shift"
 
 #: Poses one tuning for a whole clip (or a rig) looks at: at most this many, spread over it.
 TUNING_POSES = 10
@@ -481,7 +498,8 @@ def deform_with(field, character: Subject, pose_codes, params=None, chunk: int =
             x = torch.as_tensor(character.vertices[a:a + chunk])[None].expand(B, -1, -1)
             feats = character.features[a:a + chunk][None].expand(B, -1, -1)
             mix = carried_mix(character, slice(a, a + chunk))
-            weights = None if mix is None else with_carried(torch.softmax(field.head("W", feats, params), dim=-1), mix)
+            weights = None if mix is None else with_carried(torch.softmax(field.head("W", feats, params), dim=-1),
+                                                            mix, params)
             out[:, a:a + chunk] = (x + field(x, s, m, joints=joints, feats=feats, params=params,
                                              weights=weights)["offsets"]).numpy()
     return out
