@@ -276,3 +276,25 @@ def test_heat_weights_follow_the_nearest_bone_and_blend_smoothly_at_the_joint():
     assert 0.2 < elbow[:, 0].mean() < 0.8  # blended across the joint, not a hard cut
     assert weights[len(vertices):len(vertices) + len(bracelet), 1].min() > 0.9
     assert np.array_equal(weights[-3:], weights[:3])
+
+
+def test_with_the_visibility_test_a_vertex_is_heated_by_the_bone_it_sees():
+    """A thick arm (a tube of radius 0.2 about its bone) held just above a thin thigh (radius 0.05,
+    its bone 0.3 below the arm's): the arm's underside lies nearer the thigh's bone (0.1) than its own
+    (0.2), so plain bone heat gives it the thigh's weights; the segment to the thigh's bone leaves the
+    mesh, and with the visibility test the underside takes its own bone's. The thigh is untouched."""
+    arm, arm_faces = _tube(0.2, 1.8, radius=0.2)
+    thigh, thigh_faces = _tube(0.2, 1.8, radius=0.05)
+    thigh = thigh + [0.0, -0.3, 0.0]
+    vertices, faces = np.concatenate([arm, thigh]), np.concatenate([arm_faces, thigh_faces + len(arm)])
+    joints = np.array([[0.0, 0, 0], [2.0, 0, 0], [0.0, -0.3, 0], [2.0, -0.3, 0]])
+    parents = [-1, 0, -1, 2]  # two chains: the arm's joints 0-1, the thigh's 2-3
+    underside = (arm[:, 1] < -0.15) & (arm[:, 0] > 0.3) & (arm[:, 0] < 1.7)  # away from the caps
+    plain, seen = (JF.heat_weights(vertices, faces, joints, parents, visible=v) for v in (False, True))
+    assert plain[:len(arm)][underside][:, 2:].sum(1).mean() > 0.5  # the thigh's, without the test
+    assert seen[:len(arm)][underside][:, :2].sum(1).min() > 0.8  # its own bone's, with it
+    assert np.allclose(seen.sum(1), 1, atol=1e-5) and seen.min() >= 0
+    assert seen[len(arm):, 2:].sum(1).min() > 0.99 and plain[len(arm):, 2:].sum(1).min() > 0.99
+    starts, ends, _ = JF._bones(joints, parents)
+    visible = JF.visible_bones(vertices, faces, starts, ends, JF._segment_distances(vertices, starts, ends))
+    assert visible[:len(arm)][underside][:, 0].all() and not visible[:len(arm)][underside][:, 2].any()

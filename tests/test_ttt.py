@@ -203,3 +203,31 @@ def test_a_clip_tuned_once_poses_its_key_frames_as_the_per_frame_path_does(setup
         own = {k: v[nearest[frame]:nearest[frame] + 1] for k, v in tuned.items()}
         assert np.allclose(once[frame], T.deform_with(field, character, clip[frame], own)[0], atol=1e-5)
 
+
+
+def test_the_mixed_share_is_tuned_only_when_asked_and_moves_every_vertex_by_one_shift(setup):
+    """``share_lr`` > 0 on a subject with mixed-in weights: each pose's copy holds one shift of the
+    share, which TTT moves and the posing applies (clipped to [0, 1]); ``share_lr`` 0 (the default) or
+    no mixed-in weights: no shift among the tuned parameters, the posing as before."""
+    field, body, character, codes = setup
+    n_joints = field.prior.n_joints
+    on_the_root = np.eye(n_joints, dtype=np.float32)[np.zeros(len(character.vertices), int)]
+    mixed = replace(character, carried_weights=on_the_root,
+                    carried_share=np.full(len(character.vertices), 0.25, np.float32))
+    cfg = T.TTTConfig(steps=4)
+    plain, _ = T.fine_tune(field, mixed, body, codes[:2], cfg)
+    assert T.SHARE_SHIFT not in plain
+    assert T.SHARE_SHIFT not in T.fine_tune(field, character, body, codes[:1], replace(cfg, share_lr=0.1))[0]
+    tuned, _ = T.fine_tune(field, mixed, body, codes[:2], replace(cfg, share_lr=0.1))
+    shift = tuned[T.SHARE_SHIFT]
+    assert shift.shape == (2, 1) and shift.abs().min() > 0 and shift.abs().max() <= 4 * 0.1 * 1.01  # Adam: about one step size a step
+    # posing with the tuned copies is posing with their heads and the shifted share, by hand
+    heads = {k: v for k, v in tuned.items() if k != T.SHARE_SHIFT}
+    for i in range(2):
+        moved = replace(mixed, carried_share=np.clip(mixed.carried_share + float(shift[i, 0]), 0, 1))
+        by_hand = T.deform_with(field, moved, codes[i:i + 1], {k: v[i:i + 1] for k, v in heads.items()})
+        assert np.allclose(T.deform_with(field, mixed, codes[i:i + 1], {k: v[i:i + 1] for k, v in tuned.items()}),
+                           by_hand, atol=1e-5)
+    weights, mix = torch.full((1, 3, 2), 0.5), (torch.tensor([[1.0, 0.0]] * 3), torch.full((3, 1), 0.9))
+    assert torch.allclose(T.with_carried(weights, mix, {T.SHARE_SHIFT: torch.tensor([[0.5]])})[0, :, 0],
+                          torch.ones(3))  # 0.9 + 0.5 clipped to a full share
