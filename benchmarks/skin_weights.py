@@ -78,6 +78,16 @@ included); the chosen is the admissible one with the lowest mean over the pools'
 round-5 variant displaces round 4's ``heat blend 0.25`` (2.952) only with a lower mean. Whatever is chosen goes
 to the test suites as a gate (session 26's standard) before it becomes a default.
 ``--heat --visible --blends 0.25 --tuned-blends 0.25 0.5 --ttt --record skin_weights_round5``.
+Result (``skin_weights_round5.json``, 2-core AMD EPYC, 42 characters, 8 frames; the field's rows equal round 4's
+to the digit): ``heat blend 0.25 tuned`` is admissible and chosen (mean over the pools 2.888, against round 4's
+2.952 and the field's 3.004): the two real characters -0.51 [-1.00, -0.01] (lower on both; the witch 4.83 ->
+3.83, where the fixed quarter gave 4.35: TTT raises her share), their A-posed copies -0.04 [-0.07, -0.01] (4 of
+4), game-like +0.02 [-0.01, +0.05] (no measurable difference, where the fixed quarter was +0.04 [+0.02, +0.07]:
+TTT lowers the share there), stylized -0.03 [-0.09, +0.01], clothed -0.01 [-0.04, +0.00]; ELS higher on every
+pool but game-like (-0.001 [-0.002, -0.000]). The half share tuned has the lower mean (2.847) but is not
+admissible (level with the field on the adventurer, 2.28). The visibility test alone moves little: against
+round 4's rows, bone heat alone -0.035 on the game-like pool (+0.35 [+0.21, +0.50] against the field, still
+inadmissible), the fixed quarter within 0.01 everywhere.
 
     python benchmarks/skin_weights.py [--characters 12] [--frames 8] [--blends 0.25 0.5 0.75] [--reaches 0.08] [--ttt] [--heat]
         [--visible] [--tuned-blends 0.25] [--share-lr 0.05]

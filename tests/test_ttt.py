@@ -206,15 +206,15 @@ def test_a_clip_tuned_once_poses_its_key_frames_as_the_per_frame_path_does(setup
 
 
 def test_the_mixed_share_is_tuned_only_when_asked_and_moves_every_vertex_by_one_shift(setup):
-    """``share_lr`` > 0 on a subject with mixed-in weights: each pose's copy holds one shift of the
-    share, which TTT moves and the posing applies (clipped to [0, 1]); ``share_lr`` 0 (the default) or
-    no mixed-in weights: no shift among the tuned parameters, the posing as before."""
+    """``share_lr`` > 0 (the default) on a subject with mixed-in weights: each pose's copy holds one
+    shift of the share, which TTT moves and the posing applies (clipped to [0, 1]); ``share_lr`` 0 or no
+    mixed-in weights: no shift among the tuned parameters, the posing as before."""
     field, body, character, codes = setup
     n_joints = field.prior.n_joints
     on_the_root = np.eye(n_joints, dtype=np.float32)[np.zeros(len(character.vertices), int)]
     mixed = replace(character, carried_weights=on_the_root,
                     carried_share=np.full(len(character.vertices), 0.25, np.float32))
-    cfg = T.TTTConfig(steps=4)
+    cfg = T.TTTConfig(steps=4, share_lr=0.0)
     plain, _ = T.fine_tune(field, mixed, body, codes[:2], cfg)
     assert T.SHARE_SHIFT not in plain
     assert T.SHARE_SHIFT not in T.fine_tune(field, character, body, codes[:1], replace(cfg, share_lr=0.1))[0]

@@ -77,7 +77,12 @@ CARRIED_WEIGHTS = {"share": 0.25, "reach": None}
 #: ``eval_compare_session29.json``): the real humanoids' PMD no measurably different (15.15 -> 14.64,
 #: -0.48 [-1.32, +0.37], lower on 8 of 11), their ELS measurably lower (0.943 -> 0.934, -0.009 [-0.014,
 #: -0.003]); clothed -0.02 [-0.02, -0.01]; stylized and game-like no measurable difference. An option.
-HEAT_WEIGHTS = {"share": 0.25}
+#: Round 5 (session 30, ``skin_weights_round5.json``, the same rule) chose the quarter share with the
+#: visibility test (``visible``, :func:`visible_bones`) and the share tuned by TTT beside M's heads
+#: (``zpt_lib.ttt.TTTConfig.share_lr``, 0.05): mean over the
+#: pools 2.888 against round 4's 2.952; the two real characters -0.51 [-1.00, -0.01], lower on both;
+#: game-like no measurable difference (+0.02 [-0.01, +0.05]: TTT lowers the share there).
+HEAT_WEIGHTS = {"share": 0.25, "visible": True}
 
 
 @dataclass(frozen=True)

@@ -221,7 +221,8 @@ def _with_joints(subject, joints, character, models: Models, fitted, weights: st
     if weights == "field":
         return subject
     if weights == "heat":
-        mixed = heat_weights(character.vertices, character.faces, joints, models.prior.config.parents)
+        mixed = heat_weights(character.vertices, character.faces, joints, models.prior.config.parents,
+                             visible=HEAT_WEIGHTS["visible"])
         return replace(subject, carried_weights=mixed, carried_share=np.full(len(mixed), HEAT_WEIGHTS["share"], np.float32))
     carried, distance = carried_weights(character.vertices, fitted.body_vertices, models.driving_body.skin_weights)
     return replace(subject, carried_weights=carried, carried_share=carried_share(distance, **CARRIED_WEIGHTS))

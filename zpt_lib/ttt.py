@@ -108,10 +108,15 @@ class TTTConfig:
     #: which it has) or "predicted" (M's joint head on it, as on the character; before 2026-12-21).
     driving_joints: str = "rig"
     #: The step size of a shift of the mixed-in weights' share (:func:`with_carried`; one shift per
-    #: pose copy, every vertex's share moved by it), tuned beside the heads: 0, the share stays as
-    #: ``prepare`` set it and TTT tunes M's part of the weights only; with 6 Adam steps a step size
-    #: ``s`` moves it by up to about ``6 s``.
-    share_lr: float = 0.0
+    #: pose copy, every vertex's share moved by it), tuned beside the heads; with 6 Adam steps a step
+    #: size ``s`` moves it by up to about ``6 s``; 0: the share stays as ``prepare`` set it and TTT tunes
+    #: M's part of the weights only (as before session 30). 0.05 was chosen on the validation pools with
+    #: bone heat's quarter share (``prepare(..., weights="heat")``; ``benchmarks/skin_weights.py`` round 5,
+    #: ``skin_weights_round5.json``: TTT raises the witch's share, 4.35 -> 3.83, and lowers the game-like
+    #: characters', +0.04 -> +0.02 against M's weights). With M's weights alone (the default) there is no
+    #: share and nothing changes; the carried weights (``weights="carried"``) have theirs tuned too, which
+    #: their round 3 did not measure.
+    share_lr: float = 0.05
     seed: int = 0
 
     @classmethod
