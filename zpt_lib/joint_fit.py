@@ -81,7 +81,11 @@ CARRIED_WEIGHTS = {"share": 0.25, "reach": None}
 #: visibility test (``visible``, :func:`visible_bones`) and the share tuned by TTT beside M's heads
 #: (``zpt_lib.ttt.TTTConfig.share_lr``, 0.05): mean over the
 #: pools 2.888 against round 4's 2.952; the two real characters -0.51 [-1.00, -0.01], lower on both;
-#: game-like no measurable difference (+0.02 [-0.01, +0.05]: TTT lowers the share there).
+#: game-like no measurable difference (+0.02 [-0.01, +0.05]: TTT lowers the share there). Its gate on
+#: the test suites (``eval_heat_tuned.json``, ``eval_compare_session30_*.json``): the real humanoids' PMD
+#: and ELS no measurably different (-0.22 [-1.66, +1.28]; +0.001 [-0.004, +0.007]), but the exported
+#: rig's real ELS measurably lower (-0.008 [-0.015, -0.003]) and ours' on the game-like suite (-0.0008
+#: [-0.0013, -0.0003]): still an option.
 HEAT_WEIGHTS = {"share": 0.25, "visible": True}
 
 

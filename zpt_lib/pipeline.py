@@ -122,7 +122,9 @@ JOINT_CHOICES = ("fit", "field")
 #: pose field's mixed with bone heat's on the character's own surface, :func:`zpt_lib.joint_fit.heat_weights`,
 #: by :data:`zpt_lib.joint_fit.HEAT_WEIGHTS`; not the default either: on the test suites the real humanoids'
 #: PMD no measurably different, -0.48 [-1.32, +0.37], their ELS 0.943 -> 0.934, -0.009 [-0.014, -0.003],
-#: ``eval_compare_session29.json``).
+#: ``eval_compare_session29.json``; with the visibility test and the share tuned by TTT, session 30, their PMD
+#: and ELS no measurably different but the exported rig's ELS lower, -0.008 [-0.015, -0.003],
+#: ``eval_compare_session30_*.json``).
 WEIGHT_CHOICES = ("field", "carried", "heat")
 #: How ``rest="unpose"`` takes a mesh back to a T-pose: ``rounds`` of reading its rest and undoing it,
 #: then its ``joints`` fitted again on the un-posed mesh ("refit") or the last fit's carried back with
