@@ -204,7 +204,6 @@ def test_a_clip_tuned_once_poses_its_key_frames_as_the_per_frame_path_does(setup
         assert np.allclose(once[frame], T.deform_with(field, character, clip[frame], own)[0], atol=1e-5)
 
 
-
 def test_the_mixed_share_is_tuned_only_when_asked_and_moves_every_vertex_by_one_shift(setup):
     """``share_lr`` > 0 (the default) on a subject with mixed-in weights: each pose's copy holds one
     shift of the share, which TTT moves and the posing applies (clipped to [0, 1]); ``share_lr`` 0 or no

@@ -404,9 +404,8 @@ def visible_bones(vertices, faces, starts, ends, distance, nearest: int = VISIBI
 
     vertices = np.asarray(vertices, np.float64)
     order = np.argsort(distance, axis=1)[:, :nearest]  # (N, K)
-    a, b = starts[order], ends[order]  # (N, K, 3)
-    t = np.clip(((vertices[:, None] - a) * (b - a)).sum(-1) / np.maximum(((b - a) ** 2).sum(-1), 1e-12), 0.0, 1.0)
-    closest = a + t[..., None] * (b - a)
+    a = starts[order]  # (N, K, 3)
+    closest = vertices[:, None] - _from_segment(vertices[:, None] - a, ends[order] - a)
     shares = np.asarray(along, np.float64)[:, None, None, None]
     probes = vertices[None, :, None] + shares * (closest - vertices[:, None])[None]  # (S, N, K, 3)
     inside = occupancy(vertices, faces, probes.reshape(-1, 3)).reshape(probes.shape[:-1]).all(0)
@@ -433,12 +432,17 @@ def _segment_distances(points, starts, ends, chunk: int = 20000) -> np.ndarray:
     """Distance (N, B) from each point to each segment."""
     out = np.empty((len(points), len(starts)))
     along = ends - starts
-    length2 = np.maximum((along ** 2).sum(1), 1e-12)
     for i in range(0, len(points), chunk):
         rel = points[i:i + chunk, None, :] - starts[None]  # (n, B, 3)
-        t = np.clip((rel * along[None]).sum(-1) / length2, 0.0, 1.0)
-        out[i:i + chunk] = np.linalg.norm(rel - t[..., None] * along[None], axis=-1)
+        out[i:i + chunk] = np.linalg.norm(_from_segment(rel, along[None]), axis=-1)
     return out
+
+
+def _from_segment(rel, along):
+    """Each point's offset (..., 3) from its nearest point on a segment, given the point relative to
+    the segment's start (``rel``) and the segment (``along``: its end minus its start; broadcast)."""
+    t = np.clip((rel * along).sum(-1) / np.maximum((along ** 2).sum(-1), 1e-12), 0.0, 1.0)
+    return rel - t[..., None] * along
 
 
 def _cotangent_laplacian(vertices, faces):
