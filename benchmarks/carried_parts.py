@@ -37,7 +37,14 @@ chosen one is the admissible one with the highest mean over the pools; none: the
     python benchmarks/carried_parts.py [--characters 12] [--frames 8]
     python benchmarks/carried_parts.py --sources [--characters 12]
 
-Results: ``benchmarks/results/carried_parts.json`` and ``carried_parts_sources.json`` (``--record`` another name).
+``--sources --bones`` (round 2, session 31) adds parts read off the fitted skeleton instead of a body's
+surface: bone heat's weights from the fitted joints, with the visibility test
+(:func:`zpt_lib.joint_fit.heat_weights`, ``visible=True``), merged into the parts by bone name
+(``bones``; a held sword heated by the hand's bones, a helmet by the head's), and their mean and product
+with the decoder's (``decoder + bones``, ``decoder x bones``). The same rule, written before the run.
+
+Results: ``benchmarks/results/carried_parts.json`` and ``carried_parts_sources.json`` (``--record`` another name;
+round 2: ``carried_parts_sources_bones.json``).
 Session 27 (2-core AMD EPYC, 12 characters per generated pool, 8 frames): no variant is admissible and no PMD moved
 measurably: on the real pools the carried part probabilities in M's features are lower on 1 of 2 (3.55 -> 3.31,
 -0.25 [-0.51, +0.01]) and on the A-posed real copies level (5.10 -> 5.09); on the generated pools every paired
@@ -92,6 +99,24 @@ def part_sources(decoder_probabilities, carried_probabilities) -> dict:
             "product": (d * (c + 0.05)).argmax(1)}
 
 
+def bone_probabilities(models, character, ready):
+    """Part probabilities (N, P) from bone heat on the character's fitted joints: each joint's weight
+    given to its bone's part (the round-2 source)."""
+    from zpt_lib.joint_fit import heat_weights
+    from zpt_lib.parts import bone_part_matrix
+
+    prior = models.prior
+    heat = heat_weights(character.vertices, character.faces, ready.joint_fit.joints, prior.config.parents,
+                        visible=True)
+    return heat @ bone_part_matrix(prior.config.joint_names)
+
+
+def bone_sources(decoder, bones) -> dict:
+    """Round 2's sources from the decoder's and the bones' part probabilities (N, P)."""
+    d, b = np.asarray(decoder), np.asarray(bones)
+    return {"bones": b.argmax(1), "decoder + bones": (d + b).argmax(1), "decoder x bones": (d * (b + 0.05)).argmax(1)}
+
+
 def decoder_probabilities(models, ready):
     """The decoder's part probabilities (N, P) at a prepared character's vertices (M reads them)."""
     return ready.subject.features[:, -models.shape.config.n_parts:].numpy()
@@ -111,7 +136,8 @@ def main(argv=None) -> int:
     parser.add_argument("--frames", type=int, default=8)
     parser.add_argument("--sources", action="store_true",
                         help="the second question: which source's parts are most often right (no posing)")
-    parser.add_argument("--record", default=None, help="default: carried_parts, or carried_parts_sources")
+    parser.add_argument("--bones", action="store_true", help="with --sources: the bone-heat sources too (round 2)")
+    parser.add_argument("--record", default=None, help="default: carried_parts, or carried_parts_sources(_bones)")
     args = parser.parse_args(argv)
     if args.sources:
         return main_sources(args)
@@ -187,9 +213,12 @@ def main_sources(args) -> int:
         carried, _ = carried_parts(character.vertices, fitted.body_vertices, models.driving_body.parts,
                                    models.shape.config.n_parts)
         truth = gt_parts(character, real_parts)
-        rows.append({"pool": pool, "character": character.name,
-                     **{k: part_accuracy(p, truth) for k, p in
-                        part_sources(decoder_probabilities(models, ready), carried).items()}})
+        decoder = decoder_probabilities(models, ready)
+        found = part_sources(decoder, carried)
+        if args.bones:
+            found.update(bone_sources(decoder, bone_probabilities(models, character, ready)))
+        rows.append({"pool": pool, "character": character.name, **{k: part_accuracy(p, truth) for k, p in found.items()}})
+        tqdm.write(f"{pool:11s} {character.name[:28]:28s} " + "  ".join(f"{k} {rows[-1][k]:5.1f}" for k in found))
     sources = [k for k in rows[0] if k not in ("pool", "character")]
     pools = {}
     for pool in dict.fromkeys(r["pool"] for r in rows):
@@ -203,7 +232,7 @@ def main_sources(args) -> int:
                 for k in sources if k != "decoder"}
     admissible = [k for k, v in verdicts.items() if v["admissible"]]
     chosen = max(admissible, key=lambda k: verdicts[k]["mean_of_pools"]) if admissible else "decoder"
-    written = record(args.record or "carried_parts_sources", {
+    written = record(args.record or ("carried_parts_sources_bones" if args.bones else "carried_parts_sources"), {
         "characters_per_pool": args.characters, "sources": sources, "margin_points": SOURCE_MARGIN,
         "rule": f"admissible when on every pool the lower end of the paired part-accuracy difference against the "
                 f"decoder's is above -{SOURCE_MARGIN} points; the admissible one with the highest mean over the "

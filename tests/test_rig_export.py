@@ -132,6 +132,42 @@ def test_keep_largest_keeps_the_four_largest():
     assert np.allclose(out[0, [1, 3, 4]] / out[0, 1], w[0, [1, 3, 4]] / w[0, 1])
 
 
+def _chain(joints: int = 6):
+    """A straight chain of joints along x, its parents, and random poses (P, J, 3, 3) of it."""
+    from scipy.spatial.transform import Rotation
+
+    positions = np.stack([np.arange(joints) * 0.2, np.zeros(joints), np.zeros(joints)], 1)
+    parents = np.arange(joints) - 1
+    poses = Rotation.from_rotvec(np.random.default_rng(1).normal(0, 0.5, (8 * joints, 3))).as_matrix()
+    return positions, parents, poses.reshape(8, joints, 3, 3)
+
+
+def test_refitted_influences_move_vertices_as_all_their_weights_do():
+    joints, parents, poses = _chain()
+    rng = np.random.default_rng(0)
+    vertices = rng.uniform((0, -0.1, -0.1), (1.0, 0.1, 0.1), (50, 3))
+    weights = rng.dirichlet(np.ones(6), 50)  # every vertex on all six joints: the cut drops a lot
+    weights[0] = [0, 0, 1, 0, 0, 0]  # a rigidly bound vertex: nothing to cut
+    fitted = X.fitted_influences(weights, vertices, joints, parents, poses)
+    cut = X.keep_largest(weights)
+    assert ((fitted > 0).sum(1) <= 4).all() and (fitted >= 0).all() and np.allclose(fitted.sum(1), 1, atol=1e-6)
+    assert ((fitted > 0) <= (cut > 0)).all()  # the same joints as the cut (or fewer)
+    assert np.array_equal(fitted[0], cut[0])
+
+    def posed(w):
+        return X.Rig(vertices, np.zeros((0, 3), int), joints, parents, list("abcdef"), w).pose(poses)
+
+    full = posed(weights)
+    error = {name: np.linalg.norm(posed(w) - full, axis=-1).mean(0) for name, w in (("cut", cut), ("fitted", fitted))}
+    assert error["fitted"].mean() < 0.85 * error["cut"].mean()  # 0.75 x: two of six joints cannot be made up fully
+    assert (error["fitted"] <= error["cut"] + 1e-6).mean() > 0.9  # nearly every vertex closer (the ridge aside)
+
+
+def test_the_rig_takes_refitted_influences_only_when_asked():
+    with pytest.raises(ValueError, match="influences"):
+        X.character_rig(None, None, None, influences="eight")
+
+
 def test_a_separate_piece_in_one_part_is_bound_rigidly():
     import trimesh
 

@@ -71,18 +71,32 @@ def exercise_poses(prior, category: str = "human") -> np.ndarray:
     return encode(prior, rotations)
 
 
-def character_rig(models, subject, parts, tuning_codes=None, ttt_config=None, names: str = "cmu") -> Rig:
+def character_rig(models, subject, parts, tuning_codes=None, ttt_config=None, names: str = "cmu",
+                  influences: str | None = None) -> Rig:
     """The rig of a character as M sees it (a :class:`zpt_lib.ttt.Subject`, its predicted ``parts``),
     in the normalised frame, without clips: M's joints; its weights, tuned by test-time training on
-    ``tuning_codes`` when given, rigid pieces bound to one joint, the 4 largest kept."""
+    ``tuning_codes`` when given, rigid pieces bound to one joint, 4 per vertex (``influences``, None:
+    :data:`INFLUENCES`; "fitted" refits them over the tuning poses, or the exercise poses without them)."""
+    import torch
+
     from zpt_lib.ttt import TTTConfig
 
+    influences = influences or INFLUENCES
+    if influences not in INFLUENCE_CHOICES:
+        raise ValueError(f"influences must be one of {INFLUENCE_CHOICES}, got {influences!r}")
     ttt_config = ttt_config or TTTConfig.for_category(models.category)
     weights = skinning_weights(models.field, subject, models.driving_body, tuning_codes, ttt_config)
     weights, _ = bind_rigid_pieces(weights, mesh_pieces(subject.vertices, subject.faces), parts)
     prior = models.prior
-    return Rig(subject.vertices, subject.faces, subject.joints[0].numpy(), np.asarray(prior.config.parents),
-               bone_names(prior.config.joint_names, names), keep_largest(weights))
+    joints, parents = subject.joints[0].numpy(), np.asarray(prior.config.parents)
+    if influences == "fitted":
+        codes = exercise_poses(prior, models.category) if tuning_codes is None else tuning_codes
+        with torch.no_grad():
+            rotations = prior.decode(torch.as_tensor(np.asarray(codes, np.float32))).numpy()
+        kept = fitted_influences(weights, subject.vertices, joints, parents, rotations)
+    else:
+        kept = keep_largest(weights)
+    return Rig(subject.vertices, subject.faces, joints, parents, bone_names(prior.config.joint_names, names), kept)
 
 
 def skinning_weights(field, subject, driving_body=None, pose_codes=None, ttt_config=None) -> np.ndarray:
@@ -154,6 +168,87 @@ def keep_largest(weights, k: int = MAX_INFLUENCES) -> np.ndarray:
     rows = np.arange(len(weights))[:, None]
     out[rows, top] = weights[rows, top]
     return (out / out.sum(1, keepdims=True)).astype(np.float32)
+
+
+#: How each vertex's 4 weights are chosen when the rig is tuned on poses (:func:`character_rig`):
+#: "cut" keeps the 4 largest, renormalised (:func:`keep_largest`); "fitted" keeps the same 4 joints
+#: and chooses their weights so that plain LBS moves the vertex over those poses as all its weights
+#: do (:func:`fitted_influences`). Measured on the validation pools (``benchmarks/rig_influences.py
+#: --posed``, session 31): the refit brings the rig 30% closer to the one with every weight kept (real
+#: validation characters 0.23 -> 0.16 PMD units), but no closer to GT: PMD +0.018 [-0.000, +0.036] on the
+#: two real ones (every weight kept is farther still, 3.45 against the cut's 3.39), the generated
+#: pools within +-0.001, ELS no measurable difference. The cut stays.
+INFLUENCE_CHOICES = ("cut", "fitted")
+INFLUENCES = "cut"
+
+
+def fitted_influences(weights, vertices, joints, parents, rotations, k: int = MAX_INFLUENCES,
+                      ridge: float = 1e-3, chunk: int = 20000) -> np.ndarray:
+    """The ``k`` largest weights' joints of every row of ``weights`` (N, J), with their weights
+    refitted: over the poses ``rotations`` (P, J, 3, 3, local), plain LBS with the k joints alone
+    moves the vertex as close (least squares) as all of its weights move it, the k weights summing
+    to 1 and none negative. Cutting a vertex's smallest weights and renormalising moves it towards
+    its largest joints in every pose; refitting shares what was cut among the joints kept so that
+    the blend of their motions stays where it was. ``ridge``: a pull towards the renormalised cut,
+    relative to the vertex's own scale, that only decides between joints the poses move alike (an
+    unexercised finger's). Rows that the cut leaves whole (a rigid piece) are kept as they are."""
+    import torch
+
+    from zpt_lib.skeleton import forward_kinematics
+
+    weights = np.asarray(weights, np.float64)
+    cut = keep_largest(weights, k).astype(np.float64)
+    out = cut.copy()
+    whole = weights.sum(1) - np.where(cut > 0, weights, 0.0).sum(1) <= 1e-6
+    rotations = torch.as_tensor(np.asarray(rotations, np.float64)).reshape(-1, len(joints), 3, 3)
+    _, transforms = forward_kinematics(rotations, torch.as_tensor(np.asarray(joints, np.float64)), parents)
+    rows = np.flatnonzero(~whole)
+    for a in range(0, len(rows), chunk):
+        part = rows[a:a + chunk]
+        out[part] = _refitted(weights[part], cut[part], np.asarray(vertices, np.float64)[part], transforms, k, ridge)
+    return out.astype(np.float32)
+
+
+def _refitted(weights, cut, vertices, transforms, k: int, ridge: float) -> np.ndarray:
+    """:func:`fitted_influences` for some rows: ``weights`` and their ``cut`` (n, J), ``vertices``
+    (n, 3), the poses' skinning ``transforms`` (P, J, 4, 4)."""
+    import torch
+
+    from zpt_lib.skeleton import skin
+
+    kept = np.argsort(-cut, axis=1)[:, :k]  # the kept joints, largest first
+    start = np.take_along_axis(cut, kept, 1)
+    v = torch.as_tensor(vertices)
+    target = skin(v, torch.as_tensor(weights), transforms).numpy()  # (P, n, 3): where all weights put it
+    carried = transforms[:, torch.as_tensor(kept)]  # (P, n, k, 4, 4)
+    moved = (carried[..., :3, :3] @ v[None, :, None, :, None]).squeeze(-1) + carried[..., :3, 3]  # (P, n, k, 3)
+    A = np.transpose(moved.numpy(), (1, 0, 3, 2)).reshape(len(v), -1, k)  # (n, 3P, k): each kept joint's motion
+    b = np.transpose(target, (1, 0, 2)).reshape(len(v), -1)  # (n, 3P)
+    H = A.transpose(0, 2, 1) @ A
+    pull = ridge * np.trace(H, axis1=1, axis2=2)[:, None, None] / k * np.eye(k)
+    c = (A.transpose(0, 2, 1) @ b[..., None])[..., 0] + (pull @ start[..., None])[..., 0]
+    active = start > 0
+    for _ in range(k):  # a joint whose weight comes out negative is dropped and the rest refitted
+        w = _sum_to_one_solution(H + pull, c, active)
+        negative = active & (w < 0)
+        if not negative.any():
+            break
+        active &= ~negative
+    w = np.clip(w, 0.0, None)
+    fitted = np.zeros_like(weights)
+    np.put_along_axis(fitted, kept, w / w.sum(1, keepdims=True), 1)
+    return fitted
+
+
+def _sum_to_one_solution(H, c, active) -> np.ndarray:
+    """Per row, ``w`` (n, k) minimising ``w'Hw/2 - c'w`` with ``sum(w) = 1`` and ``w = 0`` where not
+    ``active`` (the inactive rows and columns of H replaced by the identity's)."""
+    m = active.astype(np.float64)
+    Hm = H * m[:, :, None] * m[:, None, :] + np.eye(H.shape[1]) * (1 - m)[:, :, None]
+    y = np.linalg.solve(Hm, (c * m)[..., None])[..., 0]
+    z = np.linalg.solve(Hm, m[..., None])[..., 0]
+    mu = ((y * m).sum(1) - 1.0) / np.maximum((z * m).sum(1), 1e-12)
+    return (y - mu[:, None] * z) * m
 
 
 def bone_names(joint_names, convention: str = "cmu") -> list:
