@@ -42,6 +42,12 @@ surface: bone heat's weights from the fitted joints, with the visibility test
 (:func:`zpt_lib.joint_fit.heat_weights`, ``visible=True``), merged into the parts by bone name
 (``bones``; a held sword heated by the hand's bones, a helmet by the head's), and their mean and product
 with the decoder's (``decoder + bones``, ``decoder x bones``). The same rule, written before the run.
+Session 31 (1.5 minutes, the fits cached): none admissible, the decoder's parts stay. The bones alone are right
+less often on every generated pool (game-like 63.3%, stylized 79.2%, clothed 76.7%, against 76.4 / 92.2 /
+94.5: GT parts come from skin weights, whose borders are not where the nearest bone changes) and more often on
+the witch (58.8% -> 88.6%; the adventurer 88.3% -> 70.5%); the product comes nearest: real +4.4 [-0.3, +9.1],
+A-posed real +4.1 [+0.1, +9.3], stylized +0.3 [+0.2, +0.4], clothed 0.0, but game-like +0.2 [-1.4, +1.8], its
+lower end past the -1 point margin.
 
 Results: ``benchmarks/results/carried_parts.json`` and ``carried_parts_sources.json`` (``--record`` another name;
 round 2: ``carried_parts_sources_bones.json``).
