@@ -298,3 +298,15 @@ def test_with_the_visibility_test_a_vertex_is_heated_by_the_bone_it_sees():
     starts, ends, _ = JF._bones(joints, parents)
     visible = JF.visible_bones(vertices, faces, starts, ends, JF._segment_distances(vertices, starts, ends))
     assert visible[:len(arm)][underside][:, 0].all() and not visible[:len(arm)][underside][:, 2].any()
+
+
+def test_bone_anchors_hold_the_middle_of_a_bone_and_leave_the_joint_to_the_skinning():
+    """A tube along a two-bone chain (joints at x = 0, 1, 2): vertices in the middle of each bone are
+    carried by that bone alone, those around the elbow at x = 1 by both, so they are not anchored."""
+    vertices, faces = _tube(0.0, 2.0)
+    joints = np.array([[0.0, 0, 0], [1.0, 0, 0], [2.0, 0, 0]])
+    anchors = JF.bone_anchors(vertices, faces, joints, [-1, 0, 1])
+    x = vertices[:, 0]
+    assert (anchors[(x > 0.3) & (x < 0.6)] == 0).all() and (anchors[(x > 1.35) & (x < 1.65)] == 1).all()
+    assert (anchors[np.abs(x - 1.0) < 0.03] == -1).all()
+    assert set(np.unique(anchors)) <= {-1, 0, 1, 2}

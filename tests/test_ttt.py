@@ -230,3 +230,31 @@ def test_the_mixed_share_is_tuned_only_when_asked_and_moves_every_vertex_by_one_
     weights, mix = torch.full((1, 3, 2), 0.5), (torch.tensor([[1.0, 0.0]] * 3), torch.full((3, 1), 0.9))
     assert torch.allclose(T.with_carried(weights, mix, {T.SHARE_SHIFT: torch.tensor([[0.5]])})[0, :, 0],
                           torch.ones(3))  # 0.9 + 0.5 clipped to a full share
+
+
+def test_the_bone_term_pulls_anchored_points_to_their_bones_motion(setup):
+    """With bone anchors and ``w_bones`` > 0, TTT scores a fourth term (where the anchored sampled
+    points are against their bones' rigid motion) and lowers it; without anchors, or at weight 0,
+    the tuning is today's, bitwise."""
+    field, body, character, codes = setup
+    anchors = np.full(len(character.vertices), -1)
+    anchors[::3] = 0  # every third vertex held to the root's motion
+    anchored = replace(character, bone_anchors=anchors)
+    cfg = T.TTTConfig(steps=4)
+    today, _ = T.fine_tune(field, character, body, codes[:2], cfg)
+    for subject, weight in ((character, 1.0), (anchored, 0.0)):
+        same, _ = T.fine_tune(field, subject, body, codes[:2], replace(cfg, w_bones=weight))
+        assert all(torch.equal(same[k], today[k]) for k in today)
+    pair = T.tuning_pair(field, anchored, body, codes[:2], cfg)
+    assert pair.anchored is not None and (anchors[pair.samples.points[pair.anchored]] == 0).all()
+    _, history = T.fine_tune(field, anchored, body, codes[:2], replace(cfg, w_bones=1000.0))  # the term dominates
+    bones = np.stack([h["bones"] for h in history])
+    assert (bones[1:].min(0) < 0.99 * bones[0]).all()
+    # the targets are the root's rigid motion of the anchored points, as LBS with all weight on it
+    from zpt_lib.skeleton import lbs
+
+    rotations = field.prior.decode(torch.as_tensor(codes[:2]))
+    points = character.vertices[pair.samples.points[pair.anchored]]
+    on_the_root = np.eye(field.prior.n_joints, dtype=np.float32)[np.zeros(len(points), int)]
+    expected, _ = lbs(torch.as_tensor(points), torch.as_tensor(on_the_root), rotations, character.joints[0], field.parents)
+    assert torch.allclose(pair.anchor_targets, expected, atol=1e-5)

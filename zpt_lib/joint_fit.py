@@ -375,6 +375,16 @@ def heat_weights(vertices, faces, joints, parents, visible: bool = False):
     return weights[index].astype(np.float32)
 
 
+def bone_anchors(vertices, faces, joints, parents, confidence: float = 0.95) -> np.ndarray:
+    """(N,) for each vertex the joint whose bone alone carries it, -1 where none does: bone heat's
+    weights (:func:`heat_weights`, with the visibility test) of at least ``confidence`` for one joint,
+    the middle of a forearm or a shin, a head, a hand, not the flesh around a joint, where how
+    the joints share it is the skinning's question. Test-time training's bone term holds these
+    vertices to their bone's motion (:attr:`zpt_lib.ttt.TTTConfig.w_bones`)."""
+    weights = heat_weights(vertices, faces, joints, parents, visible=True)
+    return np.where(weights.max(1) >= confidence, weights.argmax(1), -1)
+
+
 def bone_heat(distance, owner, n_joints: int):
     """Bone heat's sources: each vertex is heated by its nearest bone, ``1 / d^2`` for that bone's
     distance ``d`` (floored at 1e-4), and the heat is that bone's joint's. ``distance`` (N, B): each

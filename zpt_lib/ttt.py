@@ -117,6 +117,19 @@ class TTTConfig:
     #: share and nothing changes; the carried weights (``weights="carried"``) have theirs tuned too, which
     #: their round 3 did not measure.
     share_lr: float = 0.05
+    #: The bone term's weight (0: off, the paper's TTT): points that one bone of the character's
+    #: fitted skeleton alone carries (:attr:`Subject.bone_anchors`, :func:`zpt_lib.joint_fit.bone_anchors`)
+    #: are pulled to where that bone's rigid motion puts them in the pose, ``|y - T_b x|^2`` (as the
+    #: driving term, in the character's frame). The paper's terms hold the surface together and keep
+    #: M near the driving body; none says where the character's own limbs go, so TTT could smooth a
+    #: pose but not correct it (on the real validation characters its PMD change was the edge term's).
+    #: Without anchors in the subject the term is off whatever its weight. Measured on the validation
+    #: pools (``benchmarks/ttt_bones.py``, ``ttt_bones.json``, session 31) and left off: it lowers the
+    #: witch's PMD a lot (4.83 -> 3.39 with weight 1 and anchors at 0.8) but not the adventurer's
+    #: (2.28 -> 2.36), costs the game-like pool (+0.07 [+0.01, +0.12]) and the real pool's ELS
+    #: (-0.008 [-0.016, -0.000]): the geometry's bones are better than M where M is lost, worse where
+    #: M knows the shape, as bone heat's weights were (``benchmarks/skin_weights.py`` round 4).
+    w_bones: float = 0.0
     seed: int = 0
 
     @classmethod
@@ -155,6 +168,7 @@ class Subject:
     rig_parents: np.ndarray | None = None
     carried_weights: np.ndarray | None = None
     carried_share: np.ndarray | None = None
+    bone_anchors: np.ndarray | None = None  # (N,) the joint whose bone alone carries a vertex, -1 where none does
 
 
 def carried_mix(subject: Subject, index=slice(None)):
@@ -333,6 +347,7 @@ class _Pair:
                 w_in = field.head("W", feats, stop=self.starts["W"])
                 r_in = field.head("R", field.residual_input(feats, self.m), stop=self.starts["R"])
             self.sides.append((x, feats, joints, motions, w_in, r_in, carried_mix(subject, index)))
+        self.anchored, self.anchor_targets = bone_targets(character, samples.points, self.sides[0][3][1])
 
     def offsets(self, field, side: int, params):
         import torch
@@ -344,6 +359,23 @@ class _Pair:
         return skinned - x + field.head("R", r_in, params, start=self.starts["R"])
 
 
+def bone_targets(character: Subject, points, transforms):
+    """For the bone term: which of the sampled ``points`` (character vertex indices) are anchored to
+    a bone (indices into ``points``), and where that bone's rigid motion in each pose (the
+    character's joint ``transforms`` (B, J, 4, 4)) puts them (B, n, 3); ``(None, None)`` without anchors."""
+    import torch
+
+    if character.bone_anchors is None:
+        return None, None
+    bone = np.asarray(character.bone_anchors)[points]
+    anchored = np.flatnonzero(bone >= 0)
+    if len(anchored) == 0:
+        return None, None
+    x = torch.as_tensor(character.vertices[points[anchored]])
+    carried = transforms[:, torch.as_tensor(bone[anchored])]  # (B, n, 4, 4)
+    return anchored, (carried[..., :3, :3] @ x[None, :, :, None]).squeeze(-1) + carried[..., :3, 3]
+
+
 def tuning_pair(field, character: Subject, body: Subject, pose_codes, cfg: TTTConfig = TTTConfig()) -> _Pair:
     """What one TTT run looks at, drawn and computed once: the character's sampled faces and
     volume pairs, the driving body's points and their targets in each pose (B, latent), and the
@@ -353,7 +385,8 @@ def tuning_pair(field, character: Subject, body: Subject, pose_codes, cfg: TTTCo
 
 
 def ttt_losses(field, pair: _Pair, params) -> dict:
-    """The three TTT terms, one value per pose (B,), unweighted."""
+    """The three TTT terms, one value per pose (B,), unweighted; a fourth, "bones", where the subject
+    has bone anchors (:attr:`TTTConfig.w_bones`)."""
     import torch
 
     s = pair.samples
@@ -366,12 +399,16 @@ def ttt_losses(field, pair: _Pair, params) -> dict:
     edges = torch.stack([(y[:, f[:, (k + 1) % 3]] - y[:, f[:, k]]).norm(dim=-1) for k in range(3)], -1)
     edge = ((edges / pair.rest_edges - 1).abs() - pair.edge_slack).clamp(min=0).sum(-1).mean(-1)
     driving = ((pair.offsets(field, 1, params) - pair.targets) ** 2).sum(-1).mean(-1)
-    return {"volume": volume, "edge": edge, "driving": driving}
+    terms = {"volume": volume, "edge": edge, "driving": driving}
+    if pair.anchored is not None:
+        terms["bones"] = ((y[:, pair.anchored] - pair.anchor_targets) ** 2).sum(-1).mean(-1)
+    return terms
 
 
 def objective(terms: dict, cfg: TTTConfig):
     """``L_T`` per pair (B,): the weighted sum of the terms switched on."""
-    return cfg.w_volume * terms["volume"] + cfg.w_edge * terms["edge"] + cfg.w_driving * terms["driving"]
+    total = cfg.w_volume * terms["volume"] + cfg.w_edge * terms["edge"] + cfg.w_driving * terms["driving"]
+    return total + cfg.w_bones * terms["bones"] if cfg.w_bones > 0 and "bones" in terms else total
 
 
 def fine_tune(field, character: Subject, body: Subject, pose_codes, cfg: TTTConfig = TTTConfig(),
