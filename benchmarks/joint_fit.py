@@ -33,6 +33,20 @@ when a setting is admissible.
 without it, and the carried skin weights (``benchmarks/skin_weights.py``) showed that a choice made
 without TTT can undo what TTT does. ``joint_fit_ttt.json`` is that check of the shipped setting.
 
+Round 4 (session 31, for #20's cold start, where the joint fit is about 1.1 s of 6-8): fewer Adam steps,
+``'{}' '{"steps": 50}' '{"steps": 30}' --ttt --record joint_fit_steps``. Its rule, fixed before the run: a
+shorter fit replaces the shipped one when, on every pool, the 95% paired interval of its PMD difference
+against the shipped fit (the ``{}`` variant) has its upper end below +1% of the shipped fit's PMD and that of
+its ELS difference its lower end above -0.002 (the margins of ``benchmarks/shape_fit.py`` and
+``benchmarks/ttt_sweep.py``); of several, the fewest steps (:func:`as_good_as_shipped`). Each fit's seconds
+are recorded beside it. Session 31 (2-core AMD EPYC, 12 characters a generated pool, 8 frames, 28 minutes;
+``joint_fit_steps.json``): **neither, the 100 steps stay.** 50 steps take 0.69 s a fit against 1.41 s and are
+better on the real pools (-0.12 [-0.22, -0.03]; A-posed -0.35 [-1.09, +0.03]) and the stylized one (-0.02), but
+the game-like pool's interval reaches +0.50 (+0.18, one character's fit going wrong early) and the clothed one's
++0.027 (past 1% of 1.54); 30 steps (0.44 s) are worse on stylized (+0.06) and clothed (+0.09). That shorter fits
+do better on the real characters (30 steps: A-posed -0.81 [-2.30, -0.01]) says the longer fit drifts from the
+rest estimate's start where the body covers such meshes badly: a lead for the real pools, not a setting.
+
 Result: ``benchmarks/results/joint_fit.json`` (``--record`` another name).
 """
 
@@ -41,6 +55,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
@@ -196,6 +211,33 @@ def print_verdict(pools: dict, variants: list, verdict: dict, width: int, joints
     print(f"field: mean of the pools {verdict['field_mean_of_pools']:.3f}; chosen: {verdict['chosen']}")
 
 
+#: Round 4's margins against the shipped fit: PMD interval upper end below this share of its PMD, ELS
+#: interval lower end above minus this.
+SHIPPED_MARGIN = {"pmd_share": 0.01, "els": 0.002}
+
+
+def as_good_as_shipped(rows: list, variants: list, shipped: str = "fit") -> dict:
+    """Round 4's rule: per variant and pool the paired PMD and ELS differences against ``shipped``,
+    and whether every pool is within :data:`SHIPPED_MARGIN`."""
+    from zpt_lib.metrics import paired_difference
+
+    out = {}
+    for v in (v for v in variants if v != shipped):
+        per_pool, ok = {}, True
+        for pool in dict.fromkeys(r["pool"] for r in rows):
+            per = [r for r in rows if r["pool"] == pool]
+            base = float(np.mean([r[shipped]["pmd"] for r in per]))
+            d = {m: paired_difference([r[v][m] for r in per], [r[shipped][m] for r in per]) for m in ("pmd", "els")}
+            d["within"] = bool(d["pmd"]["interval"][1] < SHIPPED_MARGIN["pmd_share"] * base
+                               and d["els"]["interval"][0] > -SHIPPED_MARGIN["els"])
+            ok &= d["within"]
+            per_pool[pool] = d
+        out[v] = {"pools": per_pool, "as_good": bool(ok),
+                  "seconds": float(np.mean([r[v]["seconds"] for r in rows])),
+                  "shipped_seconds": float(np.mean([r[shipped]["seconds"] for r in rows]))}
+    return out
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--characters", type=int, default=12, help="characters per generated validation pool")
@@ -223,16 +265,19 @@ def main(argv=None) -> int:
         ready = prepare(E.without_rig(character), models, joints="field")
         given = ready.pose_codes(codes, models.prior) if given is None else given
         field_joints = ready.subject.joints[0].numpy()
-        found = {"field": field_joints, "rig": joints_gt}
+        found, seconds = {"field": field_joints, "rig": joints_gt}, {}
         for name, change in zip(variants, settings):  # each from the rest estimate prepare made (humans: always)
+            start = time.perf_counter()
             found[name] = fit_joints(character.vertices, character.faces, models.driving_body, models.prior,
-                                     ready.rest, field_joints, **change).joints
+                                     ready.rest, field_joints, cache=False, **change).joints
+            seconds[name] = time.perf_counter() - start
         row = {"pool": pool, "character": character.name}
         for name, joints in found.items():
             posed = posed_with_joints(models.field, ready.subject, given, joints,
                                       models.driving_body if args.ttt else None)
             row[name] = {"pmd": pmd(posed, truth), "els": els(posed, truth, character.faces),
-                         "joint_error": float(np.linalg.norm(np.asarray(joints) - joints_gt, axis=1).mean())}
+                         "joint_error": float(np.linalg.norm(np.asarray(joints) - joints_gt, axis=1).mean()),
+                         **({"seconds": seconds[name]} if name in seconds else {})}
         rows.append(row)
         tqdm.write(f"{pool:9s} {character.name[:30]:30s} " + " ".join(f"{k} {v['pmd']:6.2f}" for k, v in row.items()
                                                                        if isinstance(v, dict)))
@@ -240,6 +285,17 @@ def main(argv=None) -> int:
     verdict = judged(pools, variants)
     if args.ttt:  # reported, not judged: the shipped setting's ELS through the whole pipeline
         verdict["els"] = els_judged(pools, rows, variants, margin=0.01)
+    if "fit" in variants and len(variants) > 1:  # round 4: shorter fits against the shipped one
+        verdict["against_shipped"] = against = as_good_as_shipped(rows, variants)
+        good = [v for v in variants if v in against and against[v]["as_good"]]
+        verdict["shorter_chosen"] = min(good, key=lambda v: json.loads(v).get("steps", 10 ** 6)) if good else "fit"
+        for v, entry in against.items():
+            print(f"{v}: as good as the shipped fit: {entry['as_good']} ({entry['seconds']:.2f} s a fit against "
+                  f"{entry['shipped_seconds']:.2f} s)")
+            for pool, d in entry["pools"].items():
+                print(f"    {pool:11s} PMD {d['pmd']['mean']:+.3f} [{d['pmd']['interval'][0]:+.3f}, {d['pmd']['interval'][1]:+.3f}]"
+                      f"  ELS {d['els']['mean']:+.4f} [{d['els']['interval'][0]:+.4f}, {d['els']['interval'][1]:+.4f}]")
+        print("chosen:", verdict["shorter_chosen"])
     written = record(args.record, {"frames": args.frames, "characters_per_pool": args.characters, "ttt": args.ttt,
                                    "torch_threads": torch.get_num_threads(), "shipped": JOINT_FIT,
                                    "settings": dict(zip(variants, settings)), "margin": MARGIN, "pools": pools,

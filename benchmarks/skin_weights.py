@@ -147,13 +147,18 @@ def main(argv=None) -> int:
                                                                 "(heat_weights(..., visible=True); round 5)")
     parser.add_argument("--tuned-blends", type=float, nargs="*", default=[],
                         help="with --ttt: shares everywhere that TTT tunes too (TTTConfig.share_lr; round 5)")
-    parser.add_argument("--share-lr", type=float, default=0.05, help="the step size of --tuned-blends' shares")
+    parser.add_argument("--share-lr", type=float, default=None,
+                        help="the step size of --tuned-blends' shares (default: TTTConfig's, 0.05)")
     parser.add_argument("--record", default="skin_weights")
     args = parser.parse_args(argv)
     import torch
     from tqdm.auto import tqdm
 
     from zpt_lib import evaluate as E
+    from zpt_lib.ttt import TTTConfig
+
+    if args.share_lr is None:  # one default, TTTConfig's: the record keeps the value used
+        args.share_lr = TTTConfig().share_lr
     from zpt_lib.joint_fit import carried_share, carried_weights, heat_weights
     from zpt_lib.metrics import els, pmd
     from zpt_lib.pipeline import load_models, prepare

@@ -46,7 +46,9 @@ import numpy as np
 #: (+1.16 [-1.30, +4.24]), lower on 8 of 11 and much worse on three (an armless walker, a rest misread).
 #: Round 3 (session 26, after TTT, with the A-posed real pool; ``joint_fit_round3.json``): ``sigma`` 0.03
 #: is better on both real pools but not admissible (one game-like character 6.03 -> 10.56), and
-#: ``w_proportion`` 1e-4 no better: these settings stay.
+#: ``w_proportion`` 1e-4 no better: these settings stay. Round 4 (session 31, ``joint_fit_steps.json``, for
+#: the cold start): 50 or 30 steps are not as good as 100 within 1% on every pool (the game-like and
+#: clothed pools' intervals past it), though better on the real ones.
 JOINT_FIT = {"steps": 100, "points": 2000, "lr": 0.03, "w_code": 1e-4, "w_proportion": 1e-3,
              "w_field": 3.0, "sigma": 0.05, "pose": "estimate"}
 
