@@ -234,17 +234,18 @@ def test_the_mixed_share_is_tuned_only_when_asked_and_moves_every_vertex_by_one_
 
 def test_the_bone_term_pulls_anchored_points_to_their_bones_motion(setup):
     """With bone anchors and ``w_bones`` > 0, TTT scores a fourth term (where the anchored sampled
-    points are against their bones' rigid motion) and lowers it; without anchors, or at weight 0,
-    the tuning is today's, bitwise."""
+    points are against their bones' rigid motion) and lowers it; at weight 0 the tuning is today's,
+    bitwise; a weight without anchors is an error, not a silent no-op."""
     field, body, character, codes = setup
     anchors = np.full(len(character.vertices), -1)
     anchors[::3] = 0  # every third vertex held to the root's motion
     anchored = replace(character, bone_anchors=anchors)
     cfg = T.TTTConfig(steps=4)
     today, _ = T.fine_tune(field, character, body, codes[:2], cfg)
-    for subject, weight in ((character, 1.0), (anchored, 0.0)):
-        same, _ = T.fine_tune(field, subject, body, codes[:2], replace(cfg, w_bones=weight))
-        assert all(torch.equal(same[k], today[k]) for k in today)
+    same, _ = T.fine_tune(field, anchored, body, codes[:2], replace(cfg, w_bones=0.0))
+    assert all(torch.equal(same[k], today[k]) for k in today)
+    with pytest.raises(ValueError, match="bone anchors"):
+        T.fine_tune(field, character, body, codes[:2], replace(cfg, w_bones=1.0))
     pair = T.tuning_pair(field, anchored, body, codes[:2], cfg)
     assert pair.anchored is not None and (anchors[pair.samples.points[pair.anchored]] == 0).all()
     _, history = T.fine_tune(field, anchored, body, codes[:2], replace(cfg, w_bones=1000.0))  # the term dominates

@@ -123,7 +123,7 @@ class TTTConfig:
     #: driving term, in the character's frame). The paper's terms hold the surface together and keep
     #: M near the driving body; none says where the character's own limbs go, so TTT could smooth a
     #: pose but not correct it (on the real validation characters its PMD change was the edge term's).
-    #: Without anchors in the subject the term is off whatever its weight. Measured on the validation
+    #: A weight above 0 needs a subject with anchors (``fine_tune`` says so). Measured on the validation
     #: pools (``benchmarks/ttt_bones.py``, ``ttt_bones.json``, session 31) and left off: it lowers the
     #: witch's PMD a lot (4.83 -> 3.39 with weight 1 and anchors at 0.8) but not the adventurer's
     #: (2.28 -> 2.36), costs the game-like pool (+0.07 [+0.01, +0.12]) and the real pool's ELS
@@ -424,6 +424,9 @@ def fine_tune(field, character: Subject, body: Subject, pose_codes, cfg: TTTConf
     """
     import torch
 
+    if cfg.w_bones > 0 and character.bone_anchors is None:
+        raise ValueError("TTTConfig.w_bones > 0 needs the subject's bone anchors (Subject.bone_anchors, from "
+                         "zpt_lib.joint_fit.bone_anchors on its fitted joints): without them there is no bone term")
     pose_codes = np.asarray(pose_codes, np.float32).reshape(-1, field.prior.config.latent_dim)
     B = len(pose_codes)
     pair = tuning_pair(field, character, body, pose_codes, cfg)
