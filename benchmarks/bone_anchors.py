@@ -16,10 +16,10 @@ Session 31 (2-core AMD EPYC, 3 minutes): on the game-like pool the anchors' part
 anchored vertices with the fitted joints and on **61.0% with the GT joints**: not the joint fit's fault. Most
 confusions there are a limb's lower segment read as its upper one (a forearm anchored to the upper arm, a shin to
 the thigh: the blocky limbs' surfaces near the elbow and knee lie nearer the upper bone than the GT's skinning
-says); with the GT joints five of the twelve are under 45%. On the stylized pool 86.7% (GT joints 90.4%), nearly all the rest the
-head's lower half anchored to the neck (the head's leaf bone is short, so much of a big head is nearer the neck's
-segment). Both say where a geometric source of weights or anchors goes wrong on shapes M knows: bone heat's leaf
-bones (a head's could run to the top of the mesh, as Pinocchio's do) and blocky limbs.
+says); with the GT joints five of the twelve are under 45%. On the stylized pool 86.7% (GT joints 90.4%), nearly
+all the rest the head's lower half anchored to the neck (the head's leaf bone is short, so much of a big head is
+nearer the neck's segment). Both say where a geometric source of weights or anchors goes wrong on shapes M knows:
+bone heat's leaf bones (a head's could run to the top of the mesh, as Pinocchio's do) and blocky limbs.
 """
 
 from __future__ import annotations
