@@ -163,7 +163,7 @@ def test_refitted_influences_move_vertices_as_all_their_weights_do():
     assert (error["fitted"] <= error["cut"] + 1e-6).mean() > 0.9  # nearly every vertex closer (the ridge aside)
 
 
-def test_the_rig_takes_refitted_influences_only_when_asked():
+def test_the_rig_rejects_an_unknown_influences_choice():
     with pytest.raises(ValueError, match="influences"):
         X.character_rig(None, None, None, influences="eight")
 

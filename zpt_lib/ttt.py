@@ -347,7 +347,8 @@ class _Pair:
                 w_in = field.head("W", feats, stop=self.starts["W"])
                 r_in = field.head("R", field.residual_input(feats, self.m), stop=self.starts["R"])
             self.sides.append((x, feats, joints, motions, w_in, r_in, carried_mix(subject, index)))
-        self.anchored, self.anchor_targets = bone_targets(character, samples.points, self.sides[0][3][1])
+        _, character_transforms = self.sides[0][3]  # the character side's (rotations, transforms)
+        self.anchored, self.anchor_targets = bone_targets(character, samples.points, character_transforms)
 
     def offsets(self, field, side: int, params):
         import torch
