@@ -49,6 +49,28 @@ the witch (58.8% -> 88.6%; the adventurer 88.3% -> 70.5%); the product comes nea
 A-posed real +4.1 [+0.1, +9.3], stylized +0.3 [+0.2, +0.4], clothed 0.0, but game-like +0.2 [-1.4, +1.8], its
 lower end past the -1 point margin.
 
+Round 3 (session 32): bone heat with its two changes (``zpt_lib.joint_fit.heat_weights``' defaults: leaves run to
+the surface, closed pieces that hold some bones are heated by those and the bones no piece holds), the same
+sources and rule: ``--sources --bones --record carried_parts_sources_held`` (2 minutes). A first run
+(``carried_parts_sources_held_open_pieces.json``) had the piece rule on open pieces too, and the witch's bones'
+parts fell 88.6% -> 55.2% (her robe, an open shell, read as holding only the torso's bones): the rule now skips
+open pieces, and lets in the bones no piece holds (for the A-posed adventurer, whose torso piece's fitted arm
+bones run outside it), and the run was repeated. **``decoder x bones`` is admissible and chosen** (mean of the
+pools 84.6% against the decoder's 79.7%): game-like 76.4% -> 92.1% (+15.8 [+9.6, +22.1]), real 73.6% -> 78.0%
+(+4.4 [-0.2, +9.1]; the witch 58.8 -> 67.9, the adventurer 88.3 -> 88.1), A-posed real +4.0 [+0.0, +9.3],
+stylized +0.3 [+0.2, +0.4], clothed +0.0 [-0.2, +0.3]. The bones alone are right more often on the game-like
+pool's boxes (82.6%) but less often on the smooth ones (stylized -11.7, clothed -16.9): GT parts follow skin
+weights, whose borders are not where the nearest bone changes. ``prepare(..., parts="bones")`` makes these parts.
+
+Its posed question (round 3, written before the run): do the chosen parts in test-time training's volume term
+(``--source bones``: variant ``ttt``, M's features unchanged, which is what ``parts="bones"`` changes) keep the
+poses? Judged by the first question's rule above; admissible: it goes to the test suites as a gate before it
+becomes a default. ``--source bones --record carried_parts_bones``.
+Result (``carried_parts_bones.json``, 2-core AMD EPYC, 42 characters, 8 frames, 14 minutes): **not admissible**:
+no pose moves measurably (real -0.02 [-0.04, -0.00], lower on 2 of 2; A-posed real +0.00 [-0.00, +0.00], lower
+on 2 of 4, the rest level; game-like -0.01 [-0.02, -0.00]; stylized and clothed within +-0.01; ELS level
+everywhere): as in session 27, the volume term moves little. The skeleton's parts stay an option.
+
 Results: ``benchmarks/results/carried_parts.json`` and ``carried_parts_sources.json`` (``--record`` another name;
 round 2: ``carried_parts_sources_bones.json``).
 Session 27 (2-core AMD EPYC, 12 characters per generated pool, 8 frames): no variant is admissible and no PMD moved
@@ -105,22 +127,23 @@ def part_sources(decoder_probabilities, carried_probabilities) -> dict:
             "product": (d * (c + 0.05)).argmax(1)}
 
 
-def bone_probabilities(models, character, ready):
-    """Part probabilities (N, P) from bone heat on the character's fitted joints: each joint's weight
-    given to its bone's part (the round-2 source)."""
+def skeleton_heat(models, character, ready):
+    """Bone heat's weights (N, J) on a prepared character's fitted joints, with the visibility test
+    (the round-2 and round-3 source, as ``prepare(..., parts="bones")`` makes them)."""
     from zpt_lib.joint_fit import heat_weights
-    from zpt_lib.parts import bone_part_matrix
 
-    prior = models.prior
-    heat = heat_weights(character.vertices, character.faces, ready.joint_fit.joints, prior.config.parents,
+    return heat_weights(character.vertices, character.faces, ready.joint_fit.joints, models.prior.config.parents,
                         visible=True)
-    return heat @ bone_part_matrix(prior.config.joint_names)
 
 
-def bone_sources(decoder, bones) -> dict:
-    """Round 2's sources from the decoder's and the bones' part probabilities (N, P)."""
-    d, b = np.asarray(decoder), np.asarray(bones)
-    return {"bones": b.argmax(1), "decoder + bones": (d + b).argmax(1), "decoder x bones": (d * (b + 0.05)).argmax(1)}
+def bone_sources(decoder, heat, joint_names) -> dict:
+    """Round 2's sources from the decoder's part probabilities (N, P) and bone heat's weights (N, J):
+    the bones' parts, the mean of the two, and their product (:func:`zpt_lib.parts.parts_with_bones`)."""
+    from zpt_lib.parts import bone_part_matrix, parts_with_bones
+
+    d, b = np.asarray(decoder), np.asarray(heat) @ bone_part_matrix(joint_names)
+    return {"bones": b.argmax(1), "decoder + bones": (d + b).argmax(1),
+            "decoder x bones": parts_with_bones(d, heat, joint_names)}
 
 
 def decoder_probabilities(models, ready):
@@ -143,17 +166,22 @@ def main(argv=None) -> int:
     parser.add_argument("--sources", action="store_true",
                         help="the second question: which source's parts are most often right (no posing)")
     parser.add_argument("--bones", action="store_true", help="with --sources: the bone-heat sources too (round 2)")
+    parser.add_argument("--source", choices=["carried", "bones"], default="carried",
+                        help="the posed question's parts: carried from the fitted body, or (round 3) the decoder's "
+                             "narrowed by the fitted skeleton's (zpt_lib.parts.parts_with_bones), in TTT only")
     parser.add_argument("--record", default=None, help="default: carried_parts, or carried_parts_sources(_bones)")
     args = parser.parse_args(argv)
     if args.sources:
         return main_sources(args)
     args.record = args.record or "carried_parts"
+    variants = VARIANTS if args.source == "carried" else ("ttt",)
     import torch
     from tqdm.auto import tqdm
 
     from zpt_lib import evaluate as E
     from zpt_lib.joint_fit import carried_parts
     from zpt_lib.metrics import els, part_accuracy, pmd
+    from zpt_lib.parts import parts_with_bones
     from zpt_lib.pipeline import load_models, prepare
     from zpt_lib.train import REAL_SHAPE_TRAINING
     from zpt_lib.ttt import TTTConfig, deform_with, fine_tune
@@ -168,12 +196,16 @@ def main(argv=None) -> int:
         fitted = ready.joint_fit  # the body prepare fitted
         probabilities, parts = carried_parts(character.vertices, fitted.body_vertices, models.driving_body.parts,
                                              n_parts)
+        if args.source == "bones":  # what prepare(..., parts="bones") gives
+            parts = parts_with_bones(decoder_probabilities(models, ready), skeleton_heat(models, character, ready),
+                                     models.prior.config.joint_names)
         given = ready.pose_codes(codes, models.prior) if given is None else given
         truth_parts = gt_parts(character, real_parts)
         row = {"pool": pool, "character": character.name,
                "part_accuracy": {"decoder": part_accuracy(ready.parts, truth_parts),
-                                 "carried": part_accuracy(parts, truth_parts)}}
+                                 args.source: part_accuracy(parts, truth_parts)}}
         found = {"field": (False, False), "ttt": (True, False), "features": (False, True), "both": (True, True)}
+        found = {k: v for k, v in found.items() if k in ("field", *variants)}
         for name, (in_ttt, in_features) in found.items():
             subject = with_parts(ready.subject, parts, probabilities, in_ttt, in_features)
             params = fine_tune(models.field, subject, models.driving_body, given, TTTConfig.for_category("human"))[0]
@@ -182,18 +214,18 @@ def main(argv=None) -> int:
         row["rig"] = dict(row["field"], note="no rig variant here: the field's, for the summary's table")
         rows.append(row)
         tqdm.write(f"{pool:11s} {character.name[:30]:30s} parts {row['part_accuracy']['decoder']:5.1f} -> "
-                   f"{row['part_accuracy']['carried']:5.1f}  " + " ".join(f"{k} {row[k]['pmd']:6.2f}" for k in found))
-    pools = summary(rows, list(VARIANTS))
-    verdict = judged(pools, list(VARIANTS), rows, ELS_MARGIN)
+                   f"{row['part_accuracy'][args.source]:5.1f}  " + " ".join(f"{k} {row[k]['pmd']:6.2f}" for k in found))
+    pools = summary(rows, list(variants))
+    verdict = judged(pools, list(variants), rows, ELS_MARGIN)
     parts_by_pool = {pool: {source: float(np.mean([r["part_accuracy"][source] for r in rows if r["pool"] == pool]))
-                            for source in ("decoder", "carried")} for pool in pools}
+                            for source in ("decoder", args.source)} for pool in pools}
     written = record(args.record, {"frames": args.frames, "characters_per_pool": args.characters,
-                                   "torch_threads": torch.get_num_threads(), "variants": list(VARIANTS),
+                                   "torch_threads": torch.get_num_threads(), "variants": list(variants),
                                    "margin": MARGIN, "els_margin": ELS_MARGIN, "part_accuracy": parts_by_pool,
                                    "pools": pools, "verdict": verdict, "rows": rows})
-    print_verdict(pools, list(VARIANTS), verdict, width=9)
+    print_verdict(pools, list(variants), verdict, width=9)
     for pool, p in parts_by_pool.items():
-        print(f"part accuracy {pool:11s} decoder {p['decoder']:5.1f}%  carried {p['carried']:5.1f}%")
+        print(f"part accuracy {pool:11s} decoder {p['decoder']:5.1f}%  {args.source} {p[args.source]:5.1f}%")
     print("wrote", written)
     return 0
 
@@ -222,7 +254,7 @@ def main_sources(args) -> int:
         decoder = decoder_probabilities(models, ready)
         found = part_sources(decoder, carried)
         if args.bones:
-            found.update(bone_sources(decoder, bone_probabilities(models, character, ready)))
+            found.update(bone_sources(decoder, skeleton_heat(models, character, ready), models.prior.config.joint_names))
         rows.append({"pool": pool, "character": character.name, **{k: part_accuracy(p, truth) for k, p in found.items()}})
         tqdm.write(f"{pool:11s} {character.name[:28]:28s} " + "  ".join(f"{k} {rows[-1][k]:5.1f}" for k in found))
     sources = [k for k in rows[0] if k not in ("pool", "character")]

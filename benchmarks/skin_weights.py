@@ -89,6 +89,25 @@ admissible (level with the field on the adventurer, 2.28). The visibility test a
 round 4's rows, bone heat alone -0.035 on the game-like pool (+0.35 [+0.21, +0.50] against the field, still
 inadmissible), the fixed quarter within 0.01 everywhere.
 
+Round 6 (session 32, written before it ran): round 5's command again, bone heat now with its two changes of
+session 32 (``heat_weights``' defaults: a leaf's bone runs to the mesh's surface, and a closed piece that holds
+some bones is heated by those alone; ``benchmarks/bone_anchors.py``: the game-like characters' anchors name the
+GT part on 94% of their anchored vertices, against 63.5%), for the game-like pool's +0.35 under bone heat alone. The same
+variants and rule; the chosen is the admissible one with the lowest mean over the pools' mean PMDs over rounds 3-6,
+and it goes to the test suites as a gate before it becomes a default.
+``--heat --visible --blends 0.25 --tuned-blends 0.25 0.5 --ttt --record skin_weights_round6``.
+Result (``skin_weights_round6.json``, 2-core AMD EPYC, 42 characters, 8 frames, 43 minutes, half of them beside
+another job; run with the piece rule's first version, which restricted a closed piece to the bones it holds
+alone: the final one also lets in the bones no piece holds, after this run and ``carried_parts.py`` showed the
+first one costing the A-posed adventurer, whose torso piece's fitted arm bones run outside it; not re-run):
+**none admissible, M's weights stay.** The game-like pool's loss is gone: against M's weights bone heat alone
+-0.09 [-0.28, +0.13] (round 5: +0.35), the quarter share tuned -0.15 [-0.23, -0.08] (round 5: +0.02), the half
+share tuned -0.19 [-0.30, -0.09], ELS higher. The quarter shares are lower on both real characters (the witch
+4.83 -> 3.83 tuned), the half share tuned and bone heat alone on the witch only (3.38, 3.04; the adventurer 2.28
+-> 2.28, 2.39); on the A-posed copies the adventurer at 60 degrees goes the other way (3.90 -> 3.96 with the
+quarter tuned, 4.00 with the half; round 5: 3.83, 3.81), so no variant is lower on every real character. Means of the pools: the half share tuned 2.810, bone heat alone
+2.853, the quarter tuned 2.861 (round 5: 2.888), M's weights 3.004.
+
     python benchmarks/skin_weights.py [--characters 12] [--frames 8] [--blends 0.25 0.5 0.75] [--reaches 0.08] [--ttt] [--heat]
         [--visible] [--tuned-blends 0.25] [--share-lr 0.05]
 

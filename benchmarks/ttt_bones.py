@@ -23,6 +23,12 @@ is the admissible one with the lowest mean over the pools' mean PMDs; none admis
 
     python benchmarks/ttt_bones.py [--characters 12] [--frames 8]    # -> benchmarks/results/ttt_bones.json
 
+Round 2 (session 32, written before it ran): the same variants and rule, the anchors now from bone heat with its
+two changes of session 32 (``heat_weights``' defaults: closed pieces that hold bones heated by those and the
+bones no piece holds, leaves to the surface), which took the game-like pool's anchors from 63.5% to 94.2% right
+(``benchmarks/bone_anchors.py``), the reason round 1 found the term costing that pool.
+``python benchmarks/ttt_bones.py --record ttt_bones_held``.
+
 Session 31 (2-core AMD EPYC, 12 characters a generated pool, 8 frames, 21 minutes): **none admissible, the term
 stays off.** Every variant lowers the witch's PMD (4.83 with today's TTT; 4.11, 3.94, 3.90 with weights 0.3, 1, 3
 and anchors at 0.95; 3.39 with weight 1 and anchors at 0.8) and none the adventurer's (2.28 -> 2.35-2.40), so
@@ -68,7 +74,7 @@ def main(argv=None) -> int:
     from tqdm.auto import tqdm
 
     from zpt_lib import evaluate as E
-    from zpt_lib.joint_fit import bone_anchors
+    from zpt_lib.joint_fit import bone_anchors, heat_weights
     from zpt_lib.metrics import els, paired_difference, pmd
     from zpt_lib.pipeline import load_models, prepare
     from zpt_lib.ttt import TTTConfig, deform_with, fine_tune
@@ -81,7 +87,8 @@ def main(argv=None) -> int:
         ready = prepare(E.without_rig(character), models)
         given = ready.pose_codes(codes, models.prior) if given is None else given
         joints = ready.subject.joints[0].numpy()
-        anchors = {c: bone_anchors(character.vertices, character.faces, joints, parents, c)
+        heat = heat_weights(character.vertices, character.faces, joints, parents, visible=True)
+        anchors = {c: bone_anchors(character.vertices, character.faces, joints, parents, c, weights=heat)
                    for c in sorted({c for _, c in VARIANTS.values()})}
         found = {"no ttt": None, "field": (0.0, None), **VARIANTS}
         row = {"pool": pool, "character": character.name,

@@ -116,6 +116,45 @@ def test_prepare_puts_the_fitted_joints_in_and_can_keep_the_fields(bodies, model
         prepare(bare, models, weights="rig")
 
 
+def test_prepare_can_read_the_parts_off_the_fitted_joints(bodies, models):
+    """``parts="bones"``: the parts most likely under both the decoder and bone heat on the fitted
+    joints, in the subject (test-time training's volume term) and the result alike; M's features and
+    the joints are untouched. It needs fitted joints."""
+    from zpt_lib.character import Character
+    from zpt_lib.parts import parts_with_bones
+    from zpt_lib.pipeline import prepare
+
+    body = bodies[-1]
+    bare = Character(body.vertices, body.faces, name="held-out body")
+    decoder, bones = prepare(bare, models), prepare(bare, models, parts="bones")
+    assert decoder.meta["parts"] == "decoder" and bones.meta["parts"] == "bones"
+    heat = JF.heat_weights(body.vertices, body.faces, bones.joint_fit.joints, models.prior.config.parents, visible=True)
+    expected = parts_with_bones(decoder.subject.features[:, -models.shape.config.n_parts:].numpy(), heat,
+                                models.prior.config.joint_names)
+    assert np.array_equal(bones.parts, expected) and np.array_equal(bones.subject.parts, expected)
+    assert np.array_equal(bones.subject.features.numpy(), decoder.subject.features.numpy())
+    assert np.array_equal(bones.subject.joints.numpy(), decoder.subject.joints.numpy())
+    with pytest.raises(ValueError, match="parts must be one of"):
+        prepare(bare, models, parts="rig")
+    with pytest.raises(ValueError, match="needs joints='fit'"):
+        prepare(bare, models, joints="field", parts="bones")
+
+
+def test_parts_with_bones_narrow_the_decoders_by_the_skeletons():
+    """Where bone heat puts a vertex on one bone, the decoder's likeliest part among that bone's wins
+    even if another part is likelier by the decoder alone; where the decoder is sure, the floor keeps
+    its part against the bones."""
+    from zpt_lib.parts import PART_NAMES, parts_with_bones
+
+    names = ["LeftArm", "LeftForeArm"]  # upper arm, lower arm
+    upper, lower = PART_NAMES.index("left_upper_arm"), PART_NAMES.index("left_lower_arm")
+    decoder = np.full((2, len(PART_NAMES)), 0.01)
+    decoder[0, [upper, lower]] = 0.6, 0.3  # the decoder leans upper arm, the bones say forearm
+    decoder[1, [upper, lower]] = 0.98, 0.001  # the decoder is sure
+    heat = np.array([[0.0, 1.0], [0.0, 1.0]])
+    assert list(parts_with_bones(decoder, heat, names)) == [lower, upper]
+
+
 def test_weights_are_carried_from_the_nearest_body_vertices_and_mixed_by_distance():
     body = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [5, 5, 5]])
     body_weights = np.eye(5, 3)[[0, 1, 2, 0, 1]].astype(np.float32)
@@ -290,7 +329,8 @@ def test_with_the_visibility_test_a_vertex_is_heated_by_the_bone_it_sees():
     joints = np.array([[0.0, 0, 0], [2.0, 0, 0], [0.0, -0.3, 0], [2.0, -0.3, 0]])
     parents = [-1, 0, -1, 2]  # two chains: the arm's joints 0-1, the thigh's 2-3
     underside = (arm[:, 1] < -0.15) & (arm[:, 0] > 0.3) & (arm[:, 0] < 1.7)  # away from the caps
-    plain, seen = (JF.heat_weights(vertices, faces, joints, parents, visible=v) for v in (False, True))
+    plain, seen = (JF.heat_weights(vertices, faces, joints, parents, visible=v, pieces_hold_bones=False)
+                   for v in (False, True))  # two tubes, but the case is one mesh's: a hand against a thigh
     assert plain[:len(arm)][underside][:, 2:].sum(1).mean() > 0.5  # the thigh's, without the test
     assert seen[:len(arm)][underside][:, :2].sum(1).min() > 0.8  # its own bone's, with it
     assert np.allclose(seen.sum(1), 1, atol=1e-5) and seen.min() >= 0
@@ -300,12 +340,65 @@ def test_with_the_visibility_test_a_vertex_is_heated_by_the_bone_it_sees():
     assert visible[:len(arm)][underside][:, 0].all() and not visible[:len(arm)][underside][:, 2].any()
 
 
+def _box(lo, hi):
+    import trimesh
+
+    box = trimesh.creation.box(bounds=[lo, hi]).subdivide().subdivide()
+    return np.asarray(box.vertices), np.asarray(box.faces)
+
+
+def test_a_piece_that_holds_its_own_bone_is_heated_by_it_alone():
+    """A game character's arm built of two boxes (joints at x = 0, 1, 2): the forearm's box reaches
+    back past the elbow to x = 0.8, where the upper arm's bone is nearer than its own. Plain bone heat
+    gives that end to the upper arm; with ``pieces_hold_bones`` each box holds one bone and takes its
+    weights alone (and the bones no piece holds, here the hand's leaf). A hat-like piece holding no
+    bone still takes its nearest bone's, and an open piece
+    (a sleeve: its inside is not well defined) is heated by every bone, as without the rule."""
+    upper, upper_faces = _box([0.0, -0.15, -0.15], [1.05, 0.15, 0.15])
+    fore, fore_faces = _box([0.8, -0.1, -0.1], [2.0, 0.1, 0.1])
+    cap, cap_faces = _box([1.9, 0.3, -0.1], [2.1, 0.4, 0.1])  # near the far bone, holds none
+    vertices = np.concatenate([upper, fore, cap])
+    faces = np.concatenate([upper_faces, fore_faces + len(upper), cap_faces + len(upper) + len(fore)])
+    joints, parents = np.array([[0.0, 0, 0], [1.0, 0, 0], [2.0, 0, 0]]), [-1, 0, 1]
+    plain, held = (JF.heat_weights(vertices, faces, joints, parents, pieces_hold_bones=h) for h in (False, True))
+    forearm = slice(len(upper), len(upper) + len(fore))
+    near_elbow = fore[:, 0] < 0.9
+    assert plain[forearm][near_elbow, 0].mean() > 0.5  # the upper arm's, without the rule
+    assert held[forearm][:, 0].max() < 0.01 and held[:len(upper), 0].min() > 0.99
+    assert held[forearm][fore[:, 0] < 1.5, 1].min() > 0.99  # its far end shares the hand's leaf bone, held by none
+    assert np.allclose(held[-len(cap):], plain[-len(cap):], atol=1e-6) and held[-len(cap):, 1:].sum(1).min() > 0.99
+    assert np.allclose(held.sum(1), 1, atol=1e-5) and held.min() >= 0
+    opened = np.delete(faces, len(upper_faces), axis=0)  # one face of the forearm's box gone: an open piece
+    assert np.allclose(JF.heat_weights(vertices, opened, joints, parents)[forearm][near_elbow, 0],
+                       JF.heat_weights(vertices, opened, joints, parents, pieces_hold_bones=False)[forearm][near_elbow, 0])
+
+
+def test_a_leaf_bone_runs_to_where_it_leaves_the_mesh():
+    """A tall head on a neck (a box up the y axis to y = 2, the head joint at y = 0.6 under its
+    parent at 0.5): without the mesh the head's bone is half its parent's length (to y = 0.65); with
+    it the bone runs up to the box's top, within the probes' spacing, and the top is the head's."""
+    vertices, faces = _box([-0.3, 0.0, -0.3], [0.3, 2.0, 0.3])
+    joints, parents = np.array([[0.0, 0.1, 0], [0.0, 0.5, 0], [0.0, 0.6, 0]]), [-1, 0, 1]
+    _, short, owner = JF._bones(joints, parents)
+    _, reaching, _ = JF._bones(joints, parents, (vertices, faces))
+    head = np.flatnonzero(owner == 2)[0]
+    assert np.isclose(short[head, 1], 0.65)
+    spacing = np.linalg.norm(np.ptp(vertices, axis=0)) / 128
+    assert 2.0 - spacing - 1e-9 <= reaching[head, 1] <= 2.0
+    assert np.allclose(np.delete(reaching, head, 0), np.delete(short, head, 0))
+    weights = JF.heat_weights(vertices, faces, joints, parents)
+    top = vertices[:, 1] > 1.0
+    assert weights[top, 2].min() > 0.9
+
+
 def test_bone_anchors_hold_the_middle_of_a_bone_and_leave_the_joint_to_the_skinning():
     """A tube along a two-bone chain (joints at x = 0, 1, 2): vertices in the middle of each bone are
     carried by that bone alone, those around the elbow at x = 1 by both, so they are not anchored."""
     vertices, faces = _tube(0.0, 2.0)
     joints = np.array([[0.0, 0, 0], [1.0, 0, 0], [2.0, 0, 0]])
     anchors = JF.bone_anchors(vertices, faces, joints, [-1, 0, 1])
+    heat = JF.heat_weights(vertices, faces, joints, [-1, 0, 1], visible=True)
+    assert np.array_equal(JF.bone_anchors(vertices, faces, joints, [-1, 0, 1], weights=heat), anchors)
     x = vertices[:, 0]
     assert (anchors[(x > 0.3) & (x < 0.6)] == 0).all() and (anchors[(x > 1.35) & (x < 1.65)] == 1).all()
     assert (anchors[np.abs(x - 1.0) < 0.03] == -1).all()

@@ -74,7 +74,8 @@ def _prepare(args) -> int:
         return _error(err)
     except _NoModels as err:
         return _error(err, EXIT_NO_MODELS)
-    prepared = prepare(character, models, progress=True, rest=args.rest, joints=args.joints, weights=args.weights)
+    prepared = prepare(character, models, progress=True, rest=args.rest, joints=args.joints, weights=args.weights,
+                       parts=args.parts)
     part_names = CATEGORY_PART_NAMES[args.category]
     counts = np.bincount(prepared.parts, minlength=len(part_names))
     print(f"{args.file}: {character.n_vertices} vertices, shape code fitted in {prepared.seconds:.1f} s"
@@ -110,6 +111,10 @@ def _add_rest_option(parser) -> None:
                              "(with fitted joints: the pose field's mixed with those of the body fitted to the "
                              "surface) or heat (the pose field's mixed with bone heat's from the fitted joints); "
                              "the last two are experiments, see the README")
+    parser.add_argument("--parts", choices=["decoder", "bones"], default="decoder",
+                        help="where a human's parts come from: decoder (default; the shape decoder's) or bones "
+                             "(with fitted joints: the part most likely under both the decoder and the fitted "
+                             "skeleton); see the README")
 
 
 def _pose_codes_from(args, prior):
@@ -206,7 +211,7 @@ def _transfer(args) -> int:
     except _NoModels as err:
         return _error(err, EXIT_NO_MODELS)
     prepared = prepare(character, models, progress=True, rest=args.rest, joints=args.joints, weights=args.weights,
-                       on_stage=stages.done)
+                       parts=args.parts, on_stage=stages.done)
     print("  " + prepared.rest_in_words(models.prior))
     once = args.all_frames and len(codes) > 1 and not args.ttt_every_frame
     ttt_config = None if args.ttt_steps is None else TTTConfig.for_category(models.category, steps=args.ttt_steps)
@@ -284,7 +289,7 @@ def _rig(args) -> int:
     except _NoModels as err:
         return _error(err, EXIT_NO_MODELS)
     prepared = prepare(character, models, progress=True, rest=args.rest, joints=args.joints, weights=args.weights,
-                       on_stage=stages.done)
+                       parts=args.parts, on_stage=stages.done)
     print("  " + prepared.rest_in_words(models.prior))
     result = rig(prepared, clips, models, names=args.names, ttt=not args.no_ttt)
     stages.done("joints, weights" + ("" if args.no_ttt else " (tuned by test-time training)") + " and clips")

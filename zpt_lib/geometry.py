@@ -209,6 +209,24 @@ def weld(vertices: np.ndarray, faces: np.ndarray, tol: float = 1e-6):
     return np.asarray(vertices)[first].astype(np.float32), index[faces].astype(np.int64), index
 
 
+def mesh_pieces(vertices, faces) -> np.ndarray:
+    """(N,) the connected piece of each vertex, after welding vertices at the same position (a
+    flat-shaded or UV-split mesh is one piece, not one per face)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    vertices = np.asarray(vertices, np.float64)
+    size = float(np.ptp(vertices, axis=0).max()) or 1.0
+    _, welded = np.unique(np.round(vertices / (1e-6 * size)).astype(np.int64), axis=0, return_inverse=True)
+    welded = welded.ravel()
+    f = welded[np.asarray(faces)]
+    n = int(welded.max()) + 1
+    edges = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    graph = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
+    _, labels = connected_components(graph, directed=False)
+    return labels[welded]
+
+
 def turn_about_y(angle: float) -> np.ndarray:
     """The rotation (3, 3) by ``angle`` radians about the vertical (+y) axis."""
     c, s = np.cos(angle), np.sin(angle)

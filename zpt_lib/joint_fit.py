@@ -339,15 +339,22 @@ def _inpainted(vertices, faces, body_vertices, body_faces, body_weights, distanc
     return weights / np.maximum(weights.sum(1, keepdims=True), 1e-12), matched
 
 
-def heat_weights(vertices, faces, joints, parents, visible: bool = False):
+def heat_weights(vertices, faces, joints, parents, visible: bool = False, leaves_to_surface: bool = True,
+                 pieces_hold_bones: bool = True):
     """Skin weights (N, J) from the character's own surface and skeleton, by bone heat (Baran and
     Popovic 2007, "Automatic rigging and animation of 3D characters"; Blender's automatic weights):
     each joint's weights are the equilibrium of heat diffusing over the (welded) surface, every
     vertex heated by its nearest bone with a strength falling as the inverse square of its distance,
     ``(-L + A H) w_j = A H p_j`` (``L`` the cotangent Laplacian, ``A`` the vertex areas, ``H`` the
-    heat, ``p_j`` 1 where bone j is nearest). A joint's bones are the segments to its children (a
-    leaf's, a short one on along its parent's direction). Weights are smooth over the surface and
-    each piece of the mesh (a helmet, a held sword) takes those of the bones nearest to it.
+    heat, ``p_j`` 1 where bone j is nearest). A joint's bones are the segments to its children; a
+    leaf's (a head, a toe) runs on along its parent's direction, with ``leaves_to_surface`` to where
+    it leaves the mesh, as Pinocchio's reach the surface (so a tall head's crown is its own bone's,
+    not the neck's), else half its parent's length. Weights are smooth over
+    the surface and each piece of the mesh (a helmet, a held sword) takes those of the bones nearest
+    to it; with ``pieces_hold_bones`` a closed piece that holds some bones but not most (a game
+    character's forearm built as a box of its own, a mitten) is heated by those and the bones no
+    piece holds alone (:func:`held_bones`), so the end of a forearm box that reaches past the elbow
+    is not the upper arm's.
     ``visible``: Pinocchio's visibility test (:func:`visible_bones`): a vertex is heated by its
     nearest bone that it *sees* (the segment to the bone stays inside the mesh), so a hand hanging
     against a thigh heats the hand, not the thigh's near side; a vertex that sees none of its nearest
@@ -361,8 +368,10 @@ def heat_weights(vertices, faces, joints, parents, visible: bool = False):
     places = places.astype(np.float64)
     faces = faces[(faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])]
     joints, n = np.asarray(joints, np.float64), len(places)
-    starts, ends, owner = _bones(joints, parents)
+    starts, ends, owner = _bones(joints, parents, (places, faces) if leaves_to_surface else None)
     distance = _segment_distances(places, starts, ends)
+    if pieces_hold_bones:  # judged on the leaves' short bones: a head's run up into a helmet is the head piece's
+        distance = np.where(held_bones(places, faces, *_bones(joints, parents)[:2]), distance, np.inf)
     if visible:
         seen = visible_bones(places, faces, starts, ends, distance)
         distance = np.where(seen | ~seen.any(1, keepdims=True), distance, np.inf)
@@ -377,13 +386,16 @@ def heat_weights(vertices, faces, joints, parents, visible: bool = False):
     return weights[index].astype(np.float32)
 
 
-def bone_anchors(vertices, faces, joints, parents, confidence: float = 0.95) -> np.ndarray:
+def bone_anchors(vertices, faces, joints, parents, confidence: float = 0.95, weights=None) -> np.ndarray:
     """(N,) for each vertex the joint whose bone alone carries it, -1 where none does: bone heat's
     weights (:func:`heat_weights`, with the visibility test) of at least ``confidence`` for one joint,
     the middle of a forearm or a shin, a head, a hand, not the flesh around a joint, where how
     the joints share it is the skinning's question. Test-time training's bone term holds these
-    vertices to their bone's motion (:attr:`zpt_lib.ttt.TTTConfig.w_bones`)."""
-    weights = heat_weights(vertices, faces, joints, parents, visible=True)
+    vertices to their bone's motion (:attr:`zpt_lib.ttt.TTTConfig.w_bones`). ``weights``: those bone
+    heat weights (N, J) when already made (several confidences, one heat)."""
+    if weights is None:
+        weights = heat_weights(vertices, faces, joints, parents, visible=True)
+    weights = np.asarray(weights)
     return np.where(weights.max(1) >= confidence, weights.argmax(1), -1)
 
 
@@ -426,18 +438,73 @@ def visible_bones(vertices, faces, starts, ends, distance, nearest: int = VISIBI
     return seen
 
 
-def _bones(joints, parents):
+def _closed(faces) -> bool:
+    """Whether a (welded) triangle mesh has no boundary: every edge is shared by two faces or more."""
+    edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+    return bool((np.unique(edges, axis=0, return_counts=True)[1] > 1).all())
+
+
+def _bones(joints, parents, mesh=None):
     """Segments (starts (B, 3), ends (B, 3), the joint each belongs to (B,)): a joint's bones run to
-    each of its children; a leaf's runs on half its parent's length along the parent's direction."""
+    each of its children; a leaf's runs on along its parent's direction, half its parent's length or,
+    given ``mesh`` (vertices, faces), to where that ray leaves the mesh if further (:func:`_reach`)."""
     children = {j: [c for c, p in enumerate(parents) if p == j] for j in range(len(parents))}
+    leaves = [j for j, p in enumerate(parents) if p >= 0 and not children[j]]
+    reach = dict(zip(leaves, _reach(mesh, joints[leaves], joints[leaves] - joints[[parents[j] for j in leaves]])
+                      if mesh is not None and leaves else [0.0] * len(leaves)))
     starts, ends, owner = [], [], []
     for j, p in enumerate(parents):
-        for end in ([joints[c] for c in children[j]] or
-                    [joints[j] + 0.5 * (joints[j] - joints[p]) if p >= 0 else joints[j]]):
+        if children[j] or p < 0:
+            tips = [joints[c] for c in children[j]] or [joints[j]]
+        else:
+            direction = joints[j] - joints[p]
+            length = max(0.5, reach[j] / max(np.linalg.norm(direction), 1e-12))
+            tips = [joints[j] + length * direction]
+        for end in tips:
             starts.append(joints[j])
             ends.append(end)
             owner.append(j)
     return np.array(starts), np.array(ends), np.array(owner)
+
+
+def _reach(mesh, starts, directions, steps: int = 128) -> np.ndarray:
+    """How far (K,) each ray from ``starts`` along ``directions`` stays inside the mesh (vertices,
+    faces) before it first leaves it, probed every 1/``steps`` of the mesh's diagonal; 0 for a ray
+    that starts outside."""
+    from zpt_lib.geometry import occupancy
+
+    vertices, faces = mesh
+    units = directions / np.maximum(np.linalg.norm(directions, axis=1, keepdims=True), 1e-12)
+    distances = np.arange(1, steps + 1) * np.linalg.norm(np.ptp(vertices, axis=0)) / steps
+    probes = starts[:, None] + distances[None, :, None] * units[:, None]  # (K, S, 3)
+    inside = occupancy(vertices, faces, probes.reshape(-1, 3)).reshape(probes.shape[:2])
+    first_out = np.where(inside.all(1), steps, np.argmin(inside, axis=1))
+    return np.where(first_out > 0, distances[np.maximum(first_out - 1, 0)], 0.0)
+
+
+def held_bones(vertices, faces, starts, ends, along=(0.25, 0.5, 0.75)) -> np.ndarray:
+    """(N, B, bool) the bones that may heat each vertex: every bone, but where the vertex's piece of
+    the mesh (:func:`zpt_lib.geometry.mesh_pieces`) is closed and holds some bones and not most (a bone
+    is held when most of the points ``along`` it lie inside that piece alone), only those and the
+    bones no closed piece holds: a limb built as a box of its own takes its own bone's heat, not the
+    neighbour's, held by the neighbour's box, whose end reaches into it; a bone fitted outside the
+    mesh (a real character's arm bone run outside its thin arm) still heats the piece it is nearest.
+    Open pieces (a robe, a sleeve: their inside is not well defined) keep every bone."""
+    from zpt_lib.geometry import mesh_pieces, occupancy
+
+    faces = np.asarray(faces)
+    pieces = mesh_pieces(vertices, faces)
+    probes = (starts[None] + np.asarray(along)[:, None, None] * (ends - starts)[None]).reshape(-1, 3)
+    face_piece = pieces[faces[:, 0]]
+    closed = [p for p in np.unique(face_piece) if _closed(faces[face_piece == p])]
+    holds = np.array([occupancy(vertices, faces[face_piece == p], probes).reshape(len(along), -1).sum(0) * 2
+                      > len(along) for p in closed]).reshape(len(closed), len(starts))  # (P, B)
+    unheld = ~holds.any(0)
+    allowed = np.ones((len(vertices), len(starts)), bool)
+    for piece, held in zip(closed, holds):
+        if 0 < held.sum() < len(starts) / 2:
+            allowed[pieces == piece] = held | unheld
+    return allowed
 
 
 def _segment_distances(points, starts, ends, chunk: int = 20000) -> np.ndarray:

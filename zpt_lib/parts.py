@@ -136,3 +136,19 @@ def parts_from_weights(skin_weights: np.ndarray, bone_names, bone_to_part=CMU_BO
     """GT part per vertex: argmax over the skin weights merged into the parts."""
     merged = np.asarray(skin_weights, np.float32) @ bone_part_matrix(bone_names, bone_to_part, part_names)
     return merged.argmax(axis=1).astype(np.int64)
+
+
+#: How much chance a part bone heat gives none keeps in :func:`parts_with_bones`' product: the
+#: skeleton's parts narrow the decoder's, they do not veto them (session 31's ``product`` of
+#: ``benchmarks/carried_parts.py``).
+BONE_PART_FLOOR = 0.05
+
+
+def parts_with_bones(decoder_probabilities, heat_weights, bone_names, floor: float = BONE_PART_FLOOR):
+    """The part per vertex (N,) most likely under both the shape decoder's part probabilities (N, K)
+    and the fitted skeleton's: bone heat's skin weights (N, J) on it
+    (:func:`zpt_lib.joint_fit.heat_weights`) merged into the parts by bone name, plus ``floor``.
+    The decoder tells a helmet from a head where the bones cannot; the bones tell a forearm from an
+    upper arm on a shape the decoder has never seen (``benchmarks/carried_parts.py --sources --bones``)."""
+    bones = np.asarray(heat_weights, np.float32) @ bone_part_matrix(bone_names)
+    return (np.asarray(decoder_probabilities) * (bones + floor)).argmax(1).astype(np.int64)

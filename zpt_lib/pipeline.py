@@ -126,6 +126,14 @@ JOINT_CHOICES = ("fit", "field")
 #: and ELS no measurably different but the exported rig's ELS lower, -0.008 [-0.015, -0.003],
 #: ``eval_compare_session30_*.json``).
 WEIGHT_CHOICES = ("field", "carried", "heat")
+#: Where a character's parts come from (test-time training's volume term, the rig's rigid pieces, the
+#: part accuracy reported): "decoder" (the shape decoder's, as the paper's) or "bones" (humans, with
+#: fitted joints: the part most likely under both the decoder and bone heat on the fitted skeleton,
+#: :func:`zpt_lib.parts.parts_with_bones`; the most often right on the validation pools,
+#: ``benchmarks/carried_parts.py --sources --bones``, session 32; not the default: in test-time
+#: training it moves no pose measurably, ``carried_parts_bones.json``, and it is not yet read on the
+#: test suites).
+PART_CHOICES = ("decoder", "bones")
 #: How ``rest="unpose"`` takes a mesh back to a T-pose: ``rounds`` of reading its rest and undoing it,
 #: then its ``joints`` fitted again on the un-posed mesh ("refit") or the last fit's carried back with
 #: it ("carried"); the skin weights it un-poses by: the fitted body's "carried" by distance
@@ -136,7 +144,8 @@ UNPOSE = {"rounds": 1, "joints": "refit", "weights": "carried"}
 
 
 def prepare(character, models: Models | None = None, progress: bool = False, rest: str = "estimate",
-            on_stage=None, joints: str = "fit", weights: str = "field", unpose: dict | None = None) -> Prepared:
+            on_stage=None, joints: str = "fit", weights: str = "field", unpose: dict | None = None,
+            parts: str = "decoder") -> Prepared:
     """Fit the character's shape code and parts (cached on disk by mesh hash), compute the pose
     field's features and joints for its vertices, and (humans) estimate how it rests: with
     ``rest="estimate"`` poses are then given relative to that rest, and with ``joints="fit"`` the
@@ -148,7 +157,7 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
     ``benchmarks/prepare_overlap.py``). ``progress``: a progress bar over the fit. ``on_stage``:
     called with the name of each stage as it ends (the command line times them; "read the rest" is
     then what is left of it after the fit). ``unpose``: with ``rest="unpose"``, settings other than
-    :data:`UNPOSE`."""
+    :data:`UNPOSE`. ``parts``: :data:`PART_CHOICES`."""
     from zpt_lib.rest import estimate_rest
     from zpt_lib.shape import fit_character
     from zpt_lib.ttt import make_subject
@@ -161,6 +170,11 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
         raise ValueError(f"weights must be one of {WEIGHT_CHOICES}, got {weights!r}")
     if rest == "unpose" and joints != "fit":
         raise ValueError("rest='unpose' needs joints='fit': the mesh is un-posed by the body fitted to it")
+    if parts not in PART_CHOICES:
+        raise ValueError(f"parts must be one of {PART_CHOICES}, got {parts!r}")
+    if parts == "bones" and (joints != "fit" or rest == "unpose"):
+        raise ValueError("parts='bones' reads the parts off the fitted joints: it needs joints='fit' and "
+                         f"a rest of 'estimate' or 't-pose', got joints={joints!r}, rest={rest!r}")
     if unpose is not None and rest != "unpose":
         raise ValueError(f"unpose settings {unpose!r} are for rest='unpose', not rest={rest!r}")
     settings = {**UNPOSE, **(unpose or {})}
@@ -184,7 +198,8 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
         if estimate is not None:
             estimate = estimate.result()
             on_stage("read the rest")
-    meta = {"cached": fit.meta.get("cached", False), "joints": "field", "weights": "field", "rest": rest}
+    meta = {"cached": fit.meta.get("cached", False), "joints": "field", "weights": "field", "rest": rest,
+            "parts": "decoder"}
     fitted = None
     if estimate is not None and joints == "fit":
         fitted = fit_joints_of(subject, character, models, estimate)
@@ -196,8 +211,26 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
     if rest == "unpose" and human:
         return _prepared_unposed(character, models, estimate, fitted, meta, progress, mixed=weights,
                                  on_stage=on_stage, seconds=fit.seconds, **settings)
-    return Prepared(character, fit.code, fit.parts, subject, fit.seconds, meta,
+    found = fit.parts
+    if parts == "bones" and fitted is not None:
+        subject = _with_bone_parts(subject, character, models, fitted.joints)
+        found, meta["parts"] = subject.parts, "bones"
+        on_stage("read the parts off the joints")
+    return Prepared(character, fit.code, found, subject, fit.seconds, meta,
                     estimate if rest == "estimate" else None, fitted)
+
+
+def _with_bone_parts(subject, character, models: Models, joints):
+    """``subject`` with its parts read off the fitted ``joints`` (J, 3) and the decoder's part
+    probabilities in its features (:func:`zpt_lib.parts.parts_with_bones`)."""
+    from dataclasses import replace
+
+    from zpt_lib.joint_fit import heat_weights
+    from zpt_lib.parts import parts_with_bones
+
+    heat = heat_weights(character.vertices, character.faces, joints, models.prior.config.parents, visible=True)
+    decoder = subject.features[:, -models.shape.config.n_parts:].numpy()
+    return replace(subject, parts=parts_with_bones(decoder, heat, models.prior.config.joint_names))
 
 
 def fit_joints_of(subject, character, models: Models, estimate):

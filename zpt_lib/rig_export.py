@@ -25,6 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
+from zpt_lib.geometry import mesh_pieces
+
 #: Joints per vertex in the exported file (glTF's JOINTS_0 / WEIGHTS_0).
 MAX_INFLUENCES = 4
 
@@ -120,24 +122,6 @@ def skinning_weights(field, subject, driving_body=None, pose_codes=None, ttt_con
                              carried_mix(subject, slice(a, a + chunk)), params)
             weights[a:a + chunk] = w.mean(0).double().numpy()
     return weights
-
-
-def mesh_pieces(vertices, faces) -> np.ndarray:
-    """(N,) the connected piece of each vertex, after welding vertices at the same position (a
-    flat-shaded or UV-split mesh is one piece, not one per face)."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    vertices = np.asarray(vertices, np.float64)
-    size = float(np.ptp(vertices, axis=0).max()) or 1.0
-    _, welded = np.unique(np.round(vertices / (1e-6 * size)).astype(np.int64), axis=0, return_inverse=True)
-    welded = welded.ravel()
-    f = welded[np.asarray(faces)]
-    n = int(welded.max()) + 1
-    edges = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
-    graph = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
-    _, labels = connected_components(graph, directed=False)
-    return labels[welded]
 
 
 def bind_rigid_pieces(weights, pieces, parts, min_share: float = 0.9) -> tuple[np.ndarray, int]:
