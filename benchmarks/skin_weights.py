@@ -97,7 +97,7 @@ variants and rule; the chosen is the admissible one with the lowest mean over th
 and it goes to the test suites as a gate before it becomes a default.
 ``--heat --visible --blends 0.25 --tuned-blends 0.25 0.5 --ttt --record skin_weights_round6``.
 Result (``skin_weights_round6.json``, 2-core AMD EPYC, 42 characters, 8 frames, 43 minutes, half of them beside
-another job; run with the piece rule's first version, which restricted a closed piece to the bones it holds
+another job; run with the piece rule's second version, which restricted a closed piece to the bones it holds
 alone: the final one also lets in the bones no piece holds, after this run and ``carried_parts.py`` showed the
 first one costing the A-posed adventurer, whose torso piece's fitted arm bones run outside it; not re-run):
 **none admissible, M's weights stay.** The game-like pool's loss is gone: against M's weights bone heat alone

@@ -28,6 +28,13 @@ two changes of session 32 (``heat_weights``' defaults: closed pieces that hold b
 bones no piece holds, leaves to the surface), which took the game-like pool's anchors from 63.5% to 94.2% right
 (``benchmarks/bone_anchors.py``), the reason round 1 found the term costing that pool.
 ``python benchmarks/ttt_bones.py --record ttt_bones_held``.
+Result (``ttt_bones_held.json``, 2-core AMD EPYC, 21 minutes): **none admissible, the term stays off**, but the
+game-like pool's cost is gone: weight 1 at 0.8 now -0.08 [-0.12, -0.05] there, lower on 12 of 12 (round 1:
++0.07 [+0.01, +0.12]), stylized -0.08 [-0.14, -0.02], clothed -0.04 [-0.09, +0.00], A-posed real -0.02 [-0.06,
++0.02], the witch 4.83 -> 3.39 as before; mean of the pools 2.824 against today's 3.004 (round 1: 2.859). What
+still fails is the adventurer (2.28 -> 2.35, every variant above today's TTT), so the real pool is not lower on
+every character, and the real pool's ELS (-0.008 [-0.015, -0.000], past the -0.01 clause). Item 7's question,
+today's TTT against none: unchanged (real +0.13 [-0.02, +0.29], A-posed real -0.16 [-0.39, -0.04]).
 
 Session 31 (2-core AMD EPYC, 12 characters a generated pool, 8 frames, 21 minutes): **none admissible, the term
 stays off.** Every variant lowers the witch's PMD (4.83 with today's TTT; 4.11, 3.94, 3.90 with weights 0.3, 1, 3
