@@ -122,7 +122,7 @@ def test_prepare_can_read_the_parts_off_the_fitted_joints(bodies, models):
     the joints are untouched. It needs fitted joints."""
     from zpt_lib.character import Character
     from zpt_lib.parts import parts_with_bones
-    from zpt_lib.pipeline import prepare
+    from zpt_lib.pipeline import load_models, prepare
 
     body = bodies[-1]
     bare = Character(body.vertices, body.faces, name="held-out body")
@@ -138,6 +138,10 @@ def test_prepare_can_read_the_parts_off_the_fitted_joints(bodies, models):
         prepare(bare, models, parts="rig")
     with pytest.raises(ValueError, match="needs joints='fit'"):
         prepare(bare, models, joints="field", parts="bones")
+    with pytest.raises(ValueError, match="for quadrupeds"):  # no fitted joints to read parts off
+        prepare(bare, load_models(category="quadruped"), parts="bones")
+    both = prepare(bare, models, weights="heat", parts="bones")  # the heat it already carries, reused
+    assert np.array_equal(both.parts, expected) and both.meta["weights"] == "heat"
 
 
 def test_parts_with_bones_narrow_the_decoders_by_the_skeletons():

@@ -352,9 +352,9 @@ def heat_weights(vertices, faces, joints, parents, visible: bool = False, leaves
     not the neck's), else half its parent's length. Weights are smooth over
     the surface and each piece of the mesh (a helmet, a held sword) takes those of the bones nearest
     to it; with ``pieces_hold_bones`` a closed piece that holds some bones but not most (a game
-    character's forearm built as a box of its own, a mitten) is heated by those and the bones no
-    piece holds alone (:func:`held_bones`), so the end of a forearm box that reaches past the elbow
-    is not the upper arm's.
+    character's forearm built as a box of its own, a mitten) is heated only by those and by the bones
+    no closed piece holds (:func:`held_bones`), so the end of a forearm box that reaches past the
+    elbow is not the upper arm's.
     ``visible``: Pinocchio's visibility test (:func:`visible_bones`): a vertex is heated by its
     nearest bone that it *sees* (the segment to the bone stays inside the mesh), so a hand hanging
     against a thigh heats the hand, not the thigh's near side; a vertex that sees none of its nearest

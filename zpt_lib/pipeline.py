@@ -185,6 +185,9 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
     models = models or load_models()
     on_stage = on_stage or (lambda stage: None)
     human = models.category == "human"
+    if parts == "bones" and not human:
+        raise ValueError(f"parts='bones' reads the parts off a human's fitted joints; these models are for "
+                         f"{models.category}s, whose joints are not fitted: use parts='decoder'")
     # The rest estimate needs nothing from the shape fit, and both are loops of small tensor steps
     # that leave a core partly idle, so it runs in a thread beside the fit (benchmarks/prepare_overlap.py).
     with ThreadPoolExecutor(max_workers=1) as beside:
@@ -213,22 +216,26 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
                                  on_stage=on_stage, seconds=fit.seconds, **settings)
     found = fit.parts
     if parts == "bones" and fitted is not None:
-        subject = _with_bone_parts(subject, character, models, fitted.joints)
+        subject = _with_bone_parts(subject, character, models, fitted.joints, weights)
         found, meta["parts"] = subject.parts, "bones"
         on_stage("read the parts off the joints")
     return Prepared(character, fit.code, found, subject, fit.seconds, meta,
                     estimate if rest == "estimate" else None, fitted)
 
 
-def _with_bone_parts(subject, character, models: Models, joints):
-    """``subject`` with its parts read off the fitted ``joints`` (J, 3) and the decoder's part
-    probabilities in its features (:func:`zpt_lib.parts.parts_with_bones`)."""
+def _with_bone_parts(subject, character, models: Models, joints, weights: str):
+    """``subject`` with its parts read off the fitted ``joints`` (J, 3) by bone heat and the decoder's
+    part probabilities in its features (:func:`zpt_lib.parts.parts_with_bones`). With
+    ``weights="heat"`` the subject already carries that bone heat, which is reused."""
     from dataclasses import replace
 
-    from zpt_lib.joint_fit import heat_weights
+    from zpt_lib.joint_fit import HEAT_WEIGHTS, heat_weights
     from zpt_lib.parts import parts_with_bones
 
-    heat = heat_weights(character.vertices, character.faces, joints, models.prior.config.parents, visible=True)
+    if weights == "heat" and HEAT_WEIGHTS["visible"]:
+        heat = subject.carried_weights
+    else:
+        heat = heat_weights(character.vertices, character.faces, joints, models.prior.config.parents, visible=True)
     decoder = subject.features[:, -models.shape.config.n_parts:].numpy()
     return replace(subject, parts=parts_with_bones(decoder, heat, models.prior.config.joint_names))
 
