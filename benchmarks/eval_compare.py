@@ -4,9 +4,20 @@ Pairs the per-case rows of two ``eval.json`` records (the same suites, character
 pairs are drawn by seed) and reports, per suite, the paired per-character difference ``after -
 before`` of one method with its 95% bootstrap interval (``zpt_lib.evaluate.paired``). ``--before``
 is a git revision whose ``benchmarks/results/eval.json`` is the earlier record; ``--after`` a file
-(default: the current record). Writes ``benchmarks/results/eval_compare_NAME.json``.
+(default: the current record). Part accuracy (``--method``'s parts, %) is compared the same way,
+per suite, over the characters both records give GT parts for. Writes
+``benchmarks/results/eval_compare_NAME.json``.
 
     python benchmarks/eval_compare.py --before 2b4ef38 --name session21
+
+Session 33's gate of ``prepare(parts="auto")`` (the parts read off the fitted skeleton for humans,
+``zpt_lib.parts.parts_with_bones``; the decoder's for animals) as the default, written before the
+branch's evaluation was read: the default changes when (1) the real suite's part accuracy is
+measurably higher (paired interval over its characters above zero), (2) no human suite's (stylized,
+clothed, game, real) part accuracy is measurably lower, and (3) on no human suite is the PMD of
+``ours`` or ``rig_export`` measurably higher (interval above zero) or their ELS measurably lower
+(interval below zero). ``ours_no_ttt`` (whose poses do not read the parts) is the control: a
+measurable change there would mean the two records differ by more than the parts.
 """
 
 from __future__ import annotations
@@ -46,6 +57,22 @@ def compare(before: dict, after: dict, method: str) -> dict:
     return out
 
 
+def compare_parts(before: dict, after: dict, method: str) -> dict:
+    """{suite: paired} of ``method``'s part accuracy (%), after - before, per character both hold."""
+    from zpt_lib.evaluate import paired
+
+    earlier = {(r["suite"], r["character"]): r for r in before["metrics"]["per_character"].get("parts", [])}
+    out = {}
+    for suite in SUITES:
+        rows = [{"character": r["character"], "pairs": 1, "after": {"parts": r[method]},
+                 "before": {"parts": earlier[(suite, r["character"])][method]}}
+                for r in after["metrics"]["per_character"].get("parts", [])
+                if r["suite"] == suite and method in r and method in earlier.get((suite, r["character"]), {})]
+        if rows:
+            out[suite] = paired(rows, "after", "before", "parts")
+    return out
+
+
 def _shown(path: str) -> str:
     """A path as the record names it: relative to the repository when inside it (no machine's folders)."""
     from pathlib import Path
@@ -70,9 +97,14 @@ def main() -> int:
         print(f"{suite:15s} {args.method} PMD {p['mean']:+.2f} [{p['interval'][0]:+.2f}, {p['interval'][1]:+.2f}] "
               f"(lower on {p['lower_share']:.0%} of {p['characters']}), ELS {e['mean']:+.3f} "
               f"[{e['interval'][0]:+.3f}, {e['interval'][1]:+.3f}]")
+    parts = compare_parts(before, after, args.method)
+    for suite, p in parts.items():
+        print(f"{suite:15s} {args.method} part accuracy {p['mean']:+.1f} [{p['interval'][0]:+.1f}, "
+              f"{p['interval'][1]:+.1f}] points over {p['characters']} characters")
     path = record(f"eval_compare_{args.name}", {
         "method": args.method, "before": {"revision": args.before, "commit": before["commit"]},
-        "after": {"file": _shown(args.after), "commit": after["commit"]}, "after_minus_before": table})
+        "after": {"file": _shown(args.after), "commit": after["commit"]}, "after_minus_before": table,
+        "part_accuracy_after_minus_before": parts})
     print(f"wrote {path}")
     return 0
 

@@ -142,6 +142,10 @@ def test_prepare_can_read_the_parts_off_the_fitted_joints(bodies, models):
         prepare(bare, load_models(category="quadruped"), parts="bones")
     both = prepare(bare, models, weights="heat", parts="bones")  # the heat it already carries, reused
     assert np.array_equal(both.parts, expected) and both.meta["weights"] == "heat"
+    auto = prepare(bare, models, parts="auto")  # "bones" where they can be read, "decoder" otherwise
+    assert auto.meta["parts"] == "bones" and np.array_equal(auto.parts, expected)
+    assert prepare(bare, models, joints="field", parts="auto").meta["parts"] == "decoder"
+    assert prepare(bare, load_models(category="quadruped"), parts="auto").meta["parts"] == "decoder"
 
 
 def test_parts_with_bones_narrow_the_decoders_by_the_skeletons():

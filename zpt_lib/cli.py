@@ -111,10 +111,10 @@ def _add_rest_option(parser) -> None:
                              "(with fitted joints: the pose field's mixed with those of the body fitted to the "
                              "surface) or heat (the pose field's mixed with bone heat's from the fitted joints); "
                              "the last two are experiments, see the README")
-    parser.add_argument("--parts", choices=["decoder", "bones"], default="decoder",
-                        help="where a human's parts come from: decoder (default; the shape decoder's) or bones "
+    parser.add_argument("--parts", choices=["decoder", "bones", "auto"], default="decoder",
+                        help="where a human's parts come from: decoder (default; the shape decoder's), bones "
                              "(with fitted joints: the part most likely under both the decoder and the fitted "
-                             "skeleton); see the README")
+                             "skeleton) or auto (bones where they can be read, decoder otherwise); see the README")
 
 
 def _pose_codes_from(args, prior):

@@ -268,9 +268,15 @@ def _estimated(prepared: dict) -> str:
 
 
 def predicted_parts(ctx: Context, character, prepared: dict | None = None) -> dict:
-    """The part per vertex predicted by each shape module there is (``ours``, ``ours_no_inverse``)."""
+    """The part per vertex predicted by each shape module there is (``ours``, ``ours_no_inverse``);
+    where ours are read off the fitted skeleton (``parts="bones"``), the decoder's alone too
+    (``ours_decoder``: what the bones changed)."""
     prepared = prepare_for(ctx, character) if prepared is None else prepared
-    return {name: prepared[name].parts for name in ("ours", "ours_no_inverse") if name in prepared}
+    found = {name: prepared[name].parts for name in ("ours", "ours_no_inverse") if name in prepared}
+    if prepared["ours"].meta["parts"] == "bones":
+        n_parts = ctx.models.shape.config.n_parts
+        found["ours_decoder"] = prepared["ours"].subject.features[:, -n_parts:].numpy().argmax(1)
+    return found
 
 
 def score(posed: dict, truth, faces) -> dict:
@@ -824,7 +830,7 @@ def summarise(rows: dict, profile_name: str, ctx: Context) -> dict:
     parts = {}
     for suite in ("stylized", "clothed", "game", "real", *QUADRUPED_SUITES):
         hits = [r for r in rows["parts"] if r["suite"] == suite]
-        parts[suite] = {m: float(np.mean([r[m] for r in hits])) for m in ("ours", "ours_no_inverse")
+        parts[suite] = {m: float(np.mean([r[m] for r in hits])) for m in ("ours", "ours_no_inverse", "ours_decoder")
                         if hits and all(m in r for r in hits)}
         if "ours" in parts[suite]:
             parts[suite]["ours_interval"] = list(bootstrap_interval([r["ours"] for r in hits]))
@@ -956,11 +962,14 @@ def markdown(metrics: dict, record: dict) -> str:
             where = {"stylized": "Mixamo", "clothed": "MGN", "hippo": "SMAL hippo"}[suite]
             lines.append(f"\nPaper's baselines on its {where} set (PMD / ELS): {others}.")
         lines.append("")
-    lines += ["## parts (part accuracy, %)", "", "| suite | ours [95% interval] | ours_no_inverse |", "|---|---|---|"]
+    lines += ["## parts (part accuracy, %)", "", "| suite | ours [95% interval] | ours_no_inverse | ours_decoder |",
+              "|---|---|---|---|"]
     for suite, row in suites.get("parts", {}).items():
         low, high = row.get("ours_interval", (float("nan"),) * 2)
         lines.append(f"| {suite} | {row.get('ours', float('nan')):.1f} [{low:.1f}, {high:.1f}] | "
-                     f"{row.get('ours_no_inverse', float('nan')):.1f} |")
+                     f"{row.get('ours_no_inverse', float('nan')):.1f} | {row.get('ours_decoder', float('nan')):.1f} |")
+    lines += ["\n`ours_decoder`: the shape decoder's parts alone, where ours are read off the fitted skeleton "
+              "(`prepare(parts=\"bones\")`; nan where ours are the decoder's)."]
     lines += [f"\nPaper (Mixamo): ours {paper['parts']['ours']}%, SPT {paper['parts']['SPT']}%, "
               f"NBS {paper['parts']['NBS']}%.", "", "## goals", "",
               "A goal is met only when its whole 95% bootstrap interval (over characters) is on the right side of the "

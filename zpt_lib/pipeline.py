@@ -130,10 +130,10 @@ WEIGHT_CHOICES = ("field", "carried", "heat")
 #: part accuracy reported): "decoder" (the shape decoder's, as the paper's) or "bones" (humans, with
 #: fitted joints: the part most likely under both the decoder and bone heat on the fitted skeleton,
 #: :func:`zpt_lib.parts.parts_with_bones`; the most often right on the validation pools,
-#: ``benchmarks/carried_parts.py --sources --bones``, session 32; not the default: in test-time
-#: training it moves no pose measurably, ``carried_parts_bones.json``, and it is not yet read on the
-#: test suites).
-PART_CHOICES = ("decoder", "bones")
+#: ``benchmarks/carried_parts.py --sources --bones``, session 32; in test-time training it moves no pose
+#: measurably, ``carried_parts_bones.json``) or "auto" ("bones" where the models are a human's and its
+#: joints are fitted on a rest read as it comes, "decoder" otherwise).
+PART_CHOICES = ("decoder", "bones", "auto")
 #: How ``rest="unpose"`` takes a mesh back to a T-pose: ``rounds`` of reading its rest and undoing it,
 #: then its ``joints`` fitted again on the un-posed mesh ("refit") or the last fit's carried back with
 #: it ("carried"); the skin weights it un-poses by: the fitted body's "carried" by distance
@@ -185,6 +185,8 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
     models = models or load_models()
     on_stage = on_stage or (lambda stage: None)
     human = models.category == "human"
+    if parts == "auto":
+        parts = "bones" if human and joints == "fit" and rest != "unpose" else "decoder"
     if parts == "bones" and not human:
         raise ValueError(f"parts='bones' reads the parts off a human's fitted joints; these models are for "
                          f"{models.category}s, whose joints are not fitted: use parts='decoder'")
