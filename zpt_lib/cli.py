@@ -80,7 +80,8 @@ def _prepare(args) -> int:
     counts = np.bincount(prepared.parts, minlength=len(part_names))
     print(f"{args.file}: {character.n_vertices} vertices, shape code fitted in {prepared.seconds:.1f} s"
           + (" (cached)" if prepared.meta["cached"] else ""))
-    print("  parts: " + ", ".join(f"{part_names[k]} {c}" for k, c in enumerate(counts) if c))
+    print("  parts" + (" (the decoder's, narrowed by the fitted skeleton's)" if prepared.meta["parts"] == "bones" else "")
+          + ": " + ", ".join(f"{part_names[k]} {c}" for k, c in enumerate(counts) if c))
     print("  " + prepared.rest_in_words(models.prior))
     print("  joints: " + ("fitted on the surface (zpt_lib.joint_fit)" if prepared.meta["joints"] == "fit"
                           else "as the pose field finds them"))

@@ -132,7 +132,10 @@ WEIGHT_CHOICES = ("field", "carried", "heat")
 #: :func:`zpt_lib.parts.parts_with_bones`; the most often right on the validation pools,
 #: ``benchmarks/carried_parts.py --sources --bones``, session 32; in test-time training it moves no pose
 #: measurably, ``carried_parts_bones.json``) or "auto" ("bones" where the models are a human's and its
-#: joints are fitted on a rest read as it comes, "decoder" otherwise).
+#: joints are fitted on a rest read as it comes, "decoder" otherwise). "auto" as the default, through the
+#: test suites (session 33, ``eval_compare_session33_parts_auto_*.json``): the real humanoids' parts
+#: +3.6 [+0.4, +7.5] points, but the clothed suite's -0.3 and the exported rig's game-like PMD +0.09
+#: [+0.02, +0.19]: by the rule written before the run (``benchmarks/eval_compare.py``), not the default.
 PART_CHOICES = ("decoder", "bones", "auto")
 #: How ``rest="unpose"`` takes a mesh back to a T-pose: ``rounds`` of reading its rest and undoing it,
 #: then its ``joints`` fitted again on the un-posed mesh ("refit") or the last fit's carried back with
