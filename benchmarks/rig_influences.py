@@ -98,6 +98,20 @@ def rig_variants(models, ready, field_codes) -> dict:
             "all weights": weights.astype(np.float32)}
 
 
+def rig_pose_inputs(ready, codes, given, prior) -> tuple:
+    """(the pose codes the field is given, the rotations (T, J, 3, 3) the rig plays) of a validation
+    case (``benchmarks.joint_fit.validation_cases``: ``given`` None for absolute poses), as ``zpt eval``'s
+    ``rig_export`` row makes them."""
+    import torch
+
+    field_codes = ready.pose_codes(codes, prior) if given is None else given
+    with torch.no_grad():
+        rotations = prior.decode(torch.as_tensor(codes if given is None else given)).numpy()
+    if given is None:  # absolute poses: the rig bound at the estimated rest plays them from there
+        rotations = ready.pose_rotations(rotations, prior)
+    return field_codes, rotations
+
+
 def posed_round(characters: int, frames: int, weights: str, record_name: str) -> int:
     import torch
     from tqdm.auto import tqdm
@@ -114,11 +128,7 @@ def posed_round(characters: int, frames: int, weights: str, record_name: str) ->
     rows = []
     for pool, character, truth, given, _ in tqdm(cases, desc="characters", unit="character"):
         ready = prepare(without_rig(character), models, weights=weights)  # otherwise today's defaults, as zpt eval
-        field_codes = ready.pose_codes(codes, prior) if given is None else given
-        with torch.no_grad():
-            rotations = prior.decode(torch.as_tensor(codes if given is None else given)).numpy()
-        if given is None:  # absolute poses: the rig bound at the estimated rest plays them from there
-            rotations = ready.pose_rotations(rotations, prior)
+        field_codes, rotations = rig_pose_inputs(ready, codes, given, prior)
         joints, parents = ready.subject.joints[0].numpy(), np.asarray(prior.config.parents)
         posed = {name: Rig(character.vertices, character.faces, joints, parents, list(prior.config.joint_names),
                            weights).pose(rotations)

@@ -124,23 +124,25 @@ def skinning_weights(field, subject, driving_body=None, pose_codes=None, ttt_con
     return weights
 
 
-def bind_rigid_pieces(weights, pieces, parts, min_share: float = 0.9) -> tuple[np.ndarray, int]:
-    """Bind every piece but the largest (the body) rigidly to its main joint when the parts put at
-    least ``min_share`` of its vertices in one part. Returns (weights, number of pieces bound)."""
-    weights = np.array(weights, np.float64, copy=True)
+def rigid_pieces(pieces, parts, min_share: float = 0.9) -> list:
+    """The pieces (ids in ``pieces``, one per vertex) to bind rigidly: every piece but the largest (the
+    body) whose vertices the parts put, at least ``min_share`` of them, in one part."""
     sizes = np.bincount(pieces)
-    bound = 0
-    for piece in np.flatnonzero(sizes):
-        if piece == np.argmax(sizes):
-            continue
+    return [int(piece) for piece in np.flatnonzero(sizes) if piece != np.argmax(sizes)
+            and np.bincount(np.asarray(parts)[pieces == piece]).max() / sizes[piece] >= min_share]
+
+
+def bind_rigid_pieces(weights, pieces, parts, min_share: float = 0.9) -> tuple[np.ndarray, int]:
+    """Bind each of the :func:`rigid_pieces` rigidly to its main joint (the one carrying most of its
+    weight). Returns (weights, number of pieces bound)."""
+    weights = np.array(weights, np.float64, copy=True)
+    bound = rigid_pieces(pieces, parts, min_share)
+    for piece in bound:
         members = np.flatnonzero(pieces == piece)
-        share = np.bincount(np.asarray(parts)[members]).max() / len(members)
-        if share >= min_share:
-            joint = int(np.argmax(weights[members].sum(0)))
-            weights[members] = 0.0
-            weights[members, joint] = 1.0
-            bound += 1
-    return weights, bound
+        joint = int(np.argmax(weights[members].sum(0)))
+        weights[members] = 0.0
+        weights[members, joint] = 1.0
+    return weights, len(bound)
 
 
 def keep_largest(weights, k: int = MAX_INFLUENCES) -> np.ndarray:
