@@ -50,6 +50,15 @@ surface: ELS 0.9569 cut, 0.9609 every weight kept (so part of session 30's -0.00
 as guessed), but the refit, which matches positions, not the surface, gets none of it back (0.9569); PMD
 +0.05 [-0.00, +0.10] real, stylized -0.010 [-0.027, +0.001]. What would get it back: more than 4
 influences (glTF's ``JOINTS_1`` / ``WEIGHTS_1``), for engines that read them.
+
+Session 33: that option exists (``zpt rig --joints-per-vertex 8``), and the posed round has its variant, "8 cut"
+(the 8 largest kept), reported against the cut, not ruled on (a choice for engines, 4 stays the default):
+``--posed --record rig_influences_posed_eight`` and ``--posed --weights heat --record rig_influences_posed_eight_heat``
+(2-core AMD EPYC, 5 minutes each). With M's weights: the two real characters' ELS +0.0095 [+0.0001, +0.0190], PMD
++0.008 [-0.001, +0.016] (no measurable difference); the generated pools within +-0.001 in both. With bone heat's
+tuned share: ELS higher on every pool but the game-like (real +0.0034 [+0.0008, +0.0059], A-posed +0.0020 [+0.0008,
++0.0042], clothed +0.0005), PMD no measurable difference anywhere (real +0.046 [-0.002, +0.094]). The other variants'
+figures repeat session 31's.
 """
 
 from __future__ import annotations
@@ -75,12 +84,13 @@ def dropped_by_the_cut(weights, k: int) -> dict:
 #: the rule's margins (fixed before the run): PMD interval upper end below this share of cut's PMD,
 #: ELS interval lower end above minus this
 POSED_MARGIN = {"pmd_share": 0.01, "els": 0.002}
-RIG_VARIANTS = ("cut", "fitted", "all weights")
+RIG_VARIANTS = ("cut", "fitted", "8 cut", "all weights")
 
 
 def rig_variants(models, ready, field_codes) -> dict:
     """The character's rig weights (N, J) as ``zpt eval``'s ``rig_export`` makes them, tuned over
-    ``field_codes``' tuning poses: the 4 largest kept, the 4 refitted, and all of them."""
+    ``field_codes``' tuning poses: the 4 largest kept, the 4 refitted, the 8 largest kept
+    (``zpt rig --joints-per-vertex 8``), and all of them."""
     import torch
 
     from zpt_lib.rig_export import bind_rigid_pieces, fitted_influences, keep_largest, mesh_pieces, skinning_weights
@@ -95,6 +105,7 @@ def rig_variants(models, ready, field_codes) -> dict:
     joints = subject.joints[0].numpy()
     return {"cut": keep_largest(weights),
             "fitted": fitted_influences(weights, subject.vertices, joints, np.asarray(prior.config.parents), rotations),
+            "8 cut": keep_largest(weights, 8),
             "all weights": weights.astype(np.float32)}
 
 
@@ -150,6 +161,12 @@ def posed_round(characters: int, frames: int, weights: str, record_name: str) ->
             entry[v] = {m: float(np.mean([r[v][m] for r in per])) for m in ("pmd", "els", "to_all_weights")}
         entry["fitted - cut"] = {m: paired_difference([r["fitted"][m] for r in per], [r["cut"][m] for r in per])
                                  for m in ("pmd", "els")}
+        entry["8 cut - cut"] = {m: paired_difference([r["8 cut"][m] for r in per], [r["cut"][m] for r in per])
+                                for m in ("pmd", "els")}  # reported, not ruled on: an option, not a default
+        e8 = entry["8 cut - cut"]
+        print(f"{pool:11s} 8 cut - cut: PMD {e8['pmd']['mean']:+.4f} [{e8['pmd']['interval'][0]:+.4f}, "
+              f"{e8['pmd']['interval'][1]:+.4f}] ELS {e8['els']['mean']:+.4f} [{e8['els']['interval'][0]:+.4f}, "
+              f"{e8['els']['interval'][1]:+.4f}]")
         d = entry["fitted - cut"]
         entry["not worse"] = bool(d["pmd"]["interval"][1] < POSED_MARGIN["pmd_share"] * entry["cut"]["pmd"]
                                   and d["els"]["interval"][0] > -POSED_MARGIN["els"])

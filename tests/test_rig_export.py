@@ -218,6 +218,10 @@ def test_zpt_rig_writes_a_file_and_refuses_bad_input(realdata, tmp_path, capsys)
     out = tmp_path / "rigged.glb"
     assert main(["rig", str(realdata / "quaternius" / "KnightCharacter.glb"), "-o", str(out), "--no-ttt"]) == 0
     assert out.is_file() and "31 joints" in capsys.readouterr().out
+    eight = tmp_path / "rigged8.glb"  # a second set of joints and weights, for engines that read it
+    assert main(["rig", str(realdata / "quaternius" / "KnightCharacter.glb"), "-o", str(eight), "--no-ttt",
+                 "--joints-per-vertex", "8"]) == 0
+    assert "up to 8 a vertex" in capsys.readouterr().out and eight.stat().st_size > out.stat().st_size
     assert main(["rig", str(tmp_path / "missing.obj"), "-o", str(tmp_path / "x.glb")]) == 3
     assert "missing.obj" in capsys.readouterr().err and not (tmp_path / "x.glb").exists()
     assert main(["rig", str(realdata / "quaternius" / "KnightCharacter.glb"), "-o", str(tmp_path / "x.obj")]) == 2
@@ -230,3 +234,39 @@ def test_zpt_rig_writes_a_file_and_refuses_bad_input(realdata, tmp_path, capsys)
     assert main(["rig", str(realdata / "quaternius" / "KnightCharacter.glb"), "-o", str(tmp_path / "z.glb"),
                  "--pose-from", str(witch)]) == 3
     assert "no animation clips" in capsys.readouterr().err and not (tmp_path / "z.glb").exists()
+
+
+def test_eight_joints_a_vertex_are_written_as_a_second_set(tmp_path):
+    """``joints_per_vertex=8``: JOINTS_1 / WEIGHTS_1 beside JOINTS_0 / WEIGHTS_0; the validator finds no
+    error, and the file played by our reader is the rig posed by LBS with all 8. More than 8 joints on a
+    vertex is refused with the file's name, and nothing is written."""
+    import pygltflib as g
+
+    from data_gen import stylized
+    from data_gen.poses import clip_seeds, euler_to_rotmat, make_clip
+    from zpt_lib.io import read_gltf
+
+    character = stylized.make_stylized(stylized.sample_recipe(stylized.pool_seeds("train", 1)[0], "train"))
+    eight = X.keep_largest(character.skin_weights, 8)
+    assert (eight > 0).sum(1).max() > 4  # some vertex needs the second set
+    clip = euler_to_rotmat(make_clip("walk", clip_seeds("validation", 1)[0], n_frames=4).euler).numpy()
+    rig = X.Rig(character.vertices, character.faces, character.joints, np.asarray(character.joint_parents),
+                list(character.joint_names), eight, {"walk": clip})
+    path = X.save_rigged_glb(tmp_path / "eight.glb", rig)
+    attributes = g.GLTF2().load_binary(str(path)).meshes[0].primitives[0].attributes
+    assert getattr(attributes, "JOINTS_1", None) is not None and getattr(attributes, "WEIGHTS_1", None) is not None
+    done = subprocess.run([*_validator_command(), str(path)], capture_output=True, text=True)
+    report = json.loads(done.stdout.splitlines()[-1])
+    assert done.returncode == 0 and report["numErrors"] == 0, report["messages"]
+    back, size = read_gltf(path), np.ptp(rig.vertices, axis=0).max()
+    for frame in (0, 3):
+        assert np.abs(back.posed_vertices("walk", frame / rig.fps) - rig.pose(clip[frame])[0]).max() < 1e-4 * size
+    four = X.save_rigged_glb(tmp_path / "four.glb", X.Rig(rig.vertices, rig.faces, rig.joints, rig.parents,
+                                                          rig.names, X.keep_largest(character.skin_weights)))
+    assert getattr(g.GLTF2().load_binary(str(four)).meshes[0].primitives[0].attributes, "JOINTS_1", None) is None
+    dense = np.full((len(rig.vertices), len(rig.joints)), 1.0 / len(rig.joints), np.float32)
+    with pytest.raises(ValueError, match="dense.glb.*at most 8"):
+        X.save_rigged_glb(tmp_path / "dense.glb", X.Rig(rig.vertices, rig.faces, rig.joints, rig.parents, rig.names, dense))
+    assert not (tmp_path / "dense.glb").exists()
+    with pytest.raises(ValueError, match="joints_per_vertex must be one of"):
+        X.character_rig(None, None, None, joints_per_vertex=6)

@@ -292,13 +292,14 @@ def _rig(args) -> int:
     prepared = prepare(character, models, progress=True, rest=args.rest, joints=args.joints, weights=args.weights,
                        parts=args.parts, on_stage=stages.done)
     print("  " + prepared.rest_in_words(models.prior))
-    result = rig(prepared, clips, models, names=args.names, ttt=not args.no_ttt)
+    result = rig(prepared, clips, models, names=args.names, ttt=not args.no_ttt, joints_per_vertex=args.joints_per_vertex)
     stages.done("joints, weights" + ("" if args.no_ttt else " (tuned by test-time training)") + " and clips")
     save_rigged_glb(out, result)
     stages.done("write")
     stages.total()
     frames = sum(len(r) for r in result.clips.values())
-    print(f"wrote {out}: {character.n_vertices} vertices skinned to {len(result.joints)} joints ({args.names} names)"
+    print(f"wrote {out}: {character.n_vertices} vertices skinned to {len(result.joints)} joints ({args.names} names, "
+          f"up to {args.joints_per_vertex} a vertex)"
           + (f", {len(result.clips)} clip(s), {frames} frames" if result.clips else ", no clips"))
     return 0
 
@@ -585,7 +586,7 @@ def main(argv=None) -> int:
 
     rg = sub.add_parser("rig", help="the character as a skinned glTF (joints, weights), with clips as skeletal animation",
                         description="Rig an unrigged character: joints where the pose field finds them, its skinning "
-                                    "weights (tuned by test-time training), 4 per vertex, and each --pose-from clip as "
+                                    "weights (tuned by test-time training), 4 (or 8) per vertex, and each --pose-from clip as "
                                     "per-joint rotations. Opens in Blender, Godot, Unity and three.js.")
     rg.add_argument("file", help="the character: OBJ, PLY, STL, OFF, GLB or glTF")
     rg.add_argument("-o", "--output", required=True, help="the rigged .glb to write")
@@ -595,6 +596,10 @@ def main(argv=None) -> int:
     rg.add_argument("--names", choices=["cmu", "mixamo"], default="cmu",
                     help="bone names: ours (CMU-style, default) or Mixamo's (mixamorig:Hips, ...)")
     rg.add_argument("--no-ttt", action="store_true", help="the pose field's weights as trained (no tuning)")
+    rg.add_argument("--joints-per-vertex", type=int, choices=[4, 8], default=4,
+                    help="4 (default: glTF's JOINTS_0/WEIGHTS_0, read by every engine) or 8 (adds JOINTS_1/WEIGHTS_1, "
+                         "for tools that read it, such as Blender and Babylon.js; three.js and Godot read the first "
+                         "set alone)")
     rg.add_argument("--joint-map", default=None, help="a JSON file {our joint: their joint} for the clips' skeletons")
     rg.add_argument("-v", "--verbose", action="store_true", help="print the seconds each stage took")
     rg.add_argument("--up", choices=["y", "z"], default=None, help="the character file's up axis (default: read off the file)")

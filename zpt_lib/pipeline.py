@@ -409,11 +409,12 @@ def tune_in_batches(models: Models, prepared: Prepared, codes, ttt_config=None, 
 
 
 def rig(prepared: Prepared, clips: dict | None = None, models: Models | None = None, names: str = "cmu",
-        ttt: bool = True, ttt_config=None, progress: bool = True):
+        ttt: bool = True, ttt_config=None, progress: bool = True, joints_per_vertex: int = 4):
     """The character as a skinned rig (:class:`zpt_lib.rig_export.Rig`, in file units, y up): the
     joints M finds on it, its skinning weights tuned by test-time training over the clips' frames
     (up to :data:`zpt_lib.ttt.TUNING_POSES`, spread over them) or, with no clips, over a few
-    poses that move every joint; 4 joints per vertex; separate pieces the parts put in one part
+    poses that move every joint; ``joints_per_vertex`` 4 (glTF's one set, every engine) or 8 (a
+    second set, for engines that read it); separate pieces the parts put in one part
     bound rigidly. ``clips`` ({name: pose codes (T, latent)}) become skeletal animation; ``names``:
     "cmu" or "mixamo" bone names. Write it with :func:`zpt_lib.rig_export.save_rigged_glb`."""
     import torch
@@ -432,7 +433,8 @@ def rig(prepared: Prepared, clips: dict | None = None, models: Models | None = N
         if ttt:
             tuning = tuning_poses(np.concatenate(list(relative.values())) if clips else
                                   prepared.pose_codes(X.exercise_poses(prior, models.category), prior))
-        result = X.character_rig(models, prepared.subject, prepared.parts, tuning, ttt_config, names)
+        result = X.character_rig(models, prepared.subject, prepared.parts, tuning, ttt_config, names,
+                                 joints_per_vertex=joints_per_vertex)
         bar.update()
         with torch.no_grad():
             result.clips = {name: prepared.pose_rotations(prior.decode(torch.as_tensor(codes)).numpy(), prior)

@@ -27,8 +27,11 @@ import numpy as np
 
 from zpt_lib.geometry import mesh_pieces
 
-#: Joints per vertex in the exported file (glTF's JOINTS_0 / WEIGHTS_0).
+#: Joints per vertex in the exported file by default (glTF's JOINTS_0 / WEIGHTS_0, which every engine
+#: reads); :data:`JOINTS_PER_VERTEX_CHOICES` 8 adds a second set (JOINTS_1 / WEIGHTS_1) for tools
+#: that read it (Blender's importer, Babylon.js); three.js and Godot read the first set alone.
 MAX_INFLUENCES = 4
+JOINTS_PER_VERTEX_CHOICES = (4, 8)
 
 
 @dataclass
@@ -41,7 +44,7 @@ class Rig:
     joints: np.ndarray  # (J, 3) rest joint positions
     parents: np.ndarray  # (J,) parent index, -1 for the root
     names: list  # (J,) bone names in the chosen convention
-    weights: np.ndarray  # (N, J) at most MAX_INFLUENCES non-zero per row, rows sum to 1
+    weights: np.ndarray  # (N, J) at most 4 (or 8) non-zero per row, rows sum to 1
     clips: dict = field(default_factory=dict)  # clip name -> local rotations (T, J, 3, 3)
     fps: float = 30.0
 
@@ -74,11 +77,12 @@ def exercise_poses(prior, category: str = "human") -> np.ndarray:
 
 
 def character_rig(models, subject, parts, tuning_codes=None, ttt_config=None, names: str = "cmu",
-                  influences: str | None = None) -> Rig:
+                  influences: str | None = None, joints_per_vertex: int = MAX_INFLUENCES) -> Rig:
     """The rig of a character as M sees it (a :class:`zpt_lib.ttt.Subject`, its predicted ``parts``),
     in the normalised frame, without clips: M's joints; its weights, tuned by test-time training on
-    ``tuning_codes`` when given, rigid pieces bound to one joint, 4 per vertex (``influences``, None:
-    :data:`INFLUENCES`; "fitted" refits them over the tuning poses, or the exercise poses without them)."""
+    ``tuning_codes`` when given, rigid pieces bound to one joint, ``joints_per_vertex`` (4 or 8) per
+    vertex (``influences``, None: :data:`INFLUENCES`; "fitted" refits them over the tuning poses, or the
+    exercise poses without them)."""
     import torch
 
     from zpt_lib.ttt import TTTConfig
@@ -86,6 +90,8 @@ def character_rig(models, subject, parts, tuning_codes=None, ttt_config=None, na
     influences = influences or INFLUENCES
     if influences not in INFLUENCE_CHOICES:
         raise ValueError(f"influences must be one of {INFLUENCE_CHOICES}, got {influences!r}")
+    if joints_per_vertex not in JOINTS_PER_VERTEX_CHOICES:
+        raise ValueError(f"joints_per_vertex must be one of {JOINTS_PER_VERTEX_CHOICES}, got {joints_per_vertex!r}")
     ttt_config = ttt_config or TTTConfig.for_category(models.category)
     weights = skinning_weights(models.field, subject, models.driving_body, tuning_codes, ttt_config)
     weights, _ = bind_rigid_pieces(weights, mesh_pieces(subject.vertices, subject.faces), parts)
@@ -95,9 +101,9 @@ def character_rig(models, subject, parts, tuning_codes=None, ttt_config=None, na
         codes = exercise_poses(prior, models.category) if tuning_codes is None else tuning_codes
         with torch.no_grad():
             rotations = prior.decode(torch.as_tensor(np.asarray(codes, np.float32))).numpy()
-        kept = fitted_influences(weights, subject.vertices, joints, parents, rotations)
+        kept = fitted_influences(weights, subject.vertices, joints, parents, rotations, k=joints_per_vertex)
     else:
-        kept = keep_largest(weights)
+        kept = keep_largest(weights, joints_per_vertex)
     return Rig(subject.vertices, subject.faces, joints, parents, bone_names(prior.config.joint_names, names), kept)
 
 
@@ -276,7 +282,9 @@ def _unit_quaternions(rotations) -> np.ndarray:
 
 def save_rigged_glb(path, rig: Rig) -> Path:
     """Write ``rig`` as one binary glTF: a skinned mesh, its joint nodes and inverse bind matrices,
-    and every clip as a rotation channel per joint (LINEAR keys at ``rig.fps``). Atomic."""
+    and every clip as a rotation channel per joint (LINEAR keys at ``rig.fps``). Up to 4 joints a
+    vertex go in JOINTS_0 / WEIGHTS_0, up to 8 in JOINTS_1 / WEIGHTS_1 too; a rig with more on some
+    vertex is refused (cut it with :func:`keep_largest`). Atomic."""
     import pygltflib as g
     import trimesh
 
@@ -289,16 +297,27 @@ def save_rigged_glb(path, rig: Rig) -> Path:
     glb = GlbBuffers()
     add = glb.add
 
-    order = np.argsort(-rig.weights, axis=1)[:, :MAX_INFLUENCES]
+    # 4 influences a vertex (JOINTS_0 / WEIGHTS_0), or 8 when some vertex has more (JOINTS_1 / WEIGHTS_1 too)
+    width = MAX_INFLUENCES * max(1, -(-int((rig.weights > 0).sum(1).max()) // MAX_INFLUENCES))
+    if width > max(JOINTS_PER_VERTEX_CHOICES):
+        raise ValueError(f"{path}: the rig has up to {int((rig.weights > 0).sum(1).max())} joints on a vertex; "
+                         f"at most {max(JOINTS_PER_VERTEX_CHOICES)} can be written (keep_largest)")
+    order = np.argsort(-rig.weights, axis=1)[:, :width]
     influence = np.take_along_axis(rig.weights, order, axis=1).astype(np.float32)
     influence /= influence.sum(1, keepdims=True)
     order[influence == 0] = 0  # unused slots: joint 0 with weight 0
     normals = trimesh.Trimesh(vertices, faces, process=False).vertex_normals.astype(np.float32)
+    # a vertex no face uses (or only degenerate ones) has no normal; glTF wants unit length everywhere
+    normals[np.linalg.norm(normals, axis=1) < 0.5] = (0.0, 1.0, 0.0)
     attributes = g.Attributes(
         POSITION=add(vertices, g.VEC3, g.FLOAT, g.ARRAY_BUFFER, minmax=True),
-        NORMAL=add(normals, g.VEC3, g.FLOAT, g.ARRAY_BUFFER),
-        JOINTS_0=add(order.astype(np.uint16), g.VEC4, g.UNSIGNED_SHORT, g.ARRAY_BUFFER),
-        WEIGHTS_0=add(influence, g.VEC4, g.FLOAT, g.ARRAY_BUFFER))
+        NORMAL=add(normals, g.VEC3, g.FLOAT, g.ARRAY_BUFFER))
+    for k in range(width // MAX_INFLUENCES):  # pygltflib writes JOINTS_1 / WEIGHTS_1 as set here
+        block = slice(MAX_INFLUENCES * k, MAX_INFLUENCES * (k + 1))
+        setattr(attributes, f"JOINTS_{k}", add(np.ascontiguousarray(order[:, block].astype(np.uint16)), g.VEC4,
+                                               g.UNSIGNED_SHORT, g.ARRAY_BUFFER))
+        setattr(attributes, f"WEIGHTS_{k}", add(np.ascontiguousarray(influence[:, block]), g.VEC4, g.FLOAT,
+                                                g.ARRAY_BUFFER))
     indices = add(faces.astype(np.uint32).ravel(), g.SCALAR, g.UNSIGNED_INT, g.ELEMENT_ARRAY_BUFFER)
     # inverse bind matrices: each joint's rest transform is a translation to it (column-major)
     ibm = np.tile(np.eye(4, dtype=np.float32), (J, 1, 1))
