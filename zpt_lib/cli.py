@@ -598,8 +598,8 @@ def main(argv=None) -> int:
     rg.add_argument("--no-ttt", action="store_true", help="the pose field's weights as trained (no tuning)")
     rg.add_argument("--joints-per-vertex", type=int, choices=[4, 8], default=4,
                     help="4 (default: glTF's JOINTS_0/WEIGHTS_0, read by every engine) or 8 (adds JOINTS_1/WEIGHTS_1, "
-                         "for tools that read it, such as Blender and Babylon.js; three.js and Godot read the first "
-                         "set alone)")
+                         "for tools that read it, such as Babylon.js; three.js, Godot and Unity's common importers "
+                         "use the first set alone)")
     rg.add_argument("--joint-map", default=None, help="a JSON file {our joint: their joint} for the clips' skeletons")
     rg.add_argument("-v", "--verbose", action="store_true", help="print the seconds each stage took")
     rg.add_argument("--up", choices=["y", "z"], default=None, help="the character file's up axis (default: read off the file)")

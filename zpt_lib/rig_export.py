@@ -29,7 +29,7 @@ from zpt_lib.geometry import mesh_pieces
 
 #: Joints per vertex in the exported file by default (glTF's JOINTS_0 / WEIGHTS_0, which every engine
 #: reads); :data:`JOINTS_PER_VERTEX_CHOICES` 8 adds a second set (JOINTS_1 / WEIGHTS_1) for tools
-#: that read it (Blender's importer, Babylon.js); three.js and Godot read the first set alone.
+#: that read it (Babylon.js); three.js, Godot and Unity's common importers use the first set alone.
 MAX_INFLUENCES = 4
 JOINTS_PER_VERTEX_CHOICES = (4, 8)
 
