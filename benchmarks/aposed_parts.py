@@ -48,14 +48,13 @@ def a_posed(character):
 def part_sources(bare, truth, models) -> dict:
     """Parts right (%) of the decoder's, the bones' alone and their product on ``bare``, and the
     decoder's mean top probability."""
-    from zpt_lib.joint_fit import heat_weights
+    from benchmarks.carried_parts import decoder_probabilities, skeleton_heat
     from zpt_lib.parts import parts_with_bones
     from zpt_lib.pipeline import prepare
 
     both = prepare(bare, models, parts="bones")
-    heat = heat_weights(bare.vertices, bare.faces, both.joint_fit.joints, models.prior.config.parents, visible=True)
-    decoder = both.subject.features[:, -models.shape.config.n_parts:].numpy()
-    alone = parts_with_bones(np.ones_like(decoder), heat, models.prior.config.joint_names)
+    decoder = decoder_probabilities(models, both)
+    alone = parts_with_bones(np.ones_like(decoder), skeleton_heat(models, bare, both), models.prior.config.joint_names)
     found = {"decoder": decoder.argmax(1), "bones alone": alone, "both": both.parts}
     return {**{k: float(100 * (p == truth).mean()) for k, p in found.items()},
             "decoder_top_probability": float(decoder.max(1).mean())}

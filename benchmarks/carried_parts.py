@@ -148,7 +148,9 @@ def bone_sources(decoder, heat, joint_names) -> dict:
 
 def decoder_probabilities(models, ready):
     """The decoder's part probabilities (N, P) at a prepared character's vertices (M reads them)."""
-    return ready.subject.features[:, -models.shape.config.n_parts:].numpy()
+    from zpt_lib.pipeline import decoder_part_probabilities
+
+    return decoder_part_probabilities(ready.subject, models)
 
 
 def gt_parts(character, real_parts: dict):

@@ -122,15 +122,16 @@ def test_prepare_can_read_the_parts_off_the_fitted_joints(bodies, models):
     the joints are untouched. It needs fitted joints."""
     from zpt_lib.character import Character
     from zpt_lib.parts import parts_with_bones
-    from zpt_lib.pipeline import load_models, prepare
+    from zpt_lib.pipeline import decoder_part_probabilities, load_models, prepare
 
     body = bodies[-1]
     bare = Character(body.vertices, body.faces, name="held-out body")
     decoder, bones = prepare(bare, models), prepare(bare, models, parts="bones")
     assert decoder.meta["parts"] == "decoder" and bones.meta["parts"] == "bones"
     heat = JF.heat_weights(body.vertices, body.faces, bones.joint_fit.joints, models.prior.config.parents, visible=True)
-    expected = parts_with_bones(decoder.subject.features[:, -models.shape.config.n_parts:].numpy(), heat,
+    expected = parts_with_bones(decoder_part_probabilities(decoder.subject, models), heat,
                                 models.prior.config.joint_names)
+    assert np.array_equal(decoder_part_probabilities(decoder.subject, models).argmax(1), decoder.parts)
     assert np.array_equal(bones.parts, expected) and np.array_equal(bones.subject.parts, expected)
     assert np.array_equal(bones.subject.features.numpy(), decoder.subject.features.numpy())
     assert np.array_equal(bones.subject.joints.numpy(), decoder.subject.joints.numpy())

@@ -271,11 +271,12 @@ def predicted_parts(ctx: Context, character, prepared: dict | None = None) -> di
     """The part per vertex predicted by each shape module there is (``ours``, ``ours_no_inverse``);
     where ours are read off the fitted skeleton (``parts="bones"``), the decoder's alone too
     (``ours_decoder``: what the bones changed)."""
+    from zpt_lib.pipeline import decoder_part_probabilities
+
     prepared = prepare_for(ctx, character) if prepared is None else prepared
     found = {name: prepared[name].parts for name in ("ours", "ours_no_inverse") if name in prepared}
     if prepared["ours"].meta["parts"] == "bones":
-        n_parts = ctx.models.shape.config.n_parts
-        found["ours_decoder"] = prepared["ours"].subject.features[:, -n_parts:].numpy().argmax(1)
+        found["ours_decoder"] = decoder_part_probabilities(prepared["ours"].subject, ctx.models).argmax(1)
     return found
 
 

@@ -228,6 +228,12 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
                     estimate if rest == "estimate" else None, fitted)
 
 
+def decoder_part_probabilities(subject, models: Models) -> np.ndarray:
+    """(N, K) the shape decoder's part probabilities at a subject's vertices: the last K columns of
+    M's features (:meth:`zpt_lib.nets.PoseField.features`), whatever parts the subject carries."""
+    return subject.features[:, -models.shape.config.n_parts:].numpy()
+
+
 def _with_bone_parts(subject, character, models: Models, joints, weights: str):
     """``subject`` with its parts read off the fitted ``joints`` (J, 3) by bone heat and the decoder's
     part probabilities in its features (:func:`zpt_lib.parts.parts_with_bones`). With
@@ -241,8 +247,8 @@ def _with_bone_parts(subject, character, models: Models, joints, weights: str):
         heat = subject.carried_weights
     else:
         heat = heat_weights(character.vertices, character.faces, joints, models.prior.config.parents, visible=True)
-    decoder = subject.features[:, -models.shape.config.n_parts:].numpy()
-    return replace(subject, parts=parts_with_bones(decoder, heat, models.prior.config.joint_names))
+    return replace(subject, parts=parts_with_bones(decoder_part_probabilities(subject, models), heat,
+                                                   models.prior.config.joint_names))
 
 
 def fit_joints_of(subject, character, models: Models, estimate):

@@ -133,9 +133,10 @@ def skinning_weights(field, subject, driving_body=None, pose_codes=None, ttt_con
 def rigid_pieces(pieces, parts, min_share: float = 0.9) -> list:
     """The pieces (ids in ``pieces``, one per vertex) to bind rigidly: every piece but the largest (the
     body) whose vertices the parts put, at least ``min_share`` of them, in one part."""
-    sizes = np.bincount(pieces)
-    return [int(piece) for piece in np.flatnonzero(sizes) if piece != np.argmax(sizes)
-            and np.bincount(np.asarray(parts)[pieces == piece]).max() / sizes[piece] >= min_share]
+    sizes, parts = np.bincount(pieces), np.asarray(parts)
+    body = np.argmax(sizes)
+    return [int(piece) for piece in np.flatnonzero(sizes) if piece != body
+            and np.bincount(parts[pieces == piece]).max() / sizes[piece] >= min_share]
 
 
 def bind_rigid_pieces(weights, pieces, parts, min_share: float = 0.9) -> tuple[np.ndarray, int]:
@@ -298,10 +299,11 @@ def save_rigged_glb(path, rig: Rig) -> Path:
     add = glb.add
 
     # 4 influences a vertex (JOINTS_0 / WEIGHTS_0), or 8 when some vertex has more (JOINTS_1 / WEIGHTS_1 too)
-    width = MAX_INFLUENCES * max(1, -(-int((rig.weights > 0).sum(1).max()) // MAX_INFLUENCES))
-    if width > max(JOINTS_PER_VERTEX_CHOICES):
-        raise ValueError(f"{path}: the rig has up to {int((rig.weights > 0).sum(1).max())} joints on a vertex; "
+    most = int((rig.weights > 0).sum(1).max())
+    if most > max(JOINTS_PER_VERTEX_CHOICES):
+        raise ValueError(f"{path}: the rig has up to {most} joints on a vertex; "
                          f"at most {max(JOINTS_PER_VERTEX_CHOICES)} can be written (keep_largest)")
+    width = MAX_INFLUENCES * max(1, -(-most // MAX_INFLUENCES))
     order = np.argsort(-rig.weights, axis=1)[:, :width]
     influence = np.take_along_axis(rig.weights, order, axis=1).astype(np.float32)
     influence /= influence.sum(1, keepdims=True)
