@@ -24,10 +24,14 @@ A pool to choose a trust-the-bones rule on, with its rule written before.
 from __future__ import annotations
 
 import argparse
+import sys
+from pathlib import Path
 
-import numpy as np
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from _record import record
+import numpy as np  # noqa: E402
+
+from benchmarks._record import record  # noqa: E402
 
 #: the A-pose the characters are re-posed into (degrees, ``zpt_lib.rest.rest_rotations``)
 A_POSE = {"arms": 60.0, "elbows": 15.0, "thighs": 8.0, "knees": 8.0}

@@ -71,6 +71,22 @@ no pose moves measurably (real -0.02 [-0.04, -0.00], lower on 2 of 2; A-posed re
 on 2 of 4, the rest level; game-like -0.01 [-0.02, -0.00]; stylized and clothed within +-0.01; ELS level
 everywhere): as in session 27, the volume term moves little. The skeleton's parts stay an option.
 
+Round 4 (session 34, ``--sources --bones --aposed --record carried_parts_sources_trust``): when to trust the
+skeleton over the decoder. On the real Knight the decoder is confidently wrong (6.6% right), the bones alone are
+right on 51.7% and their product on 20.6%; ``benchmarks/aposed_parts.py`` found the same on A-posed copies of the
+game-like validation characters (34.3 / 61.9 / 41.9%), and the decoder's top probability does not flag it. Where the
+decoder and the bones disagree might: :func:`trusted_bones` keeps the decoder's parts unless its most likely part
+and the bones' agree on fewer than a share ``below`` of the vertices, and then takes the bones' alone
+(``trust bones below 0.4``, ``0.5``, ``0.6``). The product (round 3's ``decoder x bones``) went through the test
+suites in session 33 and failed the gate there (clothed parts -0.3, the rig's game-like PMD +0.09), so it is shown
+here but not a candidate: this round changes only the characters the decoder misreads. Pools: round 3's, and with
+``--aposed`` A-posed copies (``benchmarks.aposed_parts.a_posed``: arms 60, elbows 15, thighs and knees 8) of the
+game-like and stylized validation characters (``game-aposed``, ``stylized-aposed``). The rule, written before the
+run: a trust variant is admissible when on every pool the lower end of its paired part-accuracy difference against
+the decoder's is above -1 point (:data:`SOURCE_MARGIN`) and on no pool is its whole interval below zero (the gate's
+"no suite measurably lower"); the chosen one is the admissible one with the highest mean over the pools; none: the
+decoder's stay and nothing goes to the test suites.
+
 Results: ``benchmarks/results/carried_parts.json`` and ``carried_parts_sources.json`` (``--record`` another name;
 round 2: ``carried_parts_sources_bones.json``).
 Session 27 (2-core AMD EPYC, 12 characters per generated pool, 8 frames): no variant is admissible and no PMD moved
@@ -146,6 +162,32 @@ def bone_sources(decoder, heat, joint_names) -> dict:
             "decoder x bones": parts_with_bones(d, heat, joint_names)}
 
 
+#: round 4's candidates: the share of the vertices below which the decoder and the bones disagree too much
+TRUST_BELOW = (0.4, 0.5, 0.6)
+
+
+def trusted_bones(decoder, heat, joint_names, below: float):
+    """The decoder's most likely parts (N,) from its probabilities (N, P), unless they agree with the
+    bones' alone (bone heat's weights (N, J) merged by bone name) on fewer than a share ``below`` of
+    the vertices: then the bones'. A decoder in a wrong basin is sure of itself vertex by vertex;
+    the whole mesh disagreeing with the skeleton is what gives it away (round 4)."""
+    from zpt_lib.parts import bone_part_matrix
+
+    mine, bones = np.asarray(decoder).argmax(1), (np.asarray(heat) @ bone_part_matrix(joint_names)).argmax(1)
+    return bones if (mine == bones).mean() < below else mine
+
+
+def aposed_cases(characters: int) -> list:
+    """``(pool, bare character, GT parts)``: A-posed copies of the game-like and stylized validation
+    characters (:func:`benchmarks.aposed_parts.a_posed`), round 4's extra pools."""
+    from benchmarks.aposed_parts import a_posed
+    from benchmarks.shape_fit import validation_characters
+
+    return [(f"{pool}-aposed", a_posed(character), character.parts)
+            for pool, kind in (("game", "game"), ("stylized", "human"))
+            for character in validation_characters(characters, kind)]
+
+
 def decoder_probabilities(models, ready):
     """The decoder's part probabilities (N, P) at a prepared character's vertices (M reads them)."""
     from zpt_lib.pipeline import decoder_part_probabilities
@@ -168,6 +210,8 @@ def main(argv=None) -> int:
     parser.add_argument("--sources", action="store_true",
                         help="the second question: which source's parts are most often right (no posing)")
     parser.add_argument("--bones", action="store_true", help="with --sources: the bone-heat sources too (round 2)")
+    parser.add_argument("--aposed", action="store_true",
+                        help="with --sources --bones: round 4, the A-posed pools and the trust-the-bones candidates")
     parser.add_argument("--source", choices=["carried", "bones"], default="carried",
                         help="the posed question's parts: carried from the fitted body, or (round 3) the decoder's "
                              "narrowed by the fitted skeleton's (zpt_lib.parts.parts_with_bones), in TTT only")
@@ -246,17 +290,22 @@ def main_sources(args) -> int:
     models = load_models()
     real_parts = {c.name: c.parts for c in E.real_characters(REAL_SHAPE_TRAINING)}
     cases, _ = validation_cases(args.characters, args.frames, models.prior)
+    cases = [(pool, character, gt_parts(character, real_parts)) for pool, character, *_ in cases]
+    cases += aposed_cases(args.characters) if args.aposed else []
+    names = models.prior.config.joint_names
     rows = []
-    for pool, character, _, _, _ in tqdm(cases, desc="characters", unit="character"):
+    for pool, character, truth in tqdm(cases, desc="characters", unit="character"):
         ready = prepare(E.without_rig(character), models)
         fitted = ready.joint_fit
         carried, _ = carried_parts(character.vertices, fitted.body_vertices, models.driving_body.parts,
                                    models.shape.config.n_parts)
-        truth = gt_parts(character, real_parts)
         decoder = decoder_probabilities(models, ready)
         found = part_sources(decoder, carried)
         if args.bones:
-            found.update(bone_sources(decoder, skeleton_heat(models, character, ready), models.prior.config.joint_names))
+            heat = skeleton_heat(models, character, ready)
+            found.update(bone_sources(decoder, heat, names))
+            if args.aposed:
+                found.update({f"trust bones below {b:g}": trusted_bones(decoder, heat, names, b) for b in TRUST_BELOW})
         rows.append({"pool": pool, "character": character.name, **{k: part_accuracy(p, truth) for k, p in found.items()}})
         tqdm.write(f"{pool:11s} {character.name[:28]:28s} " + "  ".join(f"{k} {rows[-1][k]:5.1f}" for k in found))
     sources = [k for k in rows[0] if k not in ("pool", "character")]
@@ -267,16 +316,21 @@ def main_sources(args) -> int:
                            "interval": list(bootstrap_interval([r[k] for r in per])),
                            "vs_decoder": paired_difference([r[k] for r in per], [r["decoder"] for r in per])}
                        for k in sources}
-    verdicts = {k: {"admissible": all(pools[p][k]["vs_decoder"]["interval"][0] > -SOURCE_MARGIN for p in pools),
+    candidates = [k for k in sources if k.startswith("trust")] if args.aposed else [k for k in sources if k != "decoder"]
+    verdicts = {k: {"admissible": all(pools[p][k]["vs_decoder"]["interval"][0] > -SOURCE_MARGIN
+                                      and (not args.aposed or pools[p][k]["vs_decoder"]["interval"][1] >= 0)
+                                      for p in pools),
                     "mean_of_pools": float(np.mean([pools[p][k]["part_accuracy"] for p in pools]))}
-                for k in sources if k != "decoder"}
+                for k in candidates}
     admissible = [k for k, v in verdicts.items() if v["admissible"]]
     chosen = max(admissible, key=lambda k: verdicts[k]["mean_of_pools"]) if admissible else "decoder"
     written = record(args.record or ("carried_parts_sources_bones" if args.bones else "carried_parts_sources"), {
         "characters_per_pool": args.characters, "sources": sources, "margin_points": SOURCE_MARGIN,
         "rule": f"admissible when on every pool the lower end of the paired part-accuracy difference against the "
-                f"decoder's is above -{SOURCE_MARGIN} points; the admissible one with the highest mean over the "
-                f"pools' part accuracies; none: the decoder's", "pools": pools, "verdicts": verdicts,
+                f"decoder's is above -{SOURCE_MARGIN} points"
+                + (" and on no pool is its whole interval below zero (candidates: the trust variants)" if args.aposed
+                   else "") + "; the admissible one with the highest mean over the pools' part accuracies; none: the "
+                "decoder's", "pools": pools, "verdicts": verdicts, "candidates": candidates,
         "chosen": chosen, "rows": rows})
     for pool, entry in pools.items():
         print(f"{pool:11s} " + "  ".join(f"{k} {v['part_accuracy']:5.1f} ({v['vs_decoder']['mean']:+.1f} "
