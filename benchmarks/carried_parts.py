@@ -86,6 +86,15 @@ run: a trust variant is admissible when on every pool the lower end of its paire
 the decoder's is above -1 point (:data:`SOURCE_MARGIN`) and on no pool is its whole interval below zero (the gate's
 "no suite measurably lower"); the chosen one is the admissible one with the highest mean over the pools; none: the
 decoder's stay and nothing goes to the test suites.
+Result (``carried_parts_sources_trust.json``, 2-core AMD EPYC, 12 characters a generated pool, 5 minutes): all
+three admissible, **``trust bones below 0.6`` chosen** (mean of the pools 80.5% against the decoder's 67.7%; 0.5:
+76.7, 0.4: 74.4): game-aposed 32.4% -> 59.8% (+27.3 [+21.1, +33.4]), stylized-aposed 42.6 -> 76.6 (+34.0 [+22.3,
++43.9]), real-rested 62.1 -> 69.9 (+7.8 [+0.0, +15.6]), real 73.6 -> 88.5 (the witch's bones taken, 58.8 -> 88.6;
+the adventurer's decoder kept), game-like 76.4 -> 82.1 (+5.7 [+0.0, +11.9]), stylized and clothed unchanged (no
+character switched). The product stays far behind on the A-posed pools (39.6, 47.0): the Knight's pattern. The
+parts carried from the fitted body would be better still on stylized-aposed (82.4%) but not on the game-like pool
+(-8.7). ``prepare(parts="auto")`` is this rule (:func:`zpt_lib.parts.parts_trusting_bones`); its gate on the test
+suites is in ``benchmarks/eval_compare.py``.
 
 Results: ``benchmarks/results/carried_parts.json`` and ``carried_parts_sources.json`` (``--record`` another name;
 round 2: ``carried_parts_sources_bones.json``).
@@ -167,14 +176,11 @@ TRUST_BELOW = (0.4, 0.5, 0.6)
 
 
 def trusted_bones(decoder, heat, joint_names, below: float):
-    """The decoder's most likely parts (N,) from its probabilities (N, P), unless they agree with the
-    bones' alone (bone heat's weights (N, J) merged by bone name) on fewer than a share ``below`` of
-    the vertices: then the bones'. A decoder in a wrong basin is sure of itself vertex by vertex;
-    the whole mesh disagreeing with the skeleton is what gives it away (round 4)."""
-    from zpt_lib.parts import bone_part_matrix
+    """Round 4's source (:func:`zpt_lib.parts.parts_trusting_bones`): the decoder's most likely parts (N,),
+    unless they agree with the bones' alone on fewer than a share ``below`` of the vertices; then the bones'."""
+    from zpt_lib.parts import parts_trusting_bones
 
-    mine, bones = np.asarray(decoder).argmax(1), (np.asarray(heat) @ bone_part_matrix(joint_names)).argmax(1)
-    return bones if (mine == bones).mean() < below else mine
+    return parts_trusting_bones(decoder, heat, joint_names, below)[0]
 
 
 def aposed_cases(characters: int) -> list:

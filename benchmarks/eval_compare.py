@@ -18,6 +18,14 @@ clothed, game, real) part accuracy is measurably lower, and (3) on no human suit
 ``ours`` or ``rig_export`` measurably higher (interval above zero) or their ELS measurably lower
 (interval below zero). ``ours_no_ttt`` (whose poses do not read the parts) is the control: a
 measurable change there would mean the two records differ by more than the parts.
+
+Session 34's gate of ``prepare(parts="auto")`` with its new meaning (the decoder's parts unless the fitted
+skeleton's disagree with them on most of the mesh, then the skeleton's alone,
+``zpt_lib.parts.parts_trusting_bones``, chosen on the validation pools with A-posed copies,
+``carried_parts_sources_trust.json``), written before the branch's evaluation was read: the same three conditions
+as session 33's, against a fresh record of main's code (the branch differs from it by the default alone, so the
+control needs no allowance for another CPU or older code), on the human suites (stylized with its ablation,
+clothed, game, real; the animals' parts do not change).
 """
 
 from __future__ import annotations

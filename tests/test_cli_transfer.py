@@ -60,10 +60,13 @@ def test_prepare_command_and_its_cache(small_obj, tmp_path, capsys):
     assert np.load(out).shape == (body.n_vertices,)
     assert main(["prepare", str(path)]) == 0
     assert "(cached)" in capsys.readouterr().out
-    skeletons = tmp_path / "parts_bones.npy"  # --parts auto: a human's parts narrowed by its fitted skeleton's
-    assert main(["prepare", str(path), "--parts", "auto", "--parts-out", str(skeletons)]) == 0
+    skeletons = tmp_path / "parts_bones.npy"  # --parts bones: a human's parts narrowed by its fitted skeleton's
+    assert main(["prepare", str(path), "--parts", "bones", "--parts-out", str(skeletons)]) == 0
     assert "narrowed by the fitted skeleton's" in capsys.readouterr().out
     assert np.load(skeletons).shape == (body.n_vertices,)
+    assert main(["prepare", str(path), "--parts", "auto"]) == 0  # says which source it kept
+    said = capsys.readouterr().out.split("  parts")[1].split(":")[0]
+    assert said in ("", " (the fitted skeleton's")
 
 
 def _bad_mesh_files(tmp_path):

@@ -121,7 +121,7 @@ def test_prepare_can_read_the_parts_off_the_fitted_joints(bodies, models):
     joints, in the subject (test-time training's volume term) and the result alike; M's features and
     the joints are untouched. It needs fitted joints."""
     from zpt_lib.character import Character
-    from zpt_lib.parts import parts_with_bones
+    from zpt_lib.parts import parts_trusting_bones, parts_with_bones
     from zpt_lib.pipeline import decoder_part_probabilities, load_models, prepare
 
     body = bodies[-1]
@@ -143,10 +143,34 @@ def test_prepare_can_read_the_parts_off_the_fitted_joints(bodies, models):
         prepare(bare, load_models(category="quadruped"), parts="bones")
     both = prepare(bare, models, weights="heat", parts="bones")  # the heat it already carries, reused
     assert np.array_equal(both.parts, expected) and both.meta["weights"] == "heat"
-    auto = prepare(bare, models, parts="auto")  # "bones" where they can be read, "decoder" otherwise
-    assert auto.meta["parts"] == "bones" and np.array_equal(auto.parts, expected)
+    auto = prepare(bare, models, parts="auto")  # the decoder's, unless the bones disagree on most of the mesh
+    trusted, bones_taken = parts_trusting_bones(decoder_part_probabilities(decoder.subject, models), heat,
+                                                models.prior.config.joint_names)
+    assert auto.meta["parts"] == ("bones alone" if bones_taken else "decoder")
+    assert np.array_equal(auto.parts, trusted) and np.array_equal(auto.subject.parts, trusted)
     assert prepare(bare, models, joints="field", parts="auto").meta["parts"] == "decoder"
     assert prepare(bare, load_models(category="quadruped"), parts="auto").meta["parts"] == "decoder"
+
+
+def test_parts_trusting_bones_take_the_skeletons_only_where_the_decoder_misread_the_whole_mesh():
+    """The decoder's parts stay while they agree with the skeleton's on at least the share ``below`` of
+    the vertices, however unsure the decoder is; below it the skeleton's alone are taken, however sure."""
+    from zpt_lib.parts import PART_NAMES, parts_trusting_bones
+
+    names = ["LeftArm", "LeftForeArm"]
+    upper, lower = PART_NAMES.index("left_upper_arm"), PART_NAMES.index("left_lower_arm")
+    heat = np.array([[1.0, 0.0]] * 5 + [[0.0, 1.0]] * 5)  # the bones: five upper arm, five forearm
+    decoder = np.full((10, len(PART_NAMES)), 0.01)
+    decoder[:, upper] = 0.9  # sure everything is upper arm: agrees on half the vertices
+    parts, trusted = parts_trusting_bones(decoder, heat, names, below=0.6)
+    assert trusted and list(parts) == [upper] * 5 + [lower] * 5
+    parts, trusted = parts_trusting_bones(decoder, heat, names, below=0.5)  # half agree: not below it
+    assert not trusted and list(parts) == [upper] * 10
+    unsure = np.full((10, len(PART_NAMES)), 0.05)
+    unsure[:, lower] = 0.06
+    unsure[:8, upper] = 0.07  # barely prefers the upper arm on eight: agrees on 5 + 2 of 10
+    parts, trusted = parts_trusting_bones(unsure, heat, names, below=0.6)
+    assert not trusted and list(parts) == [upper] * 8 + [lower] * 2
 
 
 def test_parts_with_bones_narrow_the_decoders_by_the_skeletons():

@@ -19,6 +19,7 @@ import sys
 from pathlib import Path
 
 from zpt_lib.errors import EXIT_BAD_INPUT, EXIT_NO_MODELS, ZptError
+from zpt_lib.pipeline import DEFAULT_PARTS, PART_CHOICES  # numpy only at import time
 from zpt_lib.ttt import CLIP_KEYS, TTTConfig  # numpy only at import time
 
 TTT_STEPS = TTTConfig.steps
@@ -61,6 +62,11 @@ class _NoModels(Exception):
     pass
 
 
+#: where ``zpt prepare`` says a character's parts came from (``Prepared.meta["parts"]``)
+PARTS_IN_WORDS = {"decoder": "", "bones": " (the decoder's, narrowed by the fitted skeleton's)",
+                  "bones alone": " (the fitted skeleton's: the decoder's disagreed with them on most of the mesh)"}
+
+
 def _prepare(args) -> int:
     import numpy as np
 
@@ -80,7 +86,7 @@ def _prepare(args) -> int:
     counts = np.bincount(prepared.parts, minlength=len(part_names))
     print(f"{args.file}: {character.n_vertices} vertices, shape code fitted in {prepared.seconds:.1f} s"
           + (" (cached)" if prepared.meta["cached"] else ""))
-    print("  parts" + (" (the decoder's, narrowed by the fitted skeleton's)" if prepared.meta["parts"] == "bones" else "")
+    print("  parts" + PARTS_IN_WORDS[prepared.meta["parts"]]
           + ": " + ", ".join(f"{part_names[k]} {c}" for k, c in enumerate(counts) if c))
     print("  " + prepared.rest_in_words(models.prior))
     print("  joints: " + ("fitted on the surface (zpt_lib.joint_fit)" if prepared.meta["joints"] == "fit"
@@ -112,10 +118,11 @@ def _add_rest_option(parser) -> None:
                              "(with fitted joints: the pose field's mixed with those of the body fitted to the "
                              "surface) or heat (the pose field's mixed with bone heat's from the fitted joints); "
                              "the last two are experiments, see the README")
-    parser.add_argument("--parts", choices=["decoder", "bones", "auto"], default="decoder",
-                        help="where a human's parts come from: decoder (default; the shape decoder's), bones "
-                             "(with fitted joints: the part most likely under both the decoder and the fitted "
-                             "skeleton) or auto (bones where they can be read, decoder otherwise); see the README")
+    parser.add_argument("--parts", choices=PART_CHOICES, default=DEFAULT_PARTS,
+                        help=f"where a human's parts come from: decoder (the shape decoder's), bones (with fitted "
+                             f"joints: the part most likely under both the decoder and the fitted skeleton) or auto "
+                             f"(the decoder's, unless the fitted skeleton's disagree with them on most of the mesh: "
+                             f"then the skeleton's); default {DEFAULT_PARTS}; see the README")
 
 
 def _pose_codes_from(args, prior):

@@ -269,13 +269,14 @@ def _estimated(prepared: dict) -> str:
 
 def predicted_parts(ctx: Context, character, prepared: dict | None = None) -> dict:
     """The part per vertex predicted by each shape module there is (``ours``, ``ours_no_inverse``);
-    where ours are read off the fitted skeleton (``parts="bones"``), the decoder's alone too
-    (``ours_decoder``: what the bones changed)."""
-    from zpt_lib.pipeline import decoder_part_probabilities
+    where ours may be read off the fitted skeleton (a default other than the decoder's,
+    :data:`zpt_lib.pipeline.DEFAULT_PARTS`), the decoder's alone too (``ours_decoder``: what the bones
+    changed), on every character the skeleton was read for."""
+    from zpt_lib.pipeline import DEFAULT_PARTS, decoder_part_probabilities
 
     prepared = prepare_for(ctx, character) if prepared is None else prepared
     found = {name: prepared[name].parts for name in ("ours", "ours_no_inverse") if name in prepared}
-    if prepared["ours"].meta["parts"] == "bones":
+    if prepared["ours"].meta["parts"] != "decoder" or (DEFAULT_PARTS != "decoder" and prepared["ours"].joint_fit):
         found["ours_decoder"] = decoder_part_probabilities(prepared["ours"].subject, ctx.models).argmax(1)
     return found
 

@@ -144,6 +144,25 @@ def parts_from_weights(skin_weights: np.ndarray, bone_names, bone_to_part=CMU_BO
 BONE_PART_FLOOR = 0.05
 
 
+#: Below this share of the vertices on which the decoder's most likely part and the fitted skeleton's
+#: agree, :func:`parts_trusting_bones` takes the decoder to have misread the character and keeps the
+#: skeleton's parts alone: chosen among 0.4, 0.5 and 0.6 on the validation pools with A-posed copies
+#: (``benchmarks/carried_parts.py --sources --bones --aposed``, round 4, session 34).
+BONE_TRUST_BELOW = 0.6
+
+
+def parts_trusting_bones(decoder_probabilities, heat_weights, bone_names, below: float = BONE_TRUST_BELOW):
+    """``(parts (N,), trusted)``: the decoder's most likely parts, unless they agree with the fitted
+    skeleton's (bone heat's weights (N, J) merged by bone name) on fewer than a share ``below`` of the
+    vertices; then the skeleton's, and ``trusted`` is True. A decoder that fitted a character into a
+    wrong basin (an A-posed one read as a T-posed body: arms as chest) is sure of itself vertex by
+    vertex, so its probabilities do not flag it; the whole mesh disagreeing with the bones does."""
+    mine = np.asarray(decoder_probabilities).argmax(1).astype(np.int64)
+    bones = parts_from_weights(heat_weights, bone_names)
+    trusted = bool((mine == bones).mean() < below)
+    return (bones if trusted else mine), trusted
+
+
 def parts_with_bones(decoder_probabilities, heat_weights, bone_names, floor: float = BONE_PART_FLOOR):
     """The part per vertex (N,) most likely under both the shape decoder's part probabilities (N, K)
     and the fitted skeleton's: bone heat's skin weights (N, J) on it

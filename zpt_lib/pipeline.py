@@ -131,12 +131,15 @@ WEIGHT_CHOICES = ("field", "carried", "heat")
 #: fitted joints: the part most likely under both the decoder and bone heat on the fitted skeleton,
 #: :func:`zpt_lib.parts.parts_with_bones`; the most often right on the validation pools,
 #: ``benchmarks/carried_parts.py --sources --bones``, session 32; in test-time training it moves no pose
-#: measurably, ``carried_parts_bones.json``) or "auto" ("bones" where the models are a human's and its
-#: joints are fitted on a rest read as it comes, "decoder" otherwise). "auto" as the default, through the
-#: test suites (session 33, ``eval_compare_session33_parts_auto_*.json``): the real humanoids' parts
-#: +3.6 [+0.4, +7.5] points, but the clothed suite's -0.3 and the exported rig's game-like PMD +0.09
-#: [+0.02, +0.19]: by the rule written before the run (``benchmarks/eval_compare.py``), not the default.
+#: measurably, ``carried_parts_bones.json``; through the test suites as a default, session 33, the real
+#: humanoids' parts +3.6 [+0.4, +7.5] points, but the clothed suite's -0.3 and the exported rig's game-like
+#: PMD +0.09 [+0.02, +0.19], ``eval_compare_session33_parts_auto_*.json``: not the default) or "auto"
+#: (humans with fitted joints on a rest read as it comes: the decoder's, unless the skeleton's parts
+#: disagree with them on most of the mesh, and then the skeleton's alone, as a decoder that misread an
+#: A-posed character is sure of its wrong parts, :func:`zpt_lib.parts.parts_trusting_bones`, chosen on
+#: A-posed validation copies, ``carried_parts_sources_trust.json``; "decoder" otherwise).
 PART_CHOICES = ("decoder", "bones", "auto")
+DEFAULT_PARTS = "decoder"
 #: How ``rest="unpose"`` takes a mesh back to a T-pose: ``rounds`` of reading its rest and undoing it,
 #: then its ``joints`` fitted again on the un-posed mesh ("refit") or the last fit's carried back with
 #: it ("carried"); the skin weights it un-poses by: the fitted body's "carried" by distance
@@ -148,7 +151,7 @@ UNPOSE = {"rounds": 1, "joints": "refit", "weights": "carried"}
 
 def prepare(character, models: Models | None = None, progress: bool = False, rest: str = "estimate",
             on_stage=None, joints: str = "fit", weights: str = "field", unpose: dict | None = None,
-            parts: str = "decoder") -> Prepared:
+            parts: str = DEFAULT_PARTS) -> Prepared:
     """Fit the character's shape code and parts (cached on disk by mesh hash), compute the pose
     field's features and joints for its vertices, and (humans) estimate how it rests: with
     ``rest="estimate"`` poses are then given relative to that rest, and with ``joints="fit"`` the
@@ -188,8 +191,8 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
     models = models or load_models()
     on_stage = on_stage or (lambda stage: None)
     human = models.category == "human"
-    if parts == "auto":
-        parts = "bones" if human and joints == "fit" and rest != "unpose" else "decoder"
+    if parts == "auto" and not (human and joints == "fit" and rest != "unpose"):
+        parts = "decoder"
     if parts == "bones" and not human:
         raise ValueError(f"parts='bones' reads the parts off a human's fitted joints; these models are for "
                          f"{models.category}s, whose joints are not fitted: use parts='decoder'")
@@ -220,9 +223,9 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
         return _prepared_unposed(character, models, estimate, fitted, meta, progress, mixed=weights,
                                  on_stage=on_stage, seconds=fit.seconds, **settings)
     found = fit.parts
-    if parts == "bones" and fitted is not None:
-        subject = _with_bone_parts(subject, character, models, fitted.joints, weights)
-        found, meta["parts"] = subject.parts, "bones"
+    if parts in ("bones", "auto") and fitted is not None:
+        subject, meta["parts"] = _with_bone_parts(subject, character, models, fitted.joints, weights, parts)
+        found = subject.parts
         on_stage("read the parts off the joints")
     return Prepared(character, fit.code, found, subject, fit.seconds, meta,
                     estimate if rest == "estimate" else None, fitted)
@@ -234,21 +237,27 @@ def decoder_part_probabilities(subject, models: Models) -> np.ndarray:
     return subject.features[:, -models.shape.config.n_parts:].numpy()
 
 
-def _with_bone_parts(subject, character, models: Models, joints, weights: str):
-    """``subject`` with its parts read off the fitted ``joints`` (J, 3) by bone heat and the decoder's
-    part probabilities in its features (:func:`zpt_lib.parts.parts_with_bones`). With
-    ``weights="heat"`` the subject already carries that bone heat, which is reused."""
+def _with_bone_parts(subject, character, models: Models, joints, weights: str, parts: str = "bones"):
+    """``(subject, source)``: ``subject`` with its parts read off the fitted ``joints`` (J, 3) by bone heat
+    and the decoder's part probabilities in its features: ``parts="bones"``, their product
+    (:func:`zpt_lib.parts.parts_with_bones`, source "bones"); ``"auto"``, the decoder's unless the
+    bones disagree with them on most of the mesh (:func:`zpt_lib.parts.parts_trusting_bones`, source
+    "decoder" or "bones alone"). With ``weights="heat"`` the subject already carries that bone heat,
+    which is reused."""
     from dataclasses import replace
 
     from zpt_lib.joint_fit import HEAT_WEIGHTS, heat_weights
-    from zpt_lib.parts import parts_with_bones
+    from zpt_lib.parts import parts_trusting_bones, parts_with_bones
 
     if weights == "heat" and HEAT_WEIGHTS["visible"]:
         heat = subject.carried_weights
     else:
         heat = heat_weights(character.vertices, character.faces, joints, models.prior.config.parents, visible=True)
-    return replace(subject, parts=parts_with_bones(decoder_part_probabilities(subject, models), heat,
-                                                   models.prior.config.joint_names))
+    names, decoder = models.prior.config.joint_names, decoder_part_probabilities(subject, models)
+    if parts == "bones":
+        return replace(subject, parts=parts_with_bones(decoder, heat, names)), "bones"
+    found, trusted = parts_trusting_bones(decoder, heat, names)
+    return (replace(subject, parts=found), "bones alone") if trusted else (subject, "decoder")
 
 
 def fit_joints_of(subject, character, models: Models, estimate):
