@@ -970,8 +970,8 @@ def markdown(metrics: dict, record: dict) -> str:
         low, high = row.get("ours_interval", (float("nan"),) * 2)
         lines.append(f"| {suite} | {row.get('ours', float('nan')):.1f} [{low:.1f}, {high:.1f}] | "
                      f"{row.get('ours_no_inverse', float('nan')):.1f} | {row.get('ours_decoder', float('nan')):.1f} |")
-    lines += ["\n`ours_decoder`: the shape decoder's parts alone, where ours are read off the fitted skeleton "
-              "(`prepare(parts=\"bones\")`; nan where ours are the decoder's)."]
+    lines += ["\n`ours_decoder`: the shape decoder's parts alone, where ours may be read off the fitted skeleton "
+              "(`prepare`'s parts \"bones\" or \"auto\"; nan where ours are the decoder's)."]
     lines += [f"\nPaper (Mixamo): ours {paper['parts']['ours']}%, SPT {paper['parts']['SPT']}%, "
               f"NBS {paper['parts']['NBS']}%.", "", "## goals", "",
               "A goal is met only when its whole 95% bootstrap interval (over characters) is on the right side of the "
