@@ -9,6 +9,8 @@ per suite, over the characters both records give GT parts for. Writes
 ``benchmarks/results/eval_compare_NAME.json``.
 
     python benchmarks/eval_compare.py --before 2b4ef38 --name session21
+    python benchmarks/eval_compare.py --before benchmarks/results/eval_main_session34.json \
+        --after out/eval_trust/eval.json --method rig_export --name session34_trust_rig_export
 
 Session 33's gate of ``prepare(parts="auto")`` (the parts read off the fitted skeleton for humans,
 ``zpt_lib.parts.parts_with_bones``; the decoder's for animals) as the default, written before the
@@ -24,14 +26,15 @@ skeleton's disagree with them on most of the mesh, then the skeleton's alone,
 ``zpt_lib.parts.parts_trusting_bones``, chosen on the validation pools with A-posed copies,
 ``carried_parts_sources_trust.json``), written before the branch's evaluation was read: the same three conditions
 as session 33's, against a fresh record of main's code (the branch differs from it by the default alone, so the
-control needs no allowance for another CPU or older code), on the human suites (stylized with its ablation,
-clothed, game, real; the animals' parts do not change).
+control needs no allowance for another CPU or older code: ``eval_main_session34.json``, ``zpt eval --profile
+full`` on a358b24), judged on the human suites (stylized, clothed, game, real; the animals' parts do not change).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 
@@ -93,12 +96,14 @@ def _shown(path: str) -> str:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--before", required=True, help="git revision of the earlier eval.json")
+    parser.add_argument("--before", required=True,
+                        help="git revision of the earlier eval.json, or a file (a record kept beside it)")
     parser.add_argument("--after", default=str(RESULTS / "eval.json"), help="the later eval.json (a file)")
     parser.add_argument("--method", default="ours")
     parser.add_argument("--name", required=True, help="results/eval_compare_NAME.json")
     args = parser.parse_args()
-    before, after = recorded_at(args.before), json.loads(open(args.after).read())
+    before = json.loads(open(args.before).read()) if os.path.isfile(args.before) else recorded_at(args.before)
+    after = json.loads(open(args.after).read())
     table = compare(before, after, args.method)
     for suite, row in table.items():
         p, e = row["pmd"], row["els"]
@@ -110,7 +115,8 @@ def main() -> int:
         print(f"{suite:15s} {args.method} part accuracy {p['mean']:+.1f} [{p['interval'][0]:+.1f}, "
               f"{p['interval'][1]:+.1f}] points over {p['characters']} characters")
     path = record(f"eval_compare_{args.name}", {
-        "method": args.method, "before": {"revision": args.before, "commit": before["commit"]},
+        "method": args.method, "before": {"revision" if not os.path.isfile(args.before) else "file":
+                                          _shown(args.before), "commit": before["commit"]},
         "after": {"file": _shown(args.after), "commit": after["commit"]}, "after_minus_before": table,
         "part_accuracy_after_minus_before": parts})
     print(f"wrote {path}")
