@@ -28,6 +28,10 @@ skeleton's disagree with them on most of the mesh, then the skeleton's alone,
 as session 33's, against a fresh record of main's code (the branch differs from it by the default alone, so the
 control needs no allowance for another CPU or older code: ``eval_main_session34.json``, ``zpt eval --profile
 full`` on a358b24), judged on the human suites (stylized, clothed, game, real; the animals' parts do not change).
+Result (``eval_trust_bones.json``, ``eval_compare_session34_trust_bones_*.json``): **not the default**: (1) fails,
+the real parts +6.8 [-3.3, +21.0] points; (3) fails, the rig's real PMD +0.41 [+0.00, +1.13] (one character without
+GT parts, the Cyberpunk walker, 45.9 -> 49.8); (2) stylized -2.2 [-6.7, +0.0] (one character, 96.5% -> 52.0%), not
+below zero over the whole interval. The control moved by 0.00 on every suite.
 """
 
 from __future__ import annotations

@@ -137,7 +137,9 @@ WEIGHT_CHOICES = ("field", "carried", "heat")
 #: (humans with fitted joints on a rest read as it comes: the decoder's, unless the skeleton's parts
 #: disagree with them on most of the mesh, and then the skeleton's alone, as a decoder that misread an
 #: A-posed character is sure of its wrong parts, :func:`zpt_lib.parts.parts_trusting_bones`, chosen on
-#: A-posed validation copies, ``carried_parts_sources_trust.json``; "decoder" otherwise).
+#: A-posed validation copies, ``carried_parts_sources_trust.json``; "decoder" otherwise; through the test
+#: suites as a default, session 34, the real parts +6.8 [-3.3, +21.0] points, not measurable, and the rig's
+#: real PMD +0.41 [+0.00, +1.13], ``eval_compare_session34_trust_bones_*.json``: not the default).
 PART_CHOICES = ("decoder", "bones", "auto")
 DEFAULT_PARTS = "decoder"
 #: How ``rest="unpose"`` takes a mesh back to a T-pose: ``rounds`` of reading its rest and undoing it,
