@@ -11,7 +11,7 @@ fit's final chamfer distance (:class:`zpt_lib.joint_fit.JointFit`, high where th
 mesh), and their agreement, beside each source's part accuracy. No rule is chosen here, and the test pools and
 the real suite are not read.
 
-    python benchmarks/trust_signals.py [--characters 12]     # -> benchmarks/results/trust_signals.json
+    python benchmarks/trust_signals.py [--characters 12] [--record trust_signals]   # -> benchmarks/results/NAME.json
 
 Session 34 (2-core AMD EPYC, 66 characters, 40 s, the fits cached): 30 characters disagree (agreement below 60%),
 and on 29 of them the decoder is the one that failed (the exception: an A-posed stylized character, decoder 52.1%,
@@ -21,6 +21,14 @@ be chosen on them as they are. The shape fit's loss is higher where the two disa
 well (0.33 to 0.44): it tells a hard shape, not a wrong basin. The joint fit's chamfer barely differs (0.046
 against 0.037, overlapping). A validation case where the bones fail while the decoder reads the character well
 (the joint fit misplaced) is what the next rule needs first.
+
+With the whole pools (``--characters 40 --record trust_signals_40``, 206 characters, 10 minutes) that case is there:
+89 characters disagree, and on 12 the bones are the ones that failed, 5 of them T-posed game-like characters the
+decoder reads well (game_validation_105012, 105014, 105017, 105031, 105033: decoder 77-87%, bones 40-57%, agreement
+35-52%). Round 4's 12 characters a pool did not include them: over the 40 game-like ones the rule of 0.6 gains +0.6
+points on the mean but costs one character 37 points, the test suites' pattern. The shape fit's loss does not tell
+them apart on the game-like pool (median 0.34 where the two disagree, 0.35 where they agree). A tie-breaker is to be
+chosen on these 40-character pools.
 """
 
 from __future__ import annotations
@@ -66,6 +74,7 @@ def main(argv=None) -> int:
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--characters", type=int, default=12, help="characters per generated validation pool")
+    parser.add_argument("--record", default="trust_signals")
     args = parser.parse_args(argv)
     models = load_models()
     real_parts = {c.name: c.parts for c in E.real_characters(REAL_SHAPE_TRAINING)}
@@ -87,7 +96,7 @@ def main(argv=None) -> int:
             summary[f"{key}_{name}"] = {"median": float(np.median(values)) if values else None,
                                         "range": [float(min(values)), float(max(values))] if values else None}
     print(summary)
-    print("wrote", record("trust_signals", {"characters_per_pool": args.characters, "summary": summary, "rows": rows}))
+    print("wrote", record(args.record, {"characters_per_pool": args.characters, "summary": summary, "rows": rows}))
     return 0
 
 
