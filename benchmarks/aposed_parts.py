@@ -8,7 +8,7 @@ when to trust the bones over it. This looks for one: the game-like *validation* 
 and re-posed by their own rigs into an A-pose (arms 60 degrees down, elbows 15, thighs and knees 8, as
 ``benchmarks/joint_fit.py``'s A-posed real copies), bare meshes normalised as a loaded file is. Per
 character: parts right (against GT) for the decoder's, the bones' alone (bone heat on the fitted joints,
-merged by bone name: the product with a decoder that prefers nothing) and the product, and the decoder's
+merged by bone name, as GT parts are from GT weights) and the product, and the decoder's
 mean top probability. A diagnosis, not a choice: the test pools and the real suite are not read.
 
     python benchmarks/aposed_parts.py [--characters 8]     # -> benchmarks/results/aposed_parts.json
@@ -53,12 +53,12 @@ def part_sources(bare, truth, models) -> dict:
     """Parts right (%) of the decoder's, the bones' alone and their product on ``bare``, and the
     decoder's mean top probability."""
     from benchmarks.carried_parts import decoder_probabilities, skeleton_heat
-    from zpt_lib.parts import parts_with_bones
+    from zpt_lib.parts import parts_from_weights
     from zpt_lib.pipeline import prepare
 
     both = prepare(bare, models, parts="bones")
     decoder = decoder_probabilities(models, both)
-    alone = parts_with_bones(np.ones_like(decoder), skeleton_heat(models, bare, both), models.prior.config.joint_names)
+    alone = parts_from_weights(skeleton_heat(models, bare, both), models.prior.config.joint_names)
     found = {"decoder": decoder.argmax(1), "bones alone": alone, "both": both.parts}
     return {**{k: float(100 * (p == truth).mean()) for k, p in found.items()},
             "decoder_top_probability": float(decoder.max(1).mean())}

@@ -75,7 +75,7 @@ Round 4 (session 34, ``--sources --bones --aposed --record carried_parts_sources
 skeleton over the decoder. On the real Knight the decoder is confidently wrong (6.6% right), the bones alone are
 right on 51.7% and their product on 20.6%; ``benchmarks/aposed_parts.py`` found the same on A-posed copies of the
 game-like validation characters (34.3 / 61.9 / 41.9%), and the decoder's top probability does not flag it. Where the
-decoder and the bones disagree might: :func:`trusted_bones` keeps the decoder's parts unless its most likely part
+decoder and the bones disagree might: :func:`zpt_lib.parts.parts_trusting_bones` keeps the decoder's parts unless its most likely part
 and the bones' agree on fewer than a share ``below`` of the vertices, and then takes the bones' alone
 (``trust bones below 0.4``, ``0.5``, ``0.6``). The product (round 3's ``decoder x bones``) went through the test
 suites in session 33 and failed the gate there (clothed parts -0.3, the rig's game-like PMD +0.09), so it is shown
@@ -173,14 +173,6 @@ def bone_sources(decoder, heat, joint_names) -> dict:
 
 #: round 4's candidates: the share of the vertices below which the decoder and the bones disagree too much
 TRUST_BELOW = (0.4, 0.5, 0.6)
-
-
-def trusted_bones(decoder, heat, joint_names, below: float):
-    """Round 4's source (:func:`zpt_lib.parts.parts_trusting_bones`): the decoder's most likely parts (N,),
-    unless they agree with the bones' alone on fewer than a share ``below`` of the vertices; then the bones'."""
-    from zpt_lib.parts import parts_trusting_bones
-
-    return parts_trusting_bones(decoder, heat, joint_names, below)[0]
 
 
 def aposed_cases(characters: int) -> list:
@@ -290,6 +282,7 @@ def main_sources(args) -> int:
     from zpt_lib import evaluate as E
     from zpt_lib.joint_fit import carried_parts
     from zpt_lib.metrics import bootstrap_interval, paired_difference, part_accuracy
+    from zpt_lib.parts import parts_trusting_bones
     from zpt_lib.pipeline import load_models, prepare
     from zpt_lib.train import REAL_SHAPE_TRAINING
 
@@ -311,7 +304,8 @@ def main_sources(args) -> int:
             heat = skeleton_heat(models, character, ready)
             found.update(bone_sources(decoder, heat, names))
             if args.aposed:
-                found.update({f"trust bones below {b:g}": trusted_bones(decoder, heat, names, b) for b in TRUST_BELOW})
+                found.update({f"trust bones below {b:g}": parts_trusting_bones(decoder, heat, names, b)[0]
+                              for b in TRUST_BELOW})
         rows.append({"pool": pool, "character": character.name, **{k: part_accuracy(p, truth) for k, p in found.items()}})
         tqdm.write(f"{pool:11s} {character.name[:28]:28s} " + "  ".join(f"{k} {rows[-1][k]:5.1f}" for k in found))
     sources = [k for k in rows[0] if k not in ("pool", "character")]

@@ -106,7 +106,8 @@ def main() -> int:
     parser.add_argument("--method", default="ours")
     parser.add_argument("--name", required=True, help="results/eval_compare_NAME.json")
     args = parser.parse_args()
-    before = json.loads(open(args.before).read()) if os.path.isfile(args.before) else recorded_at(args.before)
+    before_is_file = os.path.isfile(args.before)
+    before = json.loads(open(args.before).read()) if before_is_file else recorded_at(args.before)
     after = json.loads(open(args.after).read())
     table = compare(before, after, args.method)
     for suite, row in table.items():
@@ -119,8 +120,8 @@ def main() -> int:
         print(f"{suite:15s} {args.method} part accuracy {p['mean']:+.1f} [{p['interval'][0]:+.1f}, "
               f"{p['interval'][1]:+.1f}] points over {p['characters']} characters")
     path = record(f"eval_compare_{args.name}", {
-        "method": args.method, "before": {"revision" if not os.path.isfile(args.before) else "file":
-                                          _shown(args.before), "commit": before["commit"]},
+        "method": args.method, "before": {"file" if before_is_file else "revision": _shown(args.before),
+                                          "commit": before["commit"]},
         "after": {"file": _shown(args.after), "commit": after["commit"]}, "after_minus_before": table,
         "part_accuracy_after_minus_before": parts})
     print(f"wrote {path}")

@@ -69,6 +69,7 @@ def main(argv=None) -> int:
     from benchmarks.carried_parts import aposed_cases, gt_parts
     from benchmarks.joint_fit import validation_cases
     from zpt_lib import evaluate as E
+    from zpt_lib.parts import BONE_TRUST_BELOW
     from zpt_lib.pipeline import load_models
     from zpt_lib.train import REAL_SHAPE_TRAINING
 
@@ -87,11 +88,12 @@ def main(argv=None) -> int:
         tqdm.write(f"{pool:15s} {character.name[:28]:28s} decoder {r['decoder']:5.1f} bones {r['bones']:5.1f} "
                    f"agree {r['agreement']:5.1f}  shape loss {r['shape_fit_loss']:.4f}  "
                    f"chamfer {r['joint_fit_chamfer']:.4f}")
-    disagreeing = [r for r in rows if r["agreement"] < 60]
+    below = 100 * BONE_TRUST_BELOW  # the share parts="auto" reads, in %
+    disagreeing = [r for r in rows if r["agreement"] < below]
     summary = {"characters": len(rows), "disagreeing": len(disagreeing),
                "decoder_failed_among_disagreeing": sum(r["decoder"] < r["bones"] for r in disagreeing)}
     for key in ("shape_fit_loss", "joint_fit_chamfer"):
-        for name, group in (("agreeing", [r for r in rows if r["agreement"] >= 60]), ("disagreeing", disagreeing)):
+        for name, group in (("agreeing", [r for r in rows if r["agreement"] >= below]), ("disagreeing", disagreeing)):
             values = [r[key] for r in group]
             summary[f"{key}_{name}"] = {"median": float(np.median(values)) if values else None,
                                         "range": [float(min(values)), float(max(values))] if values else None}

@@ -276,7 +276,7 @@ def predicted_parts(ctx: Context, character, prepared: dict | None = None) -> di
 
     prepared = prepare_for(ctx, character) if prepared is None else prepared
     found = {name: prepared[name].parts for name in ("ours", "ours_no_inverse") if name in prepared}
-    if prepared["ours"].meta["parts"] != "decoder" or (DEFAULT_PARTS != "decoder" and prepared["ours"].joint_fit):
+    if DEFAULT_PARTS != "decoder" and prepared["ours"].joint_fit is not None:
         found["ours_decoder"] = decoder_part_probabilities(prepared["ours"].subject, ctx.models).argmax(1)
     return found
 
