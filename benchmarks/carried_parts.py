@@ -96,6 +96,19 @@ parts carried from the fitted body would be better still on stylized-aposed (82.
 (-8.7). ``prepare(parts="auto")`` is this rule (:func:`zpt_lib.parts.parts_trusting_bones`); its gate on the test
 suites is in ``benchmarks/eval_compare.py``.
 
+Round 5 (session 35, ``--sources --bones --aposed --arms --characters 40 --record carried_parts_sources_arms``): on
+the whole validation pools (40 characters each) round 4's rule costs 5 T-posed game-like characters 30-37 points
+(``benchmarks/trust_signals.py``, ``trust_signals_40.json``), the test suites' pattern. Their fitted joints are within
+0.04 of GT's (hips, spine, upper legs); what fails is a separate piece of about 3000 vertices GT gives wholly to the
+chest (a long breastplate) and bone heat hands mostly to the hips and upper legs, while the arms agree. So the
+agreement is read where the skeleton is reliable and the decoder's failure shows: on the vertices the bones put in
+a shoulder, an arm or a hand (:func:`zpt_lib.parts.parts_trusting_bones`, ``on="arms"``; ``trust arms below 0.5``,
+``0.6``, ``0.7``), beside round 4's three on the whole mesh. The rule, written before the run: round 4's (admissible
+when on every pool the lower end of the paired part-accuracy difference against the decoder's is above -1 point
+and on no pool is the whole interval below zero; the admissible one with the highest mean over the pools), all six
+candidates. If the chosen one is not round 4's 0.6 on the mesh it goes through the gate on the test suites
+(``benchmarks/eval_compare.py``) before ``parts="auto"`` changes.
+
 Results: ``benchmarks/results/carried_parts.json`` and ``carried_parts_sources.json`` (``--record`` another name;
 round 2: ``carried_parts_sources_bones.json``).
 Session 27 (2-core AMD EPYC, 12 characters per generated pool, 8 frames): no variant is admissible and no PMD moved
@@ -173,6 +186,8 @@ def bone_sources(decoder, heat, joint_names) -> dict:
 
 #: round 4's candidates: the share of the vertices below which the decoder and the bones disagree too much
 TRUST_BELOW = (0.4, 0.5, 0.6)
+#: round 5's: the share read on the arms alone (``--arms``)
+TRUST_ARMS_BELOW = (0.5, 0.6, 0.7)
 
 
 def aposed_cases(characters: int) -> list:
@@ -210,6 +225,8 @@ def main(argv=None) -> int:
     parser.add_argument("--bones", action="store_true", help="with --sources: the bone-heat sources too (round 2)")
     parser.add_argument("--aposed", action="store_true",
                         help="with --sources --bones: round 4, the A-posed pools and the trust-the-bones candidates")
+    parser.add_argument("--arms", action="store_true",
+                        help="with --sources --bones --aposed: the agreement read on the arms too (round 5)")
     parser.add_argument("--source", choices=["carried", "bones"], default="carried",
                         help="the posed question's parts: carried from the fitted body, or (round 3) the decoder's "
                              "narrowed by the fitted skeleton's (zpt_lib.parts.parts_with_bones), in TTT only")
@@ -306,6 +323,9 @@ def main_sources(args) -> int:
             if args.aposed:
                 found.update({f"trust bones below {b:g}": parts_trusting_bones(decoder, heat, names, b)[0]
                               for b in TRUST_BELOW})
+            if args.arms:
+                found.update({f"trust arms below {b:g}": parts_trusting_bones(decoder, heat, names, b, on="arms")[0]
+                              for b in TRUST_ARMS_BELOW})
         rows.append({"pool": pool, "character": character.name, **{k: part_accuracy(p, truth) for k, p in found.items()}})
         tqdm.write(f"{pool:11s} {character.name[:28]:28s} " + "  ".join(f"{k} {rows[-1][k]:5.1f}" for k in found))
     sources = [k for k in rows[0] if k not in ("pool", "character")]

@@ -173,6 +173,29 @@ def test_parts_trusting_bones_take_the_skeletons_only_where_the_decoder_misread_
     assert not trusted and list(parts) == [upper] * 8 + [lower] * 2
 
 
+def test_parts_trusting_bones_on_the_arms_read_the_agreement_where_the_bones_put_an_arm():
+    """``on="arms"``: a breastplate the bones hand to the legs does not count, only the vertices the
+    bones put in an arm do; a mesh with no arm by the bones keeps the decoder's parts."""
+    from zpt_lib.parts import PART_NAMES, parts_trusting_bones
+
+    names = ["Spine1", "LeftUpLeg", "LeftArm"]
+    chest, leg, arm = (PART_NAMES.index(p) for p in ("chest", "left_upper_leg", "left_upper_arm"))
+    heat = np.array([[0.0, 1.0, 0.0]] * 6 + [[1.0, 0.0, 0.0]] * 2 + [[0.0, 0.0, 1.0]] * 2)
+    decoder = np.full((10, len(PART_NAMES)), 0.01)
+    decoder[:8, chest] = 0.9  # a chest piece the bones give mostly to the leg: agrees on 2 of 10
+    decoder[8:, arm] = 0.9  # the arm read alike by both
+    assert parts_trusting_bones(decoder, heat, names, below=0.6)[1]
+    parts, trusted = parts_trusting_bones(decoder, heat, names, below=0.6, on="arms")
+    assert not trusted and list(parts) == [chest] * 8 + [arm] * 2
+    decoder[8:, arm], decoder[8:, chest] = 0.01, 0.9  # the arm read as chest: now the bones are taken
+    parts, trusted = parts_trusting_bones(decoder, heat, names, below=0.6, on="arms")
+    assert trusted and list(parts) == [leg] * 6 + [chest] * 2 + [arm] * 2
+    armless = heat[:8]
+    assert not parts_trusting_bones(decoder[:8], armless, names, below=0.6, on="arms")[1]
+    with pytest.raises(ValueError, match="on must be one of"):
+        parts_trusting_bones(decoder, heat, names, on="legs")
+
+
 def test_parts_with_bones_narrow_the_decoders_by_the_skeletons():
     """Where bone heat puts a vertex on one bone, the decoder's likeliest part among that bone's wins
     even if another part is likelier by the decoder alone; where the decoder is sure, the floor keeps

@@ -149,17 +149,31 @@ BONE_PART_FLOOR = 0.05
 #: skeleton's parts alone: chosen among 0.4, 0.5 and 0.6 on the validation pools with A-posed copies
 #: (``benchmarks/carried_parts.py --sources --bones --aposed``, round 4, session 34).
 BONE_TRUST_BELOW = 0.6
+#: Where :func:`parts_trusting_bones` reads the agreement: "mesh" (every vertex, round 4's) or "arms"
+#: (the vertices the skeleton puts in a shoulder, an arm or a hand; round 5 of
+#: ``benchmarks/carried_parts.py``). The decoder's known failure is on the arms (an A-posed character read
+#: as a T-posed body, the arms as chest); the skeleton's is a large piece over the torso and hips (a long
+#: breastplate, a cape) that bone heat hands to the legs where GT keeps it on the chest.
+BONE_TRUST_ON = "mesh"
+TRUST_REGIONS = ("mesh", "arms")
+ARM_PARTS = [k for k, name in enumerate(PART_NAMES) if name.split("_", 1)[-1] in
+             ("shoulder", "upper_arm", "lower_arm", "hand")]
 
 
-def parts_trusting_bones(decoder_probabilities, heat_weights, bone_names, below: float = BONE_TRUST_BELOW):
+def parts_trusting_bones(decoder_probabilities, heat_weights, bone_names, below: float = BONE_TRUST_BELOW,
+                         on: str = BONE_TRUST_ON):
     """``(parts (N,), trusted)``: the decoder's most likely parts, unless they agree with the fitted
     skeleton's (bone heat's weights (N, J) merged by bone name) on fewer than a share ``below`` of the
-    vertices; then the skeleton's, and ``trusted`` is True. A decoder that fitted a character into a
+    vertices (``on="arms"``: of those the skeleton puts in the arms; none there: the decoder's kept);
+    then the skeleton's, and ``trusted`` is True. A decoder that fitted a character into a
     wrong basin (an A-posed one read as a T-posed body: arms as chest) is sure of itself vertex by
-    vertex, so its probabilities do not flag it; the whole mesh disagreeing with the bones does."""
+    vertex, so its probabilities do not flag it; the bones disagreeing with it does."""
+    if on not in TRUST_REGIONS:
+        raise ValueError(f"on must be one of {TRUST_REGIONS}, got {on!r}")
     mine = np.asarray(decoder_probabilities).argmax(1).astype(np.int64)
     bones = parts_from_weights(heat_weights, bone_names)
-    trusted = bool((mine == bones).mean() < below)
+    read = np.isin(bones, ARM_PARTS) if on == "arms" else np.ones(len(bones), bool)
+    trusted = bool(read.any() and (mine == bones)[read].mean() < below)
     return (bones if trusted else mine), trusted
 
 
