@@ -108,6 +108,14 @@ when on every pool the lower end of the paired part-accuracy difference against 
 and on no pool is the whole interval below zero; the admissible one with the highest mean over the pools), all six
 candidates. If the chosen one is not round 4's 0.6 on the mesh it goes through the gate on the test suites
 (``benchmarks/eval_compare.py``) before ``parts="auto"`` changes.
+Result (``carried_parts_sources_arms.json``, 2-core AMD EPYC, 206 characters, 2 minutes, the fits cached): **``trust
+arms below 0.5`` chosen**, the only admissible one (mean of the pools 79.5% against the decoder's 68.0%): game-like
+78.0% -> 79.8% (+1.8 [+0.0, +3.9]), game-aposed 33.4 -> 59.5 (+26.0 [+19.8, +33.0]), stylized-aposed 44.3 -> 72.9
+(+28.7 [+21.6, +35.4]), stylized 91.1 -> 92.4 (+1.3 [+0.0, +4.0]), clothed 93.5 -> 93.4 (-0.1 [-0.3, +0.0]), real
+73.6 -> 88.5 and real-rested 62.1 -> 69.9 (as round 4's). Round 4's 0.6 on the mesh is not admissible on the whole
+pools (game-like +0.6 [-4.6, +5.8]); 0.6 and 0.7 on the arms gain more on the game-like pool (+4.2 [+0.9, +7.6],
++4.7) but cost a few stylized characters (lower ends -1.7, -2.1). ``prepare(parts="auto")`` is now this rule
+(:data:`zpt_lib.parts.BONE_TRUST_ON`, :data:`zpt_lib.parts.BONE_TRUST_BELOW`).
 
 Results: ``benchmarks/results/carried_parts.json`` and ``carried_parts_sources.json`` (``--record`` another name;
 round 2: ``carried_parts_sources_bones.json``).

@@ -32,6 +32,12 @@ Result (``eval_trust_bones.json``, ``eval_compare_session34_trust_bones_*.json``
 the real parts +6.8 [-3.3, +21.0] points; (3) fails, the rig's real PMD +0.41 [+0.00, +1.13] (one character without
 GT parts, the Cyberpunk walker, 45.9 -> 49.8); (2) stylized -2.2 [-6.7, +0.0] (one character, 96.5% -> 52.0%), not
 below zero over the whole interval. The control moved by 0.00 on every suite.
+
+Session 35's gate of ``prepare(parts="auto")`` as round 5 of ``benchmarks/carried_parts.py`` left it (the agreement
+read on the vertices the skeleton puts in the arms, below 0.5 the skeleton's parts alone: ``zpt_lib.parts.
+BONE_TRUST_ON``, ``carried_parts_sources_arms.json``), written before the branch's evaluation was read: session 34's
+three conditions, against the same record of main's code (``eval_main_session34.json``: with ``DEFAULT_PARTS =
+"decoder"`` main's poses are a358b24's; the branch differs from main by the default alone), on the human suites.
 """
 
 from __future__ import annotations

@@ -43,6 +43,10 @@ import numpy as np  # noqa: E402
 
 from benchmarks._record import record  # noqa: E402
 
+#: round 4's rule, which this diagnoses: the bones taken where the two agree on less than this share of the
+#: whole mesh (``parts="auto"`` now reads the arms: ``benchmarks/carried_parts.py``, round 5)
+ROUND4_BELOW = 0.6
+
 
 def signals(models, character, truth) -> dict:
     """One character's part accuracies (decoder, bones alone) and the signals a rule could read."""
@@ -69,7 +73,6 @@ def main(argv=None) -> int:
     from benchmarks.carried_parts import aposed_cases, gt_parts
     from benchmarks.joint_fit import validation_cases
     from zpt_lib import evaluate as E
-    from zpt_lib.parts import BONE_TRUST_BELOW
     from zpt_lib.pipeline import load_models
     from zpt_lib.train import REAL_SHAPE_TRAINING
 
@@ -88,7 +91,7 @@ def main(argv=None) -> int:
         tqdm.write(f"{pool:15s} {character.name[:28]:28s} decoder {r['decoder']:5.1f} bones {r['bones']:5.1f} "
                    f"agree {r['agreement']:5.1f}  shape loss {r['shape_fit_loss']:.4f}  "
                    f"chamfer {r['joint_fit_chamfer']:.4f}")
-    below = 100 * BONE_TRUST_BELOW  # the share parts="auto" reads, in %
+    below = 100 * ROUND4_BELOW  # the share round 4's rule read on the whole mesh, in %
     disagreeing = [r for r in rows if r["agreement"] < below]
     summary = {"characters": len(rows), "disagreeing": len(disagreeing),
                "decoder_failed_among_disagreeing": sum(r["decoder"] < r["bones"] for r in disagreeing)}

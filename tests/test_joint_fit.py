@@ -143,7 +143,7 @@ def test_prepare_can_read_the_parts_off_the_fitted_joints(bodies, models):
         prepare(bare, load_models(category="quadruped"), parts="bones")
     both = prepare(bare, models, weights="heat", parts="bones")  # the heat it already carries, reused
     assert np.array_equal(both.parts, expected) and both.meta["weights"] == "heat"
-    auto = prepare(bare, models, parts="auto")  # the decoder's, unless the bones disagree on most of the mesh
+    auto = prepare(bare, models, parts="auto")  # the decoder's, unless the bones disagree on the arms
     trusted, bones_taken = parts_trusting_bones(decoder_part_probabilities(decoder.subject, models), heat,
                                                 models.prior.config.joint_names)
     assert auto.meta["parts"] == ("bones alone" if bones_taken else "decoder")
@@ -162,14 +162,14 @@ def test_parts_trusting_bones_take_the_skeletons_only_where_the_decoder_misread_
     heat = np.array([[1.0, 0.0]] * 5 + [[0.0, 1.0]] * 5)  # the bones: five upper arm, five forearm
     decoder = np.full((10, len(PART_NAMES)), 0.01)
     decoder[:, upper] = 0.9  # sure everything is upper arm: agrees on half the vertices
-    parts, trusted = parts_trusting_bones(decoder, heat, names, below=0.6)
+    parts, trusted = parts_trusting_bones(decoder, heat, names, below=0.6, on="mesh")
     assert trusted and list(parts) == [upper] * 5 + [lower] * 5
-    parts, trusted = parts_trusting_bones(decoder, heat, names, below=0.5)  # half agree: not below it
+    parts, trusted = parts_trusting_bones(decoder, heat, names, below=0.5, on="mesh")  # half agree: not below it
     assert not trusted and list(parts) == [upper] * 10
     unsure = np.full((10, len(PART_NAMES)), 0.05)
     unsure[:, lower] = 0.06
     unsure[:8, upper] = 0.07  # barely prefers the upper arm on eight: agrees on 5 + 2 of 10
-    parts, trusted = parts_trusting_bones(unsure, heat, names, below=0.6)
+    parts, trusted = parts_trusting_bones(unsure, heat, names, below=0.6, on="mesh")
     assert not trusted and list(parts) == [upper] * 8 + [lower] * 2
 
 
@@ -184,7 +184,7 @@ def test_parts_trusting_bones_on_the_arms_read_the_agreement_where_the_bones_put
     decoder = np.full((10, len(PART_NAMES)), 0.01)
     decoder[:8, chest] = 0.9  # a chest piece the bones give mostly to the leg: agrees on 2 of 10
     decoder[8:, arm] = 0.9  # the arm read alike by both
-    assert parts_trusting_bones(decoder, heat, names, below=0.6)[1]
+    assert parts_trusting_bones(decoder, heat, names, below=0.6, on="mesh")[1]
     parts, trusted = parts_trusting_bones(decoder, heat, names, below=0.6, on="arms")
     assert not trusted and list(parts) == [chest] * 8 + [arm] * 2
     decoder[8:, arm], decoder[8:, chest] = 0.01, 0.9  # the arm read as chest: now the bones are taken

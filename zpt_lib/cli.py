@@ -64,7 +64,7 @@ class _NoModels(Exception):
 
 #: where ``zpt prepare`` says a character's parts came from (``Prepared.meta["parts"]``)
 PARTS_IN_WORDS = {"decoder": "", "bones": " (the decoder's, narrowed by the fitted skeleton's)",
-                  "bones alone": " (the fitted skeleton's: the decoder's disagreed with them on most of the mesh)"}
+                  "bones alone": " (the fitted skeleton's: the decoder's disagreed with them on the arms)"}
 
 
 def _prepare(args) -> int:
@@ -121,7 +121,7 @@ def _add_rest_option(parser) -> None:
     parser.add_argument("--parts", choices=PART_CHOICES, default=DEFAULT_PARTS,
                         help=f"where a human's parts come from: decoder (the shape decoder's), bones (with fitted "
                              f"joints: the part most likely under both the decoder and the fitted skeleton) or auto "
-                             f"(the decoder's, unless the fitted skeleton's disagree with them on most of the mesh: "
+                             f"(the decoder's, unless the fitted skeleton's disagree with them on the arms: "
                              f"then the skeleton's); default {DEFAULT_PARTS}; see the README")
 
 

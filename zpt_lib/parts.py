@@ -145,16 +145,19 @@ BONE_PART_FLOOR = 0.05
 
 
 #: Below this share of the vertices on which the decoder's most likely part and the fitted skeleton's
-#: agree, :func:`parts_trusting_bones` takes the decoder to have misread the character and keeps the
-#: skeleton's parts alone: chosen among 0.4, 0.5 and 0.6 on the validation pools with A-posed copies
-#: (``benchmarks/carried_parts.py --sources --bones --aposed``, round 4, session 34).
-BONE_TRUST_BELOW = 0.6
+#: agree (read where :data:`BONE_TRUST_ON` says), :func:`parts_trusting_bones` takes the decoder to have
+#: misread the character and keeps the skeleton's parts alone. Round 4 (session 34, 12 characters a
+#: validation pool with A-posed copies, ``benchmarks/carried_parts.py --sources --bones --aposed``) chose
+#: 0.6 on the whole mesh; round 5 (session 35, the whole pools, 40 a pool, ``--arms``,
+#: ``carried_parts_sources_arms.json``) found that costing T-posed game-like characters with a long
+#: breastplate 30-37 points (game-like -4.6 at its interval's lower end) and chose 0.5 on the arms.
+BONE_TRUST_BELOW = 0.5
 #: Where :func:`parts_trusting_bones` reads the agreement: "mesh" (every vertex, round 4's) or "arms"
 #: (the vertices the skeleton puts in a shoulder, an arm or a hand; round 5 of
 #: ``benchmarks/carried_parts.py``). The decoder's known failure is on the arms (an A-posed character read
 #: as a T-posed body, the arms as chest); the skeleton's is a large piece over the torso and hips (a long
 #: breastplate, a cape) that bone heat hands to the legs where GT keeps it on the chest.
-BONE_TRUST_ON = "mesh"
+BONE_TRUST_ON = "arms"
 TRUST_REGIONS = ("mesh", "arms")
 ARM_PARTS = [k for k, name in enumerate(PART_NAMES) if name.split("_", 1)[-1] in
              ("shoulder", "upper_arm", "lower_arm", "hand")]

@@ -135,11 +135,12 @@ WEIGHT_CHOICES = ("field", "carried", "heat")
 #: humanoids' parts +3.6 [+0.4, +7.5] points, but the clothed suite's -0.3 and the exported rig's game-like
 #: PMD +0.09 [+0.02, +0.19], ``eval_compare_session33_parts_auto_*.json``: not the default) or "auto"
 #: (humans with fitted joints on a rest read as it comes: the decoder's, unless the skeleton's parts
-#: disagree with them on most of the mesh, and then the skeleton's alone, as a decoder that misread an
+#: disagree with them on the arms, and then the skeleton's alone, as a decoder that misread an
 #: A-posed character is sure of its wrong parts, :func:`zpt_lib.parts.parts_trusting_bones`, chosen on
-#: A-posed validation copies, ``carried_parts_sources_trust.json``; "decoder" otherwise; through the test
-#: suites as a default, session 34, the real parts +6.8 [-3.3, +21.0] points, not measurable, and the rig's
-#: real PMD +0.41 [+0.00, +1.13], ``eval_compare_session34_trust_bones_*.json``: not the default).
+#: A-posed validation copies, ``carried_parts_sources_arms.json``; "decoder" otherwise; its first form,
+#: read on the whole mesh, through the test suites as a default, session 34, the real parts +6.8 [-3.3,
+#: +21.0] points, not measurable, and the rig's real PMD +0.41 [+0.00, +1.13],
+#: ``eval_compare_session34_trust_bones_*.json``: not the default).
 PART_CHOICES = ("decoder", "bones", "auto")
 DEFAULT_PARTS = "decoder"
 #: How ``rest="unpose"`` takes a mesh back to a T-pose: ``rounds`` of reading its rest and undoing it,
@@ -243,7 +244,7 @@ def _with_bone_parts(subject, character, models: Models, joints, weights: str, p
     """``(subject, source)``: ``subject`` with its parts read off the fitted ``joints`` (J, 3) by bone heat
     and the decoder's part probabilities in its features: ``parts="bones"``, their product
     (:func:`zpt_lib.parts.parts_with_bones`, source "bones"); ``"auto"``, the decoder's unless the
-    bones disagree with them on most of the mesh (:func:`zpt_lib.parts.parts_trusting_bones`, source
+    bones disagree with them on the arms (:func:`zpt_lib.parts.parts_trusting_bones`, source
     "decoder" or "bones alone"). With ``weights="heat"`` the subject already carries that bone heat,
     which is reused."""
     from dataclasses import replace
