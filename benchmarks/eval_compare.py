@@ -38,6 +38,13 @@ read on the vertices the skeleton puts in the arms, below 0.5 the skeleton's par
 BONE_TRUST_ON``, ``carried_parts_sources_arms.json``), written before the branch's evaluation was read: session 34's
 three conditions, against the same record of main's code (``eval_main_session34.json``: with ``DEFAULT_PARTS =
 "decoder"`` main's poses are a358b24's; the branch differs from main by the default alone), on the human suites.
+Result (branch ``gate-trust-arms``, commit 9258c67 = main's 1d1d202 with ``DEFAULT_PARTS = "auto"``, local only;
+``eval_trust_arms.{json,md}``, ``eval_compare_session35_trust_arms_*.json``): **not the default**. On the generated
+suites the new rule did what validation said: the stylized and game-like characters the first rule wrongly switched
+keep the decoder's parts (stylized +0.0, game-like +1.8 [+0.0, +4.9]: 110000 77.8 -> 89.5, 110017 58.6 -> 83.5). On the
+real suite it made the same choices as session 34's, so the same two conditions fail: (1) the real parts +6.8 [-3.3,
++21.0] points; (3) the rig's real PMD +0.41 [+0.002, +1.13] (the Cyberpunk walker, a ball on legs, +3.9). The control
+moved by 0.00 on every suite.
 """
 
 from __future__ import annotations
