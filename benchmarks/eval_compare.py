@@ -45,6 +45,15 @@ keep the decoder's parts (stylized +0.0, game-like +1.8 [+0.0, +4.9]: 110000 77.
 real suite it made the same choices as session 34's, so the same two conditions fail: (1) the real parts +6.8 [-3.3,
 +21.0] points; (3) the rig's real PMD +0.41 [+0.002, +1.13] (the Cyberpunk walker, a ball on legs, +3.9). The control
 moved by 0.00 on every suite.
+
+Session 35's gate of ``zpt_lib.pipeline.NO_HUMAN_REST = "t-pose"`` (a mesh no human body fits, the rest fit's distance
+above ``zpt_lib.rest.HUMAN_FIT_CHAMFER``, chosen on validation humans and animals by ``benchmarks/human_fit.py``, has
+its rest read as our T-pose and the decoder's parts), written before the branch's evaluation was read, against the
+same record of main (``eval_main_session34.json``; the branch differs from main by that default alone, and main's
+poses are a358b24's): the default changes when (1) on no suite is the PMD of ``ours`` or ``rig_export`` measurably
+higher (paired interval above zero) or its ELS measurably lower (below zero), and (2) on the real suite the mean
+paired PMD difference of ``ours`` is below zero. Every character the check does not flag must move by exactly 0.00
+(the control: what it flags is all that differs).
 """
 
 from __future__ import annotations

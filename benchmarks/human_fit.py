@@ -16,6 +16,12 @@ our T-pose where the distance is above it, ``zpt_lib.rest.HUMAN_FIT_CHAMFER``) o
 non-human validation characters.
 
     python benchmarks/human_fit.py [--characters 40] [--record human_fit]   # -> benchmarks/results/NAME.json
+
+Session 35 (2-core AMD EPYC, 206 human and 80 non-human validation characters, 3 minutes, the humans' fits cached;
+``human_fit.json``): **they separate with room to spare**. The humans' distances run from 0.023 (clothed) to 0.0785
+(an A-posed game-like character; medians 0.032 clothed, 0.050 stylized, 0.053 game-like, 0.060 game-aposed, 0.041
+real), the animals' from 0.147 (stylized hippos; median 0.188) and 0.182 (hippos; median 0.218). The threshold,
+0.0942, flags all 80 non-humans and no human: worth a gate (``benchmarks/eval_compare.py``, session 35).
 """
 
 from __future__ import annotations

@@ -92,8 +92,10 @@ class Prepared:
 
     def rest_in_words(self, prior) -> str:
         """How its rest was read, and what poses are taken from (:func:`zpt_lib.rest.describe_rest`)."""
-        from zpt_lib.rest import describe_rest
+        from zpt_lib.rest import describe_rest, no_human_in_words
 
+        if self.meta.get("fits_a_human") is False:
+            return no_human_in_words(self.meta["human_fit"], read_anyway=self.rest is not None or self.undone_rest is not None)
         if self.undone_rest is None:
             return describe_rest(self.rest, prior)
         return describe_rest(self.undone_rest, prior, undone=True)
@@ -108,6 +110,12 @@ class Prepared:
 #: "unpose" (humans, with fitted joints: the estimated rest undone on the mesh, which the shape decoder
 #: and the field then read at a T-pose, :func:`zpt_lib.joint_fit.unposed`; poses stay absolute).
 REST_CHOICES = ("estimate", "t-pose", "unpose")
+#: What :func:`prepare` does with the rest of a mesh no human body fits (:func:`zpt_lib.rest.fits_a_human`:
+#: the rest fit's distance beyond any human validation character's): "t-pose" (its rest read as our T-pose,
+#: and ``parts="auto"`` the decoder's, since a human skeleton fitted to it says nothing either) or "estimate"
+#: (read as any other's; ``zpt prepare`` says that no human body fits).
+NO_HUMAN_CHOICES = ("estimate", "t-pose")
+NO_HUMAN_REST = "estimate"
 #: Where a character's joints come from: "fit" (humans: the field's joints fitted again on the
 #: surface, :mod:`zpt_lib.joint_fit`) or "field" (as the pose field finds them, as the paper's M would).
 JOINT_CHOICES = ("fit", "field")
@@ -167,7 +175,7 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
     called with the name of each stage as it ends (the command line times them; "read the rest" is
     then what is left of it after the fit). ``unpose``: with ``rest="unpose"``, settings other than
     :data:`UNPOSE`. ``parts``: :data:`PART_CHOICES`."""
-    from zpt_lib.rest import estimate_rest
+    from zpt_lib.rest import estimate_rest, fits_a_human
     from zpt_lib.shape import fit_character
     from zpt_lib.ttt import make_subject
 
@@ -214,6 +222,10 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
             on_stage("read the rest")
     meta = {"cached": fit.meta.get("cached", False), "joints": "field", "weights": "field", "rest": rest,
             "parts": "decoder"}
+    if estimate is not None:  # no human body covers the mesh: its rest cannot be read off one
+        meta["human_fit"], meta["fits_a_human"] = estimate.chamfer, fits_a_human(estimate)
+        if not meta["fits_a_human"] and NO_HUMAN_REST == "t-pose":
+            rest, parts = "t-pose", ("decoder" if parts == "auto" else parts)
     fitted = None
     if estimate is not None and joints == "fit":
         fitted = fit_joints_of(subject, character, models, estimate)

@@ -28,6 +28,13 @@ import numpy as np
 #: (the estimate's own noise on T-posed characters is of this order). Chosen on the validation
 #: pool: ``benchmarks/rest_estimate.py``.
 T_POSE_DEGREES = 15.0
+#: Above this final distance of the rest fit (:attr:`RestEstimate.chamfer`) no human body covers the
+#: mesh, and a rest read off the fitted body's arms means nothing: :func:`zpt_lib.pipeline.prepare` then
+#: reads the rest as our T-pose (:func:`fits_a_human`). 1.2 x the largest distance on any human
+#: validation character (0.0785, an A-posed game-like one); every non-human validation character (the
+#: animals' validation pools handed to the human models, from 0.147 up) is above it
+#: (``benchmarks/human_fit.py``, ``human_fit.json``, session 35).
+HUMAN_FIT_CHAMFER = 0.0942
 
 
 @dataclass(frozen=True)
@@ -70,6 +77,19 @@ class RestEstimate:
 def _degrees_forward(direction) -> float:
     """How far a unit bone direction points forward (+z) of the body's side plane, in degrees."""
     return float(np.degrees(np.arcsin(np.clip(direction[2], -1.0, 1.0))))
+
+
+def fits_a_human(estimate: RestEstimate) -> bool:
+    """Whether the human body fitted by the rest estimate covers the mesh (:data:`HUMAN_FIT_CHAMFER`)."""
+    return estimate.chamfer <= HUMAN_FIT_CHAMFER
+
+
+def no_human_in_words(chamfer: float, read_anyway: bool = False) -> str:
+    """What :meth:`zpt_lib.pipeline.Prepared.rest_in_words` says of a mesh no human body fits
+    (``chamfer``: the rest fit's distance; ``read_anyway``: its rest was read all the same)."""
+    fits = (f"no human body fits this mesh (the fitted body's distance {chamfer:.3f}, above {HUMAN_FIT_CHAMFER:g}): "
+            "a human pose may come out wrong on it (a four-legged character: --category quadruped)")
+    return f"rest: estimated, but {fits}" if read_anyway else f"rest: read as a T-pose: {fits}"
 
 
 def describe_rest(estimate: RestEstimate | None, prior, undone: bool = False) -> str:
