@@ -43,7 +43,7 @@ Result (branch ``gate-trust-arms``, commit 9258c67 = main's 1d1d202 with ``DEFAU
 suites the new rule did what validation said: the stylized and game-like characters the first rule wrongly switched
 keep the decoder's parts (stylized +0.0, game-like +1.8 [+0.0, +4.9]: 110000 77.8 -> 89.5, 110017 58.6 -> 83.5). On the
 real suite it made the same choices as session 34's, so the same two conditions fail: (1) the real parts +6.8 [-3.3,
-+21.0] points; (3) the rig's real PMD +0.41 [+0.002, +1.13] (the Cyberpunk walker, a ball on legs, +3.9). The control
++21.0] points; (3) the rig's real PMD +0.41 [+0.002, +1.13] (the big Cyberpunk walker, Cyberpunk_Enemy_Large, +3.9). The control
 moved by 0.00 on every suite.
 
 Session 35's gate of ``zpt_lib.pipeline.NO_HUMAN_REST = "t-pose"`` (a mesh no human body fits, the rest fit's distance

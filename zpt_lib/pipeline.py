@@ -113,9 +113,12 @@ REST_CHOICES = ("estimate", "t-pose", "unpose")
 #: What :func:`prepare` does with the rest of a mesh no human body fits (:func:`zpt_lib.rest.fits_a_human`:
 #: the rest fit's distance beyond any human validation character's): "t-pose" (its rest read as our T-pose,
 #: and ``parts="auto"`` the decoder's, since a human skeleton fitted to it says nothing either) or "estimate"
-#: (read as any other's; ``zpt prepare`` says that no human body fits).
+#: (read as any other's; ``zpt prepare`` says that no human body fits). "t-pose" since session 35: through the
+#: test suites (``eval_compare_session35_no_human_*.json``) it flagged two real robots and no generated
+#: character, the big Cyberpunk walker's PMD 43.4 -> 28.6 and the frog mech's 9.92 -> 9.82, the real suite's
+#: paired -1.36 [-4.05, +0.00], no suite measurably worse.
 NO_HUMAN_CHOICES = ("estimate", "t-pose")
-NO_HUMAN_REST = "estimate"
+NO_HUMAN_REST = "t-pose"
 #: Where a character's joints come from: "fit" (humans: the field's joints fitted again on the
 #: surface, :mod:`zpt_lib.joint_fit`) or "field" (as the pose field finds them, as the paper's M would).
 JOINT_CHOICES = ("fit", "field")
@@ -174,7 +177,9 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
     ``benchmarks/prepare_overlap.py``). ``progress``: a progress bar over the fit. ``on_stage``:
     called with the name of each stage as it ends (the command line times them; "read the rest" is
     then what is left of it after the fit). ``unpose``: with ``rest="unpose"``, settings other than
-    :data:`UNPOSE`. ``parts``: :data:`PART_CHOICES`."""
+    :data:`UNPOSE`. ``parts``: :data:`PART_CHOICES`. Whether the fitted human body covers the mesh at all
+    (:func:`zpt_lib.rest.fits_a_human`) goes into ``meta["fits_a_human"]`` (and its distance into
+    ``meta["human_fit"]``); where it does not, :data:`NO_HUMAN_REST` says how the rest is read."""
     from zpt_lib.rest import estimate_rest, fits_a_human
     from zpt_lib.shape import fit_character
     from zpt_lib.ttt import make_subject
