@@ -54,6 +54,15 @@ poses are a358b24's): the default changes when (1) on no suite is the PMD of ``o
 higher (paired interval above zero) or its ELS measurably lower (below zero), and (2) on the real suite the mean
 paired PMD difference of ``ours`` is below zero. Every character the check does not flag must move by exactly 0.00
 (the control: what it flags is all that differs).
+Result (branch ``gate-no-human``, commit 8350bb8 = main's 1f5b29d with the default; ``eval_compare_session35_no_human_*``):
+**the default**: it flagged two real robots and no generated character (the big Cyberpunk walker, ours 43.4 -> 28.6,
+the rig 45.9 -> 28.8; the frog mech 9.92 -> 9.82), the real suite's paired difference -1.36 [-4.05, +0.00] for ours
+and -1.56 [-4.67, +0.00] for the rig, no interval on the wrong side; every other character within 0.00001. Its
+record is ``eval.json``.
+
+Session 35's second gate of ``prepare(parts="auto")`` (the arms rule), now on top of that default, written before
+the branch's evaluation was read: session 34's three conditions, against ``eval.json`` (8350bb8; the branch
+``gate-arms-no-human`` differs from it by ``DEFAULT_PARTS = "auto"`` alone), on the human suites.
 """
 
 from __future__ import annotations
