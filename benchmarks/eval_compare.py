@@ -63,6 +63,11 @@ record is ``eval.json``.
 Session 35's second gate of ``prepare(parts="auto")`` (the arms rule), now on top of that default, written before
 the branch's evaluation was read: session 34's three conditions, against ``eval.json`` (8350bb8; the branch
 ``gate-arms-no-human`` differs from it by ``DEFAULT_PARTS = "auto"`` alone), on the human suites.
+Result (cac56ff, ``eval_arms_no_human.{json,md}``, ``eval_compare_session35_arms_no_human_*.json``): **not the default**,
+and now for one reason only: (1) the real parts +7.4 [-2.8, +21.2] points over 7, not measurable. (3) passes now, the
+walker keeping the decoder's parts (the rig's real PMD +0.00 [-0.01, +0.03], ours -0.00 [-0.02, +0.01]; the rig's
+game-like +0.04 [+0.00, +0.09], not above zero); (2) passes (game-like parts +1.8 [+0.0, +4.9], stylized and
+clothed +0.0). The control moved by 0.00.
 """
 
 from __future__ import annotations
