@@ -95,7 +95,8 @@ class Prepared:
         from zpt_lib.rest import describe_rest, no_human_in_words
 
         if self.meta.get("fits_a_human") is False:
-            return no_human_in_words(self.meta["human_fit"], read_anyway=self.rest is not None or self.undone_rest is not None)
+            read_anyway = self.rest is not None or self.undone_rest is not None
+            return no_human_in_words(self.meta["human_fit"], read_anyway=read_anyway)
         if self.undone_rest is None:
             return describe_rest(self.rest, prior)
         return describe_rest(self.undone_rest, prior, undone=True)
@@ -117,7 +118,6 @@ REST_CHOICES = ("estimate", "t-pose", "unpose")
 #: test suites (``eval_compare_session35_no_human_*.json``) it flagged two real robots and no generated
 #: character, the big Cyberpunk walker's PMD 43.4 -> 28.6 and the frog mech's 9.92 -> 9.82, the real suite's
 #: paired -1.36 [-4.05, +0.00], no suite measurably worse.
-NO_HUMAN_CHOICES = ("estimate", "t-pose")
 NO_HUMAN_REST = "t-pose"
 #: Where a character's joints come from: "fit" (humans: the field's joints fitted again on the
 #: surface, :mod:`zpt_lib.joint_fit`) or "field" (as the pose field finds them, as the paper's M would).
