@@ -31,9 +31,10 @@ the S copies that interval's upper end is below zero (measurably better: a tie i
 chosen candidate is the admissible one with the lowest mean S error over the rounds; none admissible
 keeps 20 and the closest start.
 
-    python benchmarks/rest_arm_sweep.py [--characters 40] [--round 1|2]
+    python benchmarks/rest_arm_sweep.py [--characters 40] [--skip 0] [--round 1|2|3]
 
-Results: ``benchmarks/results/rest_arm_sweep.json`` (round 1), ``rest_arm_sweep_round2.json``.
+Results: ``benchmarks/results/rest_arm_sweep.json`` (round 1), ``rest_arm_sweep_round2.json``,
+``rest_arm_sweep_round3.json``.
 
 Round 1: none admissible. The T-posed copies as the reference (one turned by every limit, the same one);
 the A copies unchanged; on the S copies 9.31 degrees of error at 20, 7.82 at 30 (-1.49 [-4.75, +1.77]),
@@ -47,6 +48,15 @@ the next closest reads its arms hanging) and so fails the first clause; on the A
 0.46 degrees better [-1.38, +0.00]; on the S copies +2.39 [-2.68, +8.47] at 20, -2.39 [-6.17, +1.51]
 at 30 and -3.56 [-7.24, +0.10] at 45. Both rounds' records hold every copy's reading. The default
 stays (20 degrees, the closest start): the astronaut stays read as a T-pose.
+
+Round 3 (``--round 3 --characters 120 --skip 40``, session 36, written before it ran): round 1's
+candidates and the rule unchanged, on 120 *other* stylized validation characters (the 41st to the
+160th of the pool; each copy drawn as it would be in one run over the first 160), because round 1's
+intervals over 40 characters were too wide to say either way (S copies -2.11 [-5.46, +1.24] at 45
+and 90). Said plainly: it was started knowing round 1's means, so it is a replication on a fresh
+sample, not a new idea; a candidate admissible here but not in round 1 is reported with both.
+(The astronaut would not change with it: it is also beyond the no-human check, ``zpt_lib.rest.
+HUMAN_FIT_CHAMFER``, 0.0975 against 0.0942, and read as a T-pose for that.)
 """
 
 from __future__ import annotations
@@ -65,17 +75,24 @@ from benchmarks.rest_estimate import drawn_rests, rested_copy  # noqa: E402
 #: Each round's candidates, (the upper arms' sweep limit, which start is read); the first is the reference.
 ROUNDS = {1: [(20.0, "closest"), (30.0, "closest"), (45.0, "closest"), (90.0, "closest")],
           2: [(20.0, "closest"), (20.0, "plausible"), (30.0, "plausible"), (45.0, "plausible")]}
-RECORDS = {1: "rest_arm_sweep", 2: "rest_arm_sweep_round2"}
+ROUNDS[3] = ROUNDS[1]
+RECORDS = {1: "rest_arm_sweep", 2: "rest_arm_sweep_round2", 3: "rest_arm_sweep_round3"}
 REFERENCE = (20.0, "closest")
 ARM_MARGIN_DEGREES = 1.0
 SWEEP_RANGE = (-40.0, 40.0)
 
 
-def copies(characters):
-    """(character name, kind, drawn arm angle, sweep, bare copy) for the T, A and S copies."""
+def copies(characters, skip: int = 0):
+    """(character name, kind, drawn arm angle, sweep, bare copy) for the T, A and S copies of the
+    characters after the first ``skip`` (whose draws are made, so each copy is drawn as in one run)."""
     rng = np.random.default_rng(4018)  # the sweeps' own draws: the A and T copies stay rest_estimate.py's
     out = []
+    skipped = {character.name for character in characters[:skip]}
     for character, kind, angles in drawn_rests(characters):
+        if character.name in skipped:
+            if kind == "A":
+                rng.uniform(*SWEEP_RANGE)
+            continue
         bare, _ = rested_copy(character, angles, f"{character.name}_{kind}")
         out.append((character.name, kind, angles["arms"], 0.0, bare))
         if kind == "A":
@@ -88,6 +105,7 @@ def copies(characters):
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--characters", type=int, default=40)
+    parser.add_argument("--skip", type=int, default=0, help="leave out the pool's first SKIP characters")
     parser.add_argument("--round", type=int, choices=sorted(ROUNDS), default=2)
     args = parser.parse_args(argv)
     candidates = ROUNDS[args.round]
@@ -100,9 +118,9 @@ def main(argv=None) -> int:
 
     models = load_models()
     prior = models.prior
-    characters, _ = validation_pairs(args.characters, 1)
+    characters, _ = validation_pairs(args.skip + args.characters, 1)
     rows = []
-    for name, kind, arms, sweep, bare in tqdm(copies(characters), desc="rest estimates", unit="copy"):
+    for name, kind, arms, sweep, bare in tqdm(copies(characters, args.skip), desc="rest estimates", unit="copy"):
         for limit, choice in candidates:  # the first call fits (and caches the fit); the others read it
             estimate = estimate_rest(bare.vertices, bare.faces, models.driving_body, prior,
                                      limits={"arm_sweep": limit}, start_choice=choice)
@@ -134,7 +152,7 @@ def main(argv=None) -> int:
     written = record(RECORDS[args.round], {
         "pool": ("stylized validation characters, each at its T-pose (T), at rest_estimate.py's drawn rest (A) and "
                  f"at that rest with the upper arms turned about the vertical axis by U{SWEEP_RANGE} degrees (S)"),
-        "characters": args.characters, "round": args.round, "candidates": candidates, "reference": REFERENCE,
+        "characters": args.characters, "skipped": args.skip, "round": args.round, "candidates": candidates, "reference": REFERENCE,
         "rule": ("admissible: no T-posed limb turned beyond the reference's; A-copies' paired arm error upper end "
                  f"<= +{ARM_MARGIN_DEGREES:g} degree; S-copies' paired arm error upper end < 0; chosen: the "
                  "admissible candidate with the lowest S error, else the reference"),
