@@ -57,6 +57,14 @@ and 90). Said plainly: it was started knowing round 1's means, so it is a replic
 sample, not a new idea; a candidate admissible here but not in round 1 is reported with both.
 (The astronaut would not change with it: it is also beyond the no-human check, ``zpt_lib.rest.
 HUMAN_FIT_CHAMFER``, 0.0975 against 0.0942, and read as a T-pose for that.)
+
+Round 3: none admissible, again for the first clause. On the S copies the wider limits are now
+measurably better (30: -2.79 [-4.21, -1.49] degrees; 45 and 90, which read alike: -3.10 [-4.69,
+-1.54]; 12.85 degrees of error at 20), the A copies unchanged (-0.01 [-0.22, +0.20]), but of the 120
+T-posed copies the reference turns 10, 30 one more and 45 two more: a T-posed copy whose arm fit
+swept past 20 degrees, put back to a T-pose by the limit, is read hanging under a wider one. The
+default stays. What the next try needs is a reading that tells a swept A-pose from a T-pose whose fit
+went wrong (the 10 T-posed copies the reference turns are the other half of that question).
 """
 
 from __future__ import annotations

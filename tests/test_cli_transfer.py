@@ -69,6 +69,19 @@ def test_prepare_command_and_its_cache(small_obj, tmp_path, capsys):
     assert said in ("", " (the fitted skeleton's")
 
 
+def test_a_mesh_no_human_body_fits_and_the_human_option(realdata, capsys):
+    """The frog mech (a robot the no-human check flags): ``zpt prepare`` reads its rest as a T-pose and
+    says how to read it all the same; with ``--human`` it is read, and the check still said."""
+    mech = str(realdata / "quaternius" / "Space_Mech_FinnTheFrog.glb")
+    assert main(["prepare", mech]) == 0
+    said = capsys.readouterr().out.split("  rest: ")[1].split("\n")[0]
+    assert said.startswith("read as a T-pose: no human body fits this mesh") and "--human" in said
+    assert main(["prepare", mech, "--human"]) == 0
+    said = capsys.readouterr().out.split("  rest: ")[1].split("\n")[0]
+    assert said.startswith("estimated, upper arms") and "; but no human body fits this mesh" in said
+    assert "--human" not in said
+
+
 def _bad_mesh_files(tmp_path):
     no_faces = tmp_path / "points.obj"
     no_faces.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\n")

@@ -268,12 +268,13 @@ def test_arms_read_in_the_side_plane_keep_only_how_far_they_hang(models):
 
 
 
-@pytest.mark.parametrize("no_human_rest", ["estimate", "t-pose"])
-def test_a_human_body_fits_a_human_and_not_a_four_legged_character(bodies, models, monkeypatch, no_human_rest):
+@pytest.mark.parametrize("no_human_rest", ["estimate", None])
+def test_a_human_body_fits_a_human_and_not_a_four_legged_character(bodies, models, no_human_rest):
     """The rest fit's distance tells a human from a mesh no human body covers: a held-out body is within
     :data:`zpt_lib.rest.HUMAN_FIT_CHAMFER`, a hippo handed to the human models is not, and ``prepare``
-    says so; with ``NO_HUMAN_REST = "t-pose"`` it then reads the rest as our T-pose (poses absolute)
-    and keeps the decoder's parts for ``parts="auto"``."""
+    says so; by default (``NO_HUMAN_REST = "t-pose"``) it then reads the rest as our T-pose (poses
+    absolute), keeps the decoder's parts for ``parts="auto"`` and says which rest was asked for;
+    ``no_human_rest="estimate"`` (``zpt transfer --human``) reads the rest all the same."""
     from data_gen import quadrupeds
     from zpt_lib import pipeline
     from zpt_lib.character import Character
@@ -282,14 +283,21 @@ def test_a_human_body_fits_a_human_and_not_a_four_legged_character(bodies, model
     assert R.fits_a_human(R.estimate_rest(body.vertices, body.faces, models.driving_body, models.prior, cache=False))
     seed = quadrupeds.quadruped_pool_seeds("validation", 1)[0]
     hippo = quadrupeds.make_quadruped(quadrupeds.sample_quadruped_params(seed, "validation"), "hippo")
-    monkeypatch.setattr(pipeline, "NO_HUMAN_REST", no_human_rest)
-    ready = pipeline.prepare(Character(hippo.vertices, hippo.faces, name="hippo"), models, parts="auto")
+    assert pipeline.NO_HUMAN_REST == "t-pose"
+    ready = pipeline.prepare(Character(hippo.vertices, hippo.faces, name="hippo"), models, parts="auto",
+                             no_human_rest=no_human_rest)
     assert ready.meta["fits_a_human"] is False and ready.meta["human_fit"] > R.HUMAN_FIT_CHAMFER
-    assert "no human body fits this mesh" in ready.rest_in_words(models.prior)
+    words = ready.rest_in_words(models.prior)
+    assert "no human body fits this mesh" in words
     codes = np.random.default_rng(3).normal(0, 1, (2, models.prior.config.latent_dim)).astype(np.float32)
-    if no_human_rest == "t-pose":
+    if no_human_rest is None:
         assert ready.rest is None and ready.meta["parts"] == "decoder"
+        assert ready.meta["rest"] == "t-pose" and ready.meta["rest_asked"] == "estimate"
         assert np.array_equal(ready.pose_codes(codes, models.prior), codes)
-        assert ready.rest_in_words(models.prior).startswith("rest: read as a T-pose")
+        assert words.startswith("rest: read as a T-pose") and "--human" in words
     else:
-        assert ready.rest is not None and ready.rest_in_words(models.prior).startswith("rest: estimated, but")
+        assert ready.rest is not None and ready.meta["rest"] == "estimate" and "rest_asked" not in ready.meta
+        assert words.startswith("rest: estimated, upper arms") and "; but no human body fits" in words
+        assert "--human" not in words
+    with pytest.raises(ValueError, match="no_human_rest"):
+        pipeline.prepare(Character(hippo.vertices, hippo.faces, name="hippo"), models, no_human_rest="skip")

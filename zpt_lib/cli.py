@@ -81,6 +81,7 @@ def _prepare(args) -> int:
     except _NoModels as err:
         return _error(err, EXIT_NO_MODELS)
     prepared = prepare(character, models, progress=True, rest=args.rest, joints=args.joints, weights=args.weights,
+                       no_human_rest="estimate" if args.human else None,
                        parts=args.parts)
     part_names = CATEGORY_PART_NAMES[args.category]
     counts = np.bincount(prepared.parts, minlength=len(part_names))
@@ -110,6 +111,9 @@ def _add_rest_option(parser) -> None:
                              "so that an A-posed character's arms go where the pose puts them), t-pose (as the "
                              "paper assumes) or unpose (the estimated rest undone on the mesh before the shape "
                              "module and the pose field read it; an experiment, see the README)")
+    parser.add_argument("--human", action="store_true",
+                        help="read the rest of a mesh that no human body fits (a human in a bulky costume) as any "
+                             "other's; without it such a mesh is read as resting in a T-pose")
     parser.add_argument("--joints", choices=["fit", "field"], default="fit",
                         help="where a human's joints come from: fit (default; the pose field's joints fitted again "
                              "on the character's surface, zpt_lib.joint_fit) or field (as the pose field finds them)")
@@ -219,6 +223,7 @@ def _transfer(args) -> int:
     except _NoModels as err:
         return _error(err, EXIT_NO_MODELS)
     prepared = prepare(character, models, progress=True, rest=args.rest, joints=args.joints, weights=args.weights,
+                       no_human_rest="estimate" if args.human else None,
                        parts=args.parts, on_stage=stages.done)
     print("  " + prepared.rest_in_words(models.prior))
     once = args.all_frames and len(codes) > 1 and not args.ttt_every_frame
@@ -297,6 +302,7 @@ def _rig(args) -> int:
     except _NoModels as err:
         return _error(err, EXIT_NO_MODELS)
     prepared = prepare(character, models, progress=True, rest=args.rest, joints=args.joints, weights=args.weights,
+                       no_human_rest="estimate" if args.human else None,
                        parts=args.parts, on_stage=stages.done)
     print("  " + prepared.rest_in_words(models.prior))
     result = rig(prepared, clips, models, names=args.names, ttt=not args.no_ttt, joints_per_vertex=args.joints_per_vertex)

@@ -94,12 +94,13 @@ class Prepared:
         """How its rest was read, and what poses are taken from (:func:`zpt_lib.rest.describe_rest`)."""
         from zpt_lib.rest import describe_rest, no_human_in_words
 
-        if self.meta.get("fits_a_human") is False:
-            read_anyway = self.rest is not None or self.undone_rest is not None
-            return no_human_in_words(self.meta["human_fit"], read_anyway=read_anyway)
-        if self.undone_rest is None:
-            return describe_rest(self.rest, prior)
-        return describe_rest(self.undone_rest, prior, undone=True)
+        read = (describe_rest(self.rest, prior) if self.undone_rest is None
+                else describe_rest(self.undone_rest, prior, undone=True))
+        if self.meta.get("fits_a_human") is not False:
+            return read
+        if "rest_asked" in self.meta:  # the check read it as a T-pose
+            return "rest: read as a T-pose: " + no_human_in_words(self.meta["human_fit"])
+        return f"{read}; but {no_human_in_words(self.meta['human_fit'], read_anyway=True)}"
 
     def pose_rotations(self, rotations, prior) -> np.ndarray:
         """:meth:`pose_codes` for local rotations (T, J, 3, 3): what a rig bound at the rest plays."""
@@ -119,6 +120,7 @@ REST_CHOICES = ("estimate", "t-pose", "unpose")
 #: character, the big Cyberpunk walker's PMD 43.4 -> 28.6 and the frog mech's 9.92 -> 9.82, the real suite's
 #: paired -1.36 [-4.05, +0.00], no suite measurably worse.
 NO_HUMAN_REST = "t-pose"
+NO_HUMAN_CHOICES = ("t-pose", "estimate")
 #: Where a character's joints come from: "fit" (humans: the field's joints fitted again on the
 #: surface, :mod:`zpt_lib.joint_fit`) or "field" (as the pose field finds them, as the paper's M would).
 JOINT_CHOICES = ("fit", "field")
@@ -165,7 +167,7 @@ UNPOSE = {"rounds": 1, "joints": "refit", "weights": "carried"}
 
 def prepare(character, models: Models | None = None, progress: bool = False, rest: str = "estimate",
             on_stage=None, joints: str = "fit", weights: str = "field", unpose: dict | None = None,
-            parts: str = DEFAULT_PARTS) -> Prepared:
+            parts: str = DEFAULT_PARTS, no_human_rest: str | None = None) -> Prepared:
     """Fit the character's shape code and parts (cached on disk by mesh hash), compute the pose
     field's features and joints for its vertices, and (humans) estimate how it rests: with
     ``rest="estimate"`` poses are then given relative to that rest, and with ``joints="fit"`` the
@@ -179,7 +181,10 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
     then what is left of it after the fit). ``unpose``: with ``rest="unpose"``, settings other than
     :data:`UNPOSE`. ``parts``: :data:`PART_CHOICES`. Whether the fitted human body covers the mesh at all
     (:func:`zpt_lib.rest.fits_a_human`) goes into ``meta["fits_a_human"]`` (and its distance into
-    ``meta["human_fit"]``); where it does not, :data:`NO_HUMAN_REST` says how the rest is read."""
+    ``meta["human_fit"]``); where it does not, ``no_human_rest`` (:data:`NO_HUMAN_CHOICES`; None:
+    :data:`NO_HUMAN_REST`) says how the rest is read: "estimate" reads it all the same (a human in a
+    bulky costume, ``zpt transfer --human``). ``meta["rest"]`` is the rest as it was read and, where
+    the check changed it, ``meta["rest_asked"]`` the one asked for."""
     from zpt_lib.rest import estimate_rest, fits_a_human
     from zpt_lib.shape import fit_character
     from zpt_lib.ttt import make_subject
@@ -197,6 +202,9 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
     if parts == "bones" and (joints != "fit" or rest == "unpose"):
         raise ValueError("parts='bones' reads the parts off the fitted joints: it needs joints='fit' and "
                          f"a rest of 'estimate' or 't-pose', got joints={joints!r}, rest={rest!r}")
+    no_human_rest = NO_HUMAN_REST if no_human_rest is None else no_human_rest
+    if no_human_rest not in NO_HUMAN_CHOICES:
+        raise ValueError(f"no_human_rest must be one of {NO_HUMAN_CHOICES}, got {no_human_rest!r}")
     if unpose is not None and rest != "unpose":
         raise ValueError(f"unpose settings {unpose!r} are for rest='unpose', not rest={rest!r}")
     settings = {**UNPOSE, **(unpose or {})}
@@ -229,8 +237,11 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
             "parts": "decoder"}
     if estimate is not None:  # no human body covers the mesh: its rest cannot be read off one
         meta["human_fit"], meta["fits_a_human"] = estimate.chamfer, fits_a_human(estimate)
-        if not meta["fits_a_human"] and NO_HUMAN_REST == "t-pose":
-            rest, parts = "t-pose", ("decoder" if parts == "auto" else parts)
+        if not meta["fits_a_human"] and no_human_rest == "t-pose":
+            parts = "decoder" if parts == "auto" else parts
+            if rest != "t-pose":
+                meta["rest_asked"], meta["rest"] = rest, "t-pose"
+                rest = "t-pose"
     fitted = None
     if estimate is not None and joints == "fit":
         fitted = fit_joints_of(subject, character, models, estimate)

@@ -86,10 +86,11 @@ def fits_a_human(estimate: RestEstimate) -> bool:
 
 def no_human_in_words(chamfer: float, read_anyway: bool = False) -> str:
     """What :meth:`zpt_lib.pipeline.Prepared.rest_in_words` says of a mesh no human body fits
-    (``chamfer``: the rest fit's distance; ``read_anyway``: its rest was read all the same)."""
-    fits = (f"no human body fits this mesh (the fitted body's distance {chamfer:.3f}, above {HUMAN_FIT_CHAMFER:g}): "
-            "a human pose may come out wrong on it (a four-legged character: --category quadruped)")
-    return f"rest: estimated, but {fits}" if read_anyway else f"rest: read as a T-pose: {fits}"
+    (``chamfer``: the rest fit's distance; ``read_anyway``: its rest was read all the same, so the
+    option that does so is not offered)."""
+    anyway = "" if read_anyway else "a human in a bulky costume: --human reads its rest all the same; "
+    return (f"no human body fits this mesh (the fitted body's distance {chamfer:.3f}, above {HUMAN_FIT_CHAMFER:g}): "
+            f"a human pose may come out wrong on it ({anyway}a four-legged character: --category quadruped)")
 
 
 def describe_rest(estimate: RestEstimate | None, prior, undone: bool = False) -> str:
