@@ -301,3 +301,39 @@ def test_a_human_body_fits_a_human_and_not_a_four_legged_character(bodies, model
         assert "--human" not in words
     with pytest.raises(ValueError, match="no_human_rest"):
         pipeline.prepare(Character(hippo.vertices, hippo.faces, name="hippo"), models, no_human_rest="skip")
+
+
+def test_a_told_rest_turns_the_arms_it_is_told(bodies, models):
+    """``told_rest`` puts both upper arms the told angle below horizontal in the side plane, the
+    forearms straight on and the legs at our T-pose, and keeps the fit; ``prepare(..., rest_arms=)``
+    takes poses relative to it and says it was told; a told angle out of range, or beside another
+    rest, is refused before any fit."""
+    from zpt_lib import pipeline
+
+    body = bodies[-1]
+    estimate = R.estimate_rest(body.vertices, body.faces, models.driving_body, models.prior, cache=False)
+    told = R.told_rest(estimate, models.prior, 50.0)
+    arms = told.upper_arm_degrees()
+    assert arms["Left"] == pytest.approx(50.0, abs=1e-6) and arms["Right"] == pytest.approx(50.0, abs=1e-6)
+    row = {b: k for k, (b, _) in enumerate(told.bones)}
+    canonical = R.t_pose_directions(models.prior, told.bones)
+    for side in ("Left", "Right"):
+        np.testing.assert_allclose(told.directions[row[f"{side}ForeArm"]], told.directions[row[f"{side}Arm"]])
+        assert abs(told.directions[row[f"{side}Arm"]][2]) < 1e-12  # in the body's side plane
+        for leg in ("UpLeg", "Leg"):
+            np.testing.assert_allclose(told.directions[row[f"{side}{leg}"]], canonical[row[f"{side}{leg}"]])
+    assert told.chamfer == estimate.chamfer and told.code is estimate.code
+    assert set(told.turned(models.prior)) == {"LeftArm", "LeftForeArm", "RightArm", "RightForeArm"}
+    with pytest.raises(ValueError, match="between -15 and 90"):
+        R.told_rest(estimate, models.prior, 120.0)
+
+    ready = pipeline.prepare(body, models, rest_arms=50.0)
+    assert ready.meta["rest_arms"] == 50.0 and ready.rest.upper_arm_degrees()["Left"] == pytest.approx(50.0)
+    assert ready.rest_in_words(models.prior).startswith("rest: told, upper arms 50 / 50 degrees below horizontal")
+    codes = np.random.default_rng(4).normal(0, 1, (2, models.prior.config.latent_dim)).astype(np.float32)
+    np.testing.assert_allclose(ready.pose_codes(codes, models.prior), told.relative_codes(models.prior, codes))
+    read = pipeline.prepare(body, models)  # the joints are fitted with the body at the told rest, not the read one
+    assert np.abs(ready.joint_fit.joints - read.joint_fit.joints).max() > 0.01
+    for wrong in ({"rest": "t-pose", "rest_arms": 30.0}, {"rest_arms": -40.0}):
+        with pytest.raises(ValueError, match="rest_arms"):
+            pipeline.prepare(body, models, **wrong)

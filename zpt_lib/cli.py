@@ -31,6 +31,22 @@ def _error(message, code=EXIT_BAD_INPUT) -> int:
     return code
 
 
+def _rest_options_error(args) -> str | None:
+    """What is wrong with ``--rest-arms`` beside the other options, in words (None: nothing)."""
+    from zpt_lib.rest import TOLD_ARMS
+
+    if args.rest_arms is None:
+        return None
+    if args.rest != "estimate":
+        return f"--rest-arms tells how the arms rest instead of reading it: it goes with --rest estimate, not {args.rest}"
+    if args.category != "human":
+        return f"--rest-arms tells a human's arms; it is not for --category {args.category}"
+    if not TOLD_ARMS[0] <= args.rest_arms <= TOLD_ARMS[1]:
+        return (f"--rest-arms {args.rest_arms:g}: the upper arms' angle below horizontal is from {TOLD_ARMS[0]:g} to "
+                f"{TOLD_ARMS[1]:g} degrees (0: a T-pose, about 45: an A-pose)")
+    return None
+
+
 def _load_input_character(path, up, category="human"):
     from zpt_lib.io import load_character
 
@@ -73,6 +89,8 @@ def _prepare(args) -> int:
     from zpt_lib.character import MeshError
     from zpt_lib.parts import CATEGORY_PART_NAMES
     from zpt_lib.pipeline import prepare
+    if problem := _rest_options_error(args):
+        return _error(problem, 2)
     try:
         character = _load_input_character(args.file, args.up, args.category)
         models = _models(args)
@@ -81,7 +99,7 @@ def _prepare(args) -> int:
     except _NoModels as err:
         return _error(err, EXIT_NO_MODELS)
     prepared = prepare(character, models, progress=True, rest=args.rest, joints=args.joints, weights=args.weights,
-                       no_human_rest="estimate" if args.human else None,
+                       no_human_rest="estimate" if args.human else None, rest_arms=args.rest_arms,
                        parts=args.parts)
     part_names = CATEGORY_PART_NAMES[args.category]
     counts = np.bincount(prepared.parts, minlength=len(part_names))
@@ -111,6 +129,9 @@ def _add_rest_option(parser) -> None:
                              "so that an A-posed character's arms go where the pose puts them), t-pose (as the "
                              "paper assumes) or unpose (the estimated rest undone on the mesh before the shape "
                              "module and the pose field read it; an experiment, see the README)")
+    parser.add_argument("--rest-arms", type=float, default=None, metavar="DEGREES",
+                        help="how far the character's upper arms hang below horizontal at rest, when you know it "
+                             "(0: a T-pose, about 45: an A-pose; humans, --rest estimate): told, not read off the mesh")
     parser.add_argument("--human", action="store_true",
                         help="read the rest of a mesh that no human body fits (a human in a bulky costume) as any "
                              "other's; without it such a mesh is read as resting in a T-pose")
@@ -210,6 +231,8 @@ def _transfer(args) -> int:
     out = Path(args.output)
     if not args.all_frames and out.suffix.lower() not in WRITABLE_SUFFIXES:
         return _error(f"{out}: the output of one pose is a mesh file ({', '.join(WRITABLE_SUFFIXES)})", 2)
+    if problem := _rest_options_error(args):
+        return _error(problem, 2)
     stages = _Stages(args.verbose)
     try:
         character = _load_input_character(args.file, args.up, args.category)
@@ -223,7 +246,7 @@ def _transfer(args) -> int:
     except _NoModels as err:
         return _error(err, EXIT_NO_MODELS)
     prepared = prepare(character, models, progress=True, rest=args.rest, joints=args.joints, weights=args.weights,
-                       no_human_rest="estimate" if args.human else None,
+                       no_human_rest="estimate" if args.human else None, rest_arms=args.rest_arms,
                        parts=args.parts, on_stage=stages.done)
     print("  " + prepared.rest_in_words(models.prior))
     once = args.all_frames and len(codes) > 1 and not args.ttt_every_frame
@@ -291,6 +314,8 @@ def _rig(args) -> int:
     out = Path(args.output)
     if out.suffix.lower() != ".glb":
         return _error(f"{out}: a rig is written as a binary glTF; name the output .glb", 2)
+    if problem := _rest_options_error(args):
+        return _error(problem, 2)
     stages = _Stages(args.verbose)
     try:
         character = _load_input_character(args.file, args.up, args.category)
@@ -302,7 +327,7 @@ def _rig(args) -> int:
     except _NoModels as err:
         return _error(err, EXIT_NO_MODELS)
     prepared = prepare(character, models, progress=True, rest=args.rest, joints=args.joints, weights=args.weights,
-                       no_human_rest="estimate" if args.human else None,
+                       no_human_rest="estimate" if args.human else None, rest_arms=args.rest_arms,
                        parts=args.parts, on_stage=stages.done)
     print("  " + prepared.rest_in_words(models.prior))
     result = rig(prepared, clips, models, names=args.names, ttt=not args.no_ttt, joints_per_vertex=args.joints_per_vertex)

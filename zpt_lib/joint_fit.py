@@ -191,6 +191,7 @@ def fit_joints(vertices, faces, driving_body, prior, estimate, field_joints, see
     digest = hashlib.sha1(repr(key).encode())
     for array in (estimate.starts[k] for k in sorted(estimate.starts)):
         digest.update(np.ascontiguousarray(array).tobytes())
+    digest.update(np.ascontiguousarray(estimate.directions, np.float64).tobytes())  # the rest the body is posed in (a told one)
     digest.update(field_joints.tobytes())
     path = cache_dir("joint_fits") / f"{mesh_hash(vertices, faces)}-{digest.hexdigest()[:16]}.npz"
     if cache and path.is_file():

@@ -94,7 +94,7 @@ class Prepared:
         """How its rest was read, and what poses are taken from (:func:`zpt_lib.rest.describe_rest`)."""
         from zpt_lib.rest import describe_rest, no_human_in_words
 
-        read = (describe_rest(self.rest, prior) if self.undone_rest is None
+        read = (describe_rest(self.rest, prior, told="rest_arms" in self.meta) if self.undone_rest is None
                 else describe_rest(self.undone_rest, prior, undone=True))
         if self.meta.get("fits_a_human") is not False:
             return read
@@ -167,7 +167,7 @@ UNPOSE = {"rounds": 1, "joints": "refit", "weights": "carried"}
 
 def prepare(character, models: Models | None = None, progress: bool = False, rest: str = "estimate",
             on_stage=None, joints: str = "fit", weights: str = "field", unpose: dict | None = None,
-            parts: str = DEFAULT_PARTS, no_human_rest: str | None = None) -> Prepared:
+            parts: str = DEFAULT_PARTS, no_human_rest: str | None = None, rest_arms: float | None = None) -> Prepared:
     """Fit the character's shape code and parts (cached on disk by mesh hash), compute the pose
     field's features and joints for its vertices, and (humans) estimate how it rests: with
     ``rest="estimate"`` poses are then given relative to that rest, and with ``joints="fit"`` the
@@ -184,8 +184,11 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
     ``meta["human_fit"]``); where it does not, ``no_human_rest`` (:data:`NO_HUMAN_CHOICES`; None:
     :data:`NO_HUMAN_REST`) says how the rest is read: "estimate" reads it all the same (a human in a
     bulky costume, ``zpt transfer --human``). ``meta["rest"]`` is the rest as it was read and, where
-    the check changed it, ``meta["rest_asked"]`` the one asked for."""
-    from zpt_lib.rest import estimate_rest, fits_a_human
+    the check changed it, ``meta["rest_asked"]`` the one asked for. ``rest_arms`` (humans, with
+    ``rest="estimate"``): the upper arms' rest told in degrees below horizontal
+    (:func:`zpt_lib.rest.told_rest`, ``meta["rest_arms"]``), not read; the estimate's fit still
+    places the body for the joint fit, and a mesh no human body fits keeps the told rest."""
+    from zpt_lib.rest import TOLD_ARMS, estimate_rest, fits_a_human, told_rest
     from zpt_lib.shape import fit_character
     from zpt_lib.ttt import make_subject
 
@@ -205,6 +208,11 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
     no_human_rest = NO_HUMAN_REST if no_human_rest is None else no_human_rest
     if no_human_rest not in NO_HUMAN_CHOICES:
         raise ValueError(f"no_human_rest must be one of {NO_HUMAN_CHOICES}, got {no_human_rest!r}")
+    if rest_arms is not None and rest != "estimate":
+        raise ValueError(f"rest_arms tells the rest instead of estimating it: it needs rest='estimate', got {rest!r}")
+    if rest_arms is not None and not TOLD_ARMS[0] <= rest_arms <= TOLD_ARMS[1]:
+        raise ValueError(f"rest_arms is the upper arms' rest angle below horizontal, from {TOLD_ARMS[0]:g} to "
+                         f"{TOLD_ARMS[1]:g} degrees (0: a T-pose, about 45: an A-pose), got {rest_arms:g}")
     if unpose is not None and rest != "unpose":
         raise ValueError(f"unpose settings {unpose!r} are for rest='unpose', not rest={rest!r}")
     settings = {**UNPOSE, **(unpose or {})}
@@ -215,6 +223,8 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
     models = models or load_models()
     on_stage = on_stage or (lambda stage: None)
     human = models.category == "human"
+    if rest_arms is not None and not human:
+        raise ValueError(f"rest_arms tells a human's arms; these models are for {models.category}s")
     if parts == "auto" and not (human and joints == "fit" and rest != "unpose"):
         parts = "decoder"
     if parts == "bones" and not human:
@@ -239,9 +249,11 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
         meta["human_fit"], meta["fits_a_human"] = estimate.chamfer, fits_a_human(estimate)
         if not meta["fits_a_human"] and no_human_rest == "t-pose":
             parts = "decoder" if parts == "auto" else parts
-            if rest != "t-pose":
+            if rest != "t-pose" and rest_arms is None:
                 meta["rest_asked"], meta["rest"] = rest, "t-pose"
                 rest = "t-pose"
+    if rest_arms is not None:  # the user's word on how the arms rest, flagged mesh or not
+        estimate, meta["rest_arms"] = told_rest(estimate, models.prior, rest_arms), float(rest_arms)
     fitted = None
     if estimate is not None and joints == "fit":
         fitted = fit_joints_of(subject, character, models, estimate)

@@ -93,17 +93,18 @@ def no_human_in_words(chamfer: float, read_anyway: bool = False) -> str:
             f"a human pose may come out wrong on it ({anyway}a four-legged character: --category quadruped)")
 
 
-def describe_rest(estimate: RestEstimate | None, prior, undone: bool = False) -> str:
+def describe_rest(estimate: RestEstimate | None, prior, undone: bool = False, told: bool = False) -> str:
     """How a character's rest was read, in words: what poses are taken relative to (``undone``: the
-    rest was undone on the mesh instead, ``--rest unpose``)."""
+    rest was undone on the mesh instead, ``--rest unpose``; ``told``: its arms were told,
+    :func:`told_rest`)."""
     if estimate is None:
         return "rest: read as a T-pose (not estimated: --rest t-pose, or a four-legged character)"
     arms, turned = estimate.upper_arm_degrees(), estimate.turned(prior)
     what = (f"{len(turned)} limbs turned: {', '.join(turned)}" if turned else "none turned")
     then = (f"undone on the mesh, poses absolute ({what})" if undone else
             f"poses are taken relative to it ({what})" if turned else "read as a T-pose")
-    return (f"rest: estimated, upper arms {round(arms['Left']):d} / {round(arms['Right']):d} degrees below horizontal "
-            "(left / right); " + then)
+    return (f"rest: {'told' if told else 'estimated'}, upper arms {round(arms['Left']):d} / {round(arms['Right']):d} "
+            "degrees below horizontal (left / right); " + then)
 
 
 def t_pose_directions(prior, bones) -> np.ndarray:
@@ -353,6 +354,26 @@ def arms_only(prior, bones, directions, sweep: bool = True) -> np.ndarray:
             arm /= np.linalg.norm(arm)
         out[row[f"{side}Arm"]] = out[row[f"{side}ForeArm"]] = arm
     return out
+
+
+#: The upper arms' angles below horizontal a told rest may have (degrees): from as far above as a
+#: read rest may be (:data:`PLAUSIBLE`'s "arm_above") to straight down.
+TOLD_ARMS = (-PLAUSIBLE["arm_above"], 90.0)
+
+
+def told_rest(estimate: RestEstimate, prior, arms: float) -> RestEstimate:
+    """``estimate`` with the rest of its arms told instead of read: both upper arms ``arms`` degrees
+    below horizontal in the body's side plane, each forearm straight on (what a user who knows how
+    the character rests says, ``zpt transfer --rest-arms``); the legs as our T-pose's, as the
+    estimate reads them, and the fit itself (code, starts, distance) kept, for the joint fit."""
+    if not TOLD_ARMS[0] <= arms <= TOLD_ARMS[1]:
+        raise ValueError(f"the upper arms' rest angle must be between {TOLD_ARMS[0]:g} and {TOLD_ARMS[1]:g} degrees "
+                         f"below horizontal (0: a T-pose, about 45: an A-pose), got {arms:g}")
+    directions = t_pose_directions(prior, estimate.bones)
+    row = {b: k for k, (b, _) in enumerate(estimate.bones)}
+    for side, sign in (("Left", 1.0), ("Right", -1.0)):  # as rest_rotations lowers them
+        directions[row[f"{side}Arm"]] = _axis_rotation("z", -sign * arms) @ directions[row[f"{side}Arm"]]
+    return replace(estimate, directions=arms_only(prior, estimate.bones, directions))
 
 
 def _kept_rows(optimiser, params, rows):
