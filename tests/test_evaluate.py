@@ -232,6 +232,21 @@ def test_the_gt_rig_posed_by_its_own_rest_stays_at_rest_only_when_its_rest_is_kn
     assert pmd(E.gt_rig_posed(knight, resting, prior, targets), rest) > 3.0
 
 
+def test_the_rigs_arm_angle_is_what_a_user_would_tell(ctx):
+    """The Knight's rig rests its upper arms about 79 degrees down (the README's figure); a T-posed
+    rig's targets read 0; the angle stays inside what ``--rest-arms`` takes."""
+    from dataclasses import replace
+
+    prior = ctx.models.prior
+    _, targets, _, _ = _knight_at_rest(prior)
+    assert E.rig_arm_degrees(targets) == pytest.approx(79.0, abs=1.5)
+    level = targets.directions.copy()
+    for k, (joint, _) in enumerate(targets.bones):
+        if joint in ("LeftArm", "RightArm"):
+            level[0, k] = [1.0 if joint == "LeftArm" else -1.0, 0.0, 0.0]
+    assert E.rig_arm_degrees(replace(targets, directions=level)) == pytest.approx(0.0, abs=1e-9)
+
+
 def _inverse_chain(relative, parents):
     """The local rotations whose world rotations undo those of ``relative`` (B, J, 3, 3)."""
     import torch

@@ -80,7 +80,7 @@ TTT_CHANGES = {"ours": {}, "ours_no_volume": {"w_volume": 0.0}, "ours_no_edge": 
 RIG_REFERENCES = ("gt_rig_by_code", "gt_rig_by_code_rest_known")
 #: ... and ours given the pose relative to the rig's rest (the rest read off the GT rig, which no
 #: method is given: how much a rest-pose estimate could bring).
-REAL_REFERENCES = (*RIG_REFERENCES, "ours_rest_known")
+REAL_REFERENCES = (*RIG_REFERENCES, "ours_rest_known", "ours_arms_told")
 #: ... and ours given that rest and the rig's own joints in place of the fitted ones (what the joints
 #: cost; the rest of the gap to ``gt_rig_by_code_rest_known`` is the weights'): run by
 #: ``benchmarks/real_error_sources.py``, not by every evaluation.
@@ -89,6 +89,8 @@ REFERENCE_NOTES = {"gt_rig_by_code": "the character's own rig posed by the decod
                    "gt_rig_by_code_rest_known": "the same, each limb whose rest is a pose (T or A arms, a stance) "
                                                 "turned from the rig's rest instead",
                    "ours_rest_known": "ours given the pose relative to the rig's rest",
+                   "ours_arms_told": "ours with the upper arms' rest told (the rig's angle, zpt transfer --rest-arms), "
+                                     "not estimated: what a user who knows it gets",
                    JOINT_REFERENCE: "the same with the rig's joints in place of the fitted ones"}
 MAIN_METHODS = ("do_nothing", "ours", "ours_no_ttt", "skinning_transfer", "rig_export", "paper_mlp_field")
 SUITE_METHODS = {
@@ -418,6 +420,18 @@ def real_reference_targets(character, clip: str, times, prior, source=None):
     return rig_rest_targets(character, prior), (fitted.bones, fitted.directions)
 
 
+def rig_arm_degrees(targets) -> float:
+    """How far the rig's upper arms hang below horizontal at rest (``targets``, as
+    :func:`rig_rest_targets`), the mean of the two, within what may be told
+    (:data:`zpt_lib.rest.TOLD_ARMS`): what a user who knows the rig would pass to ``--rest-arms``."""
+    from zpt_lib.rest import TOLD_ARMS
+    from zpt_lib.retarget import below_horizontal_degrees
+
+    rows = [k for k, (joint, _) in enumerate(targets.bones) if joint in ("LeftArm", "RightArm")]
+    angle = np.mean([below_horizontal_degrees(0.0, targets.directions[0][k]) for k in rows])
+    return float(np.clip(angle, *TOLD_ARMS))
+
+
 def gt_rig_by_code(character, codes, prior, targets, rest_known: bool = False) -> np.ndarray:
     """The character's own rig (joints and skin weights) posed by the codes' decoded rotations
     (T, N, 3, the normalised frame, as :func:`real_frames`' GT): the best a method that is handed
@@ -557,7 +571,8 @@ def real_clip_row(suite: str, character, ctx: Context, clip: str, source, frames
     every method of the suite (or ``methods``) scored against the file's own skinning; and where
     the error comes from: the pose code's own error in degrees, and the references made with the
     character's own rig (:data:`RIG_REFERENCES`, and ``ours_rest_known``: ours given the pose
-    relative to the rig's rest, :func:`rest_relative_codes`)."""
+    relative to the rig's rest, :func:`rest_relative_codes`; ``ours_arms_told``: ours with the rig's
+    upper-arm angle told, :func:`rig_arm_degrees`)."""
     prior = ctx.models.prior
     bare = without_rig(character)
     duration = (source or character.meta["rig"]).clip_duration(clip)
@@ -576,6 +591,11 @@ def real_clip_row(suite: str, character, ctx: Context, clip: str, source, frames
     if "ours_rest_known" in methods:
         posed["ours_rest_known"] = posed_by_methods(ctx, bare, relative, ("ours",), as_it_rests,
                                                     undo_rest=False)["ours"]
+    if "ours_arms_told" in methods:
+        from zpt_lib.pipeline import prepare
+
+        told = {"ours": prepare(bare, ctx.models, rest_arms=rig_arm_degrees(targets))}  # the fits are cached
+        posed["ours_arms_told"] = posed_by_methods(ctx, bare, codes, ("ours",), told)["ours"]
     if JOINT_REFERENCE in methods:
         posed[JOINT_REFERENCE] = posed_by_methods(ctx, bare, relative, ("ours",),
                                                   with_rig_joints(as_it_rests, character, prior, targets),
