@@ -245,6 +245,9 @@ def test_the_rigs_arm_angle_is_what_a_user_would_tell(ctx):
         if joint in ("LeftArm", "RightArm"):
             level[0, k] = [1.0 if joint == "LeftArm" else -1.0, 0.0, 0.0]
     assert E.rig_arm_degrees(replace(targets, directions=level)) == pytest.approx(0.0, abs=1e-9)
+    armless = [k for k, (joint, _) in enumerate(targets.bones) if "Arm" not in joint]  # a ball on two legs
+    assert E.rig_arm_degrees(replace(targets, bones=[targets.bones[k] for k in armless],
+                                     directions=targets.directions[:, armless])) == 0.0
 
 
 def _inverse_chain(relative, parents):

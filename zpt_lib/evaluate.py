@@ -423,11 +423,14 @@ def real_reference_targets(character, clip: str, times, prior, source=None):
 def rig_arm_degrees(targets) -> float:
     """How far the rig's upper arms hang below horizontal at rest (``targets``, as
     :func:`rig_rest_targets`), the mean of the two, within what may be told
-    (:data:`zpt_lib.rest.TOLD_ARMS`): what a user who knows the rig would pass to ``--rest-arms``."""
+    (:data:`zpt_lib.rest.TOLD_ARMS`): what a user who knows the rig would pass to ``--rest-arms``. A rig
+    with no arms read onto ours (a ball on two legs) has none to tell: 0, our T-pose's."""
     from zpt_lib.rest import TOLD_ARMS
     from zpt_lib.retarget import below_horizontal_degrees
 
     rows = [k for k, (joint, _) in enumerate(targets.bones) if joint in ("LeftArm", "RightArm")]
+    if not rows:
+        return 0.0
     angle = np.mean([below_horizontal_degrees(0.0, targets.directions[0][k]) for k in rows])
     return float(np.clip(angle, *TOLD_ARMS))
 
