@@ -324,7 +324,7 @@ def test_a_told_rest_turns_the_arms_it_is_told(bodies, models):
             np.testing.assert_allclose(told.directions[row[f"{side}{leg}"]], canonical[row[f"{side}{leg}"]])
     assert told.chamfer == estimate.chamfer and told.code is estimate.code
     assert set(told.turned(models.prior)) == {"LeftArm", "LeftForeArm", "RightArm", "RightForeArm"}
-    with pytest.raises(ValueError, match="between -15 and 90"):
+    with pytest.raises(ValueError, match="from -15 to 90"):
         R.told_rest(estimate, models.prior, 120.0)
 
     ready = pipeline.prepare(body, models, rest_arms=50.0)
@@ -334,6 +334,6 @@ def test_a_told_rest_turns_the_arms_it_is_told(bodies, models):
     np.testing.assert_allclose(ready.pose_codes(codes, models.prior), told.relative_codes(models.prior, codes))
     read = pipeline.prepare(body, models)  # the joints are fitted with the body at the told rest, not the read one
     assert np.abs(ready.joint_fit.joints - read.joint_fit.joints).max() > 0.01
-    for wrong in ({"rest": "t-pose", "rest_arms": 30.0}, {"rest_arms": -40.0}):
-        with pytest.raises(ValueError, match="rest_arms"):
+    for wrong, said in (({"rest": "t-pose", "rest_arms": 30.0}, "needs rest='estimate'"), ({"rest_arms": -40.0}, "from -15 to 90")):
+        with pytest.raises(ValueError, match=said):
             pipeline.prepare(body, models, **wrong)

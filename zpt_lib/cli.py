@@ -33,7 +33,7 @@ def _error(message, code=EXIT_BAD_INPUT) -> int:
 
 def _rest_options_error(args) -> str | None:
     """What is wrong with ``--rest-arms`` beside the other options, in words (None: nothing)."""
-    from zpt_lib.rest import TOLD_ARMS
+    from zpt_lib.rest import check_told_arms
 
     if args.rest_arms is None:
         return None
@@ -41,9 +41,10 @@ def _rest_options_error(args) -> str | None:
         return f"--rest-arms tells how the arms rest instead of reading it: it goes with --rest estimate, not {args.rest}"
     if args.category != "human":
         return f"--rest-arms tells a human's arms; it is not for --category {args.category}"
-    if not TOLD_ARMS[0] <= args.rest_arms <= TOLD_ARMS[1]:
-        return (f"--rest-arms {args.rest_arms:g}: the upper arms' angle below horizontal is from {TOLD_ARMS[0]:g} to "
-                f"{TOLD_ARMS[1]:g} degrees (0: a T-pose, about 45: an A-pose)")
+    try:
+        check_told_arms(args.rest_arms)
+    except ValueError as err:
+        return f"--rest-arms: {err}"
     return None
 
 

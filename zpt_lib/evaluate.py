@@ -597,8 +597,10 @@ def real_clip_row(suite: str, character, ctx: Context, clip: str, source, frames
     if "ours_arms_told" in methods:
         from zpt_lib.pipeline import prepare
 
-        told = {"ours": prepare(bare, ctx.models, rest_arms=rig_arm_degrees(targets))}  # the fits are cached
-        posed["ours_arms_told"] = posed_by_methods(ctx, bare, codes, ("ours",), told)["ours"]
+        if "ours_arms_told" not in prepared:  # once per character: ``prepared`` is the character's, for every clip
+            prepared["ours_arms_told"] = prepare(bare, ctx.models, rest_arms=rig_arm_degrees(targets))
+        posed["ours_arms_told"] = posed_by_methods(ctx, bare, codes, ("ours",),
+                                                   {"ours": prepared["ours_arms_told"]})["ours"]
     if JOINT_REFERENCE in methods:
         posed[JOINT_REFERENCE] = posed_by_methods(ctx, bare, relative, ("ours",),
                                                   with_rig_joints(as_it_rests, character, prior, targets),

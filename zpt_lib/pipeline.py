@@ -188,7 +188,7 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
     ``rest="estimate"``): the upper arms' rest told in degrees below horizontal
     (:func:`zpt_lib.rest.told_rest`, ``meta["rest_arms"]``), not read; the estimate's fit still
     places the body for the joint fit, and a mesh no human body fits keeps the told rest."""
-    from zpt_lib.rest import TOLD_ARMS, estimate_rest, fits_a_human, told_rest
+    from zpt_lib.rest import check_told_arms, estimate_rest, fits_a_human, told_rest
     from zpt_lib.shape import fit_character
     from zpt_lib.ttt import make_subject
 
@@ -210,9 +210,8 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
         raise ValueError(f"no_human_rest must be one of {NO_HUMAN_CHOICES}, got {no_human_rest!r}")
     if rest_arms is not None and rest != "estimate":
         raise ValueError(f"rest_arms tells the rest instead of estimating it: it needs rest='estimate', got {rest!r}")
-    if rest_arms is not None and not TOLD_ARMS[0] <= rest_arms <= TOLD_ARMS[1]:
-        raise ValueError(f"rest_arms is the upper arms' rest angle below horizontal, from {TOLD_ARMS[0]:g} to "
-                         f"{TOLD_ARMS[1]:g} degrees (0: a T-pose, about 45: an A-pose), got {rest_arms:g}")
+    if rest_arms is not None:
+        check_told_arms(rest_arms)  # before any fit
     if unpose is not None and rest != "unpose":
         raise ValueError(f"unpose settings {unpose!r} are for rest='unpose', not rest={rest!r}")
     settings = {**UNPOSE, **(unpose or {})}

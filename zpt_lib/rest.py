@@ -361,14 +361,19 @@ def arms_only(prior, bones, directions, sweep: bool = True) -> np.ndarray:
 TOLD_ARMS = (-PLAUSIBLE["arm_above"], 90.0)
 
 
+def check_told_arms(arms: float) -> None:
+    """Refuse an arm angle a rest cannot be told (:data:`TOLD_ARMS`), saying what may be told."""
+    if not TOLD_ARMS[0] <= arms <= TOLD_ARMS[1]:
+        raise ValueError(f"the upper arms' rest angle below horizontal is from {TOLD_ARMS[0]:g} to {TOLD_ARMS[1]:g} "
+                         f"degrees (0: a T-pose, about 45: an A-pose), got {arms:g}")
+
+
 def told_rest(estimate: RestEstimate, prior, arms: float) -> RestEstimate:
     """``estimate`` with the rest of its arms told instead of read: both upper arms ``arms`` degrees
     below horizontal in the body's side plane, each forearm straight on (what a user who knows how
     the character rests says, ``zpt transfer --rest-arms``); the legs as our T-pose's, as the
     estimate reads them, and the fit itself (code, starts, distance) kept, for the joint fit."""
-    if not TOLD_ARMS[0] <= arms <= TOLD_ARMS[1]:
-        raise ValueError(f"the upper arms' rest angle must be between {TOLD_ARMS[0]:g} and {TOLD_ARMS[1]:g} degrees "
-                         f"below horizontal (0: a T-pose, about 45: an A-pose), got {arms:g}")
+    check_told_arms(arms)
     directions = t_pose_directions(prior, estimate.bones)
     row = {b: k for k, (b, _) in enumerate(estimate.bones)}
     for side, sign in (("Left", 1.0), ("Right", -1.0)):  # as rest_rotations lowers them
