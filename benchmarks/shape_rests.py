@@ -47,6 +47,15 @@ import numpy as np  # noqa: E402
 
 from benchmarks._record import record  # noqa: E402
 
+#: The pools a copy is drawn from: ``--pools`` name -> ``validation_characters``' category.
+POOLS = {"stylized": "human", "game": "game"}
+#: The rule for a candidate decoder (session 37, written before its run): on every pool's copies at
+#: a drawn rest (A) its part accuracy is measurably higher (the paired interval above 0), and on
+#: every pool's T-posed copies its parts and IoU are not lower beyond a margin (the intervals' lower
+#: ends above -2 points and -0.02). Speed is reported beside it, not judged here: the cold start's
+#: budget is the speed benchmark's.
+RULE = {"t_parts_above": -2.0, "t_iou_above": -0.02}
+
 
 def read_copy(shape_model, init_codes, bare, truth_parts) -> dict:
     """Part accuracy (%) and IoU of ``bare`` under a decoder, its code fitted as for a new character."""
@@ -59,7 +68,8 @@ def read_copy(shape_model, init_codes, bare, truth_parts) -> dict:
     fit = fit_character(shape_model, bare, init=init_codes, cache=False)
     points, inside = sample_occupancy(bare.vertices, bare.faces, 20_000, np.random.default_rng(5))
     return {"part_accuracy": float(part_accuracy(fit.parts, truth_parts)),
-            "iou": float(occupancy_iou(shape_model, torch.as_tensor(fit.code), points, inside))}
+            "iou": float(occupancy_iou(shape_model, torch.as_tensor(fit.code), points, inside)),
+            "seconds": float(fit.seconds)}
 
 
 def unposed(models, bare, weights=None):
@@ -85,19 +95,39 @@ def summarise(rows: list, decoders: list) -> dict:
     from zpt_lib.metrics import paired_difference
 
     out = {}
-    for kind in ("A", "T"):
-        hits = [r for r in rows if r["rest"] == kind]
-        out[kind] = {}
-        for name in decoders:
-            if name not in hits[0]:  # the un-posed readings are of the A-posed copies only
-                continue
-            entry = {m: float(np.mean([r[name][m] for r in hits])) for m in ("part_accuracy", "iou")}
-            if name != "shipped":
-                entry.update({f"{m}_vs_shipped": paired_difference([r[name][m] for r in hits],
-                                                                   [r["shipped"][m] for r in hits])
-                              for m in ("part_accuracy", "iou")})
-            out[kind][name] = entry
+    for pool in dict.fromkeys(r["pool"] for r in rows):
+        for kind in ("A", "T"):
+            hits = [r for r in rows if r["rest"] == kind and r["pool"] == pool]
+            key = kind if pool == "stylized" else f"{pool}_{kind}"  # the stylized pool keeps session 27's keys
+            out[key] = {}
+            for name in decoders:
+                if name not in hits[0]:  # the un-posed readings are of the A-posed copies only
+                    continue
+                entry = {m: float(np.mean([r[name][m] for r in hits])) for m in ("part_accuracy", "iou")}
+                if "seconds" in hits[0][name]:
+                    entry["seconds"] = float(np.median([r[name]["seconds"] for r in hits]))
+                if name != "shipped":
+                    entry.update({f"{m}_vs_shipped": paired_difference([r[name][m] for r in hits],
+                                                                       [r["shipped"][m] for r in hits])
+                                  for m in ("part_accuracy", "iou")})
+                out[key][name] = entry
     return out
+
+
+def verdict(summary: dict) -> dict:
+    """:data:`RULE` read on a summary with a candidate: each clause and whether all hold."""
+    clauses = {}
+    for key, entry in summary.items():
+        c = entry.get("candidate")
+        if c is None:
+            continue
+        parts, iou = c["part_accuracy_vs_shipped"]["interval"], c["iou_vs_shipped"]["interval"]
+        if key.endswith("A"):  # a rest other than the T-pose: measurably better parts
+            clauses[f"{key}: parts interval above 0"] = parts[0] > 0
+        else:  # the T-pose, where the shipped decoder is at its best: not measurably worse beyond a margin
+            clauses[f"{key}: parts lower end above {RULE['t_parts_above']}"] = parts[0] > RULE["t_parts_above"]
+            clauses[f"{key}: IoU lower end above {RULE['t_iou_above']}"] = iou[0] > RULE["t_iou_above"]
+    return {"clauses": clauses, "better": bool(clauses) and all(clauses.values())}
 
 
 def main(argv=None) -> int:
@@ -107,6 +137,8 @@ def main(argv=None) -> int:
     parser.add_argument("--unpose", action="store_true",
                         help="also read each A-posed copy un-posed to a T-pose by the fitted body (the shipped "
                              "decoder; with the carried weights, and with the character's own as a reference)")
+    parser.add_argument("--pools", nargs="+", choices=POOLS, default=["stylized"],
+                        help="validation pools to draw the characters from (stylized: session 27's)")
     parser.add_argument("--record", default="shape_rests", help="record name under benchmarks/results/")
     args = parser.parse_args(argv)
     from tqdm.auto import tqdm
@@ -121,11 +153,13 @@ def main(argv=None) -> int:
     if args.candidate:
         model, codes, _ = load_shape(args.candidate)
         decoders["candidate"] = (model, codes)
-    characters = validation_characters(args.characters, "human")
+    # each pool draws its rests from the same seeded sequence (drawn_rests), so the stylized copies are session 27's
+    copies = [(pool, *copy) for pool in args.pools
+              for copy in drawn_rests(validation_characters(args.characters, POOLS[pool]))]
     rows = []
-    for character, kind, angles in tqdm(drawn_rests(characters), total=2 * len(characters), desc="rested copies"):
+    for pool, character, kind, angles in tqdm(copies, desc="rested copies"):
         bare, _ = rested_copy(character, angles, f"{character.name}_{kind}")
-        row = {"character": character.name, "rest": kind, "angles": angles}
+        row = {"pool": pool, "character": character.name, "rest": kind, "angles": angles}
         row.update({name: read_copy(model, codes, bare, character.parts) for name, (model, codes) in decoders.items()})
         if args.unpose and kind == "A":
             for name, weights in (("unposed", None), ("unposed_own_weights", character.skin_weights)):
@@ -133,19 +167,27 @@ def main(argv=None) -> int:
                                       character.parts)
         rows.append(row)
     summary = summarise(rows, list(decoders) + (["unposed", "unposed_own_weights"] if args.unpose else []))
+    judged = verdict(summary) if args.candidate else None
     written = record(args.record, {
         "candidate": args.candidate,
-        "pool": "stylized validation characters (benchmarks.shape_fit.validation_characters), each at a drawn rest (A) "
-                "and at its T-pose (T): benchmarks.rest_estimate.drawn_rests",
-        "characters": args.characters, "unpose": args.unpose, "summary": summary, "per_character": rows})
-    for kind in ("A", "T"):
-        for name, s in summary[kind].items():
-            line = f"rest {kind}  {name:10s} parts {s['part_accuracy']:5.1f}%  IoU {s['iou']:.3f}"
+        "pool": "validation characters of the pools named (benchmarks.shape_fit.validation_characters: stylized, "
+                "game-like), each at a drawn rest (A) and at its T-pose (T): benchmarks.rest_estimate.drawn_rests",
+        "pools": args.pools, "characters": args.characters, "unpose": args.unpose, "rule": RULE,
+        "verdict": judged, "summary": summary, "per_character": rows})
+    for key in summary:
+        for name, s in summary[key].items():
+            line = f"{key:8s} {name:10s} parts {s['part_accuracy']:5.1f}%  IoU {s['iou']:.3f}"
+            if "seconds" in s:
+                line += f"  fit {s['seconds']:.2f} s"
             if name != "shipped":
                 p, i = s["part_accuracy_vs_shipped"], s["iou_vs_shipped"]
                 line += (f"   vs shipped: parts {p['mean']:+.1f} [{p['interval'][0]:+.1f}, {p['interval'][1]:+.1f}]"
                          f"  IoU {i['mean']:+.3f} [{i['interval'][0]:+.3f}, {i['interval'][1]:+.3f}]")
             print(line)
+    if judged:
+        for clause, holds in judged["clauses"].items():
+            print(("  holds  " if holds else "  FAILS  ") + clause)
+        print("the candidate is", "better" if judged["better"] else "not better", "by the rule")
     print("written", written)
     return 0
 

@@ -140,6 +140,16 @@ def test_train_shape_on_a_tiny_dataset(tmp_path):
     assert both.names.index("bodies/train/body_001.npz#proportions0") != more.names.index("bodies/train/body_001.npz#proportions0")
     moved = train_shape(both, TINY, replace(cfg, lr=0.0, steps=2), progress=False, start_from=tmp_path / "ck2" / "shape.pt")
     assert moved["started_from"]["codes_carried"] == 5 and moved["started_from"]["codes_new"] == 3
+    # the command line sizes the decoder (--hidden, --layers) and refuses a size below 1
+    from zpt_lib.cli import main
+
+    out = tmp_path / "ck3" / "shape.pt"
+    assert main(["train", "shape", "--profile", "quick", "--data", str(tmp_path / "data"), "--steps", "2",
+                 "--hidden", "24", "--layers", "3", "--out", str(out)]) == 0
+    sized, _, _ = S.load_shape(out)
+    assert (sized.config.hidden, sized.config.layers) == (24, 3) and sized.first_x.out_features == 24
+    with pytest.raises(SystemExit):
+        main(["train", "shape", "--data", str(tmp_path / "data"), "--hidden", "0"])
 
 
 def test_a_copy_carries_its_code_only_where_it_and_its_source_stand_alike():

@@ -465,7 +465,8 @@ def _train_shape(args) -> int:
     except (FileNotFoundError, ValueError) as err:
         print(f"zpt: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    shape_cfg = ShapeConfig(n_parts=len(data.part_names), w_inverse=0.0 if args.no_inverse else 1.0)
+    sizes = {k: v for k, v in (("hidden", args.hidden), ("layers", args.layers)) if v is not None}
+    shape_cfg = ShapeConfig(n_parts=len(data.part_names), w_inverse=0.0 if args.no_inverse else 1.0, **sizes)
     out = args.out or f"checkpoints/shape_{category}.pt"
     print(f"training the shape decoder ({category}s) on {int(data.labelled.sum())} labelled bodies and "
           f"{int((~data.labelled).sum())} unlabelled characters (stylized, real) for {cfg.steps} steps")
@@ -555,6 +556,19 @@ def _train_pose(args) -> int:
         print(f"wrote {out} ({record['seconds']:.0f} s): held-out PMD {record['curve']['pmd'][-1]:.2f} "
               f"(do nothing: {eval_set.do_nothing_pmd():.2f})")
     return 0
+
+
+def _positive_int(text: str) -> int:
+    """An argparse type: a whole number of at least 1 (a size, a count)."""
+    import argparse
+
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number of at least 1, got {text!r}")
+    return value
 
 
 def _set_threads(threads):
@@ -692,6 +706,10 @@ def main(argv=None) -> int:
                        help="labelled copies of each labelled body at a rest drawn from the range real characters "
                             "rest in (data_gen.rests; default: the profile's, 0); 'zpt train pose' then trains on "
                             "them too")
+    shape.add_argument("--hidden", type=_positive_int, default=None,
+                       help="width of the decoder's hidden layers (default: zpt_lib.shape.ShapeConfig's, 128)")
+    shape.add_argument("--layers", type=_positive_int, default=None,
+                       help="hidden layers of F, the point embedding (default: zpt_lib.shape.ShapeConfig's, 4)")
     shape.add_argument("--start-from", default=None,
                        help="a shape checkpoint of the same configuration to start from (fine-tuning: its decoder, "
                             "and its codes of the characters it shares with this data; added copies start afresh)")
