@@ -33,6 +33,22 @@ min; log ``checkpoints/logs/experiment_shape_rest_shape.*``; the checkpoint is n
 the A-posed copies' parts (+4.3 [-3.7, +10.5]; IoU +0.033 [+0.002, +0.066]) and level on the T-posed ones; on its own
 training copies at a drawn rest a fitted code reaches IoU 0.67, so it is the stylized characters at a new rest that it
 does not generalise to.
+
+Session 37, a wider decoder (``shape_rests_wide.json``; ``--pools stylized game --candidate
+checkpoints/experiments/wide/shape_human.pt``, 12 characters a pool, :data:`RULE` written before the run; 2-core AMD
+EPYC, 7 min): ``checkpoints/experiments/wide/`` is trained from scratch at twice the width (``--hidden 256``, 4
+layers), on the shipped decoder's data (game-like copies, the two real training characters) plus one drawn-rest copy
+of every labelled body (``--rest-copies 1``), 12,000 steps (37 min). It reads characters at a drawn rest far better:
+stylized parts 66.4% -> 79.8% (+13.4 [+7.8, +19.6]), IoU +0.064 [+0.021, +0.102]; game-like 46.1% -> 79.2% (+33.1
+[+19.7, +47.1]); game-like T-posed copies also better (+2.9 [+1.2, +4.6] points). **Not better by the rule**: the
+stylized T-posed copies' parts -4.4 [-11.0, -0.5], IoU -0.028 [-0.084, +0.004], nearly all of it one fit gone to a
+wrong basin (stylized_validation_35009: 89.8% -> 51.4%, IoU 0.62 -> 0.30; the fit schedule was chosen for the
+shipped decoder). Its fit takes 3 times as long (5.5 s against 1.9 s on these copies).
+
+``--tuned`` (``shape_rests_tuned.json``, ``--characters 6 --pools stylized game --tuned``, 4 min): the shipped
+decoder's weights tuned on each copy alone fit it to IoU 0.76-0.77 at a drawn rest (the fitted code: 0.44-0.50) and
+0.81-0.83 at the T-pose (0.65-0.68); the part head gains +2.7 [+0.7, +4.9] and +3.3 [-1.6, +7.9] points at the drawn
+rests. The network's form can draw these shapes; its codes cannot reach them.
 """
 
 from __future__ import annotations
@@ -70,6 +86,42 @@ def read_copy(shape_model, init_codes, bare, truth_parts) -> dict:
     return {"part_accuracy": float(part_accuracy(fit.parts, truth_parts)),
             "iou": float(occupancy_iou(shape_model, torch.as_tensor(fit.code), points, inside)),
             "seconds": float(fit.seconds)}
+
+
+def read_tuned(shape_model, init_codes, bare, truth_parts, steps: int = 300, lr: float = 5e-4) -> dict:
+    """What the decoder's *form* can do on ``bare``: its code fitted as for a new character, then the
+    decoder's weights tuned with the code on that character's occupancy samples alone (``steps`` Adam
+    steps of 4,000 of the fit's 10,000 samples). IoU on the held samples of :func:`read_copy` and the
+    part head's accuracy after tuning. A bound, not a method: the tuned decoder knows one shape."""
+    import copy
+
+    import torch
+    import torch.nn.functional as Fn
+
+    from zpt_lib.geometry import sample_occupancy
+    from zpt_lib.metrics import part_accuracy
+    from zpt_lib.shape import fit_character, occupancy_iou, predict_parts
+
+    fit = fit_character(shape_model, bare, init=init_codes, cache=False)
+    tuned = copy.deepcopy(shape_model)
+    code = torch.as_tensor(fit.code)[None].clone().requires_grad_(True)
+    for p in tuned.parameters():
+        p.requires_grad_(True)
+    opt = torch.optim.Adam(list(tuned.parameters()) + [code], lr=lr)
+    points, inside = sample_occupancy(bare.vertices, bare.faces, 10_000, np.random.default_rng(0))  # the fit's own
+    x, y = torch.as_tensor(points)[None], torch.as_tensor(inside, dtype=torch.float32)
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(steps):
+        idx = torch.randint(len(y), (4000,), generator=gen)
+        loss = Fn.binary_cross_entropy_with_logits(tuned.O(tuned.embed(x[:, idx], code))[0, :, 0], y[idx])
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    tuned.eval()
+    held, held_inside = sample_occupancy(bare.vertices, bare.faces, 20_000, np.random.default_rng(5))
+    code = code.detach()[0]
+    return {"part_accuracy": float(part_accuracy(predict_parts(tuned, code, bare.vertices), truth_parts)),
+            "iou": float(occupancy_iou(tuned, code, held, held_inside))}
 
 
 def unposed(models, bare, weights=None):
@@ -137,6 +189,9 @@ def main(argv=None) -> int:
     parser.add_argument("--unpose", action="store_true",
                         help="also read each A-posed copy un-posed to a T-pose by the fitted body (the shipped "
                              "decoder; with the carried weights, and with the character's own as a reference)")
+    parser.add_argument("--tuned", action="store_true",
+                        help="also read each copy with the shipped decoder's weights tuned on it alone (a bound on "
+                             "what the decoder's form can fit, read_tuned)")
     parser.add_argument("--pools", nargs="+", choices=POOLS, default=["stylized"],
                         help="validation pools to draw the characters from (stylized: session 27's)")
     parser.add_argument("--record", default="shape_rests", help="record name under benchmarks/results/")
@@ -161,18 +216,21 @@ def main(argv=None) -> int:
         bare, _ = rested_copy(character, angles, f"{character.name}_{kind}")
         row = {"pool": pool, "character": character.name, "rest": kind, "angles": angles}
         row.update({name: read_copy(model, codes, bare, character.parts) for name, (model, codes) in decoders.items()})
+        if args.tuned:
+            row["shipped_tuned"] = read_tuned(shipped.shape, shipped.shape_codes, bare, character.parts)
         if args.unpose and kind == "A":
             for name, weights in (("unposed", None), ("unposed_own_weights", character.skin_weights)):
                 row[name] = read_copy(shipped.shape, shipped.shape_codes, unposed(shipped, bare, weights),
                                       character.parts)
         rows.append(row)
-    summary = summarise(rows, list(decoders) + (["unposed", "unposed_own_weights"] if args.unpose else []))
+    summary = summarise(rows, list(decoders) + (["shipped_tuned"] if args.tuned else [])
+                        + (["unposed", "unposed_own_weights"] if args.unpose else []))
     judged = verdict(summary) if args.candidate else None
     written = record(args.record, {
         "candidate": args.candidate,
         "pool": "validation characters of the pools named (benchmarks.shape_fit.validation_characters: stylized, "
                 "game-like), each at a drawn rest (A) and at its T-pose (T): benchmarks.rest_estimate.drawn_rests",
-        "pools": args.pools, "characters": args.characters, "unpose": args.unpose, "rule": RULE,
+        "pools": args.pools, "characters": args.characters, "unpose": args.unpose, "tuned": args.tuned, "rule": RULE,
         "verdict": judged, "summary": summary, "per_character": rows})
     for key in summary:
         for name, s in summary[key].items():
