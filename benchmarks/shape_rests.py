@@ -45,6 +45,12 @@ stylized T-posed copies' parts -4.4 [-11.0, -0.5], IoU -0.028 [-0.084, +0.004], 
 wrong basin (stylized_validation_35009: 89.8% -> 51.4%, IoU 0.62 -> 0.30; the fit schedule was chosen for the
 shipped decoder). Its fit takes 3 times as long (5.5 s against 1.9 s on these copies).
 
+Its control (``shape_rests_narrow_rests.json``, ``--candidate checkpoints/experiments/narrow_rests/shape_human.pt``):
+the shipped width trained the same way reads the drawn rests as well (stylized parts +16.1 [+9.2, +23.6], game-like
++28.5 [+13.8, +43.3]) at the shipped fit's seconds, the T-posed copies a little worse (stylized parts -2.5 [-3.4,
+-1.6], IoU -0.061; game-like IoU -0.018 [-0.030, -0.008]): not better by the rule. The drawn-rest copies from the
+start do it, not the width.
+
 ``--tuned`` (``shape_rests_tuned.json``, ``--characters 6 --pools stylized game --tuned``, 4 min): the shipped
 decoder's weights tuned on each copy alone fit it to IoU 0.76-0.77 at a drawn rest (the fitted code: 0.44-0.50) and
 0.81-0.83 at the T-pose (0.65-0.68); the part head gains +2.7 [+0.7, +4.9] and +3.3 [-1.6, +7.9] points at the drawn
