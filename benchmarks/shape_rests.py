@@ -79,24 +79,25 @@ POOLS = {"stylized": "human", "game": "game"}
 RULE = {"t_parts_above": -2.0, "t_iou_above": -0.02}
 
 
-def read_copy(shape_model, init_codes, bare, truth_parts) -> dict:
-    """Part accuracy (%) and IoU of ``bare`` under a decoder, its code fitted as for a new character."""
+def read_copy(shape_model, init_codes, bare, truth_parts, fit=None) -> dict:
+    """Part accuracy (%) and IoU of ``bare`` under a decoder, its code fitted as for a new character
+    (``fit``: that fit, when already made)."""
     import torch
 
     from zpt_lib.geometry import sample_occupancy
     from zpt_lib.metrics import part_accuracy
     from zpt_lib.shape import fit_character, occupancy_iou
 
-    fit = fit_character(shape_model, bare, init=init_codes, cache=False)
+    fit = fit or fit_character(shape_model, bare, init=init_codes, cache=False)
     points, inside = sample_occupancy(bare.vertices, bare.faces, 20_000, np.random.default_rng(5))
     return {"part_accuracy": float(part_accuracy(fit.parts, truth_parts)),
             "iou": float(occupancy_iou(shape_model, torch.as_tensor(fit.code), points, inside)),
             "seconds": float(fit.seconds)}
 
 
-def read_tuned(shape_model, init_codes, bare, truth_parts, steps: int = 300, lr: float = 5e-4) -> dict:
-    """What the decoder's *form* can do on ``bare``: its code fitted as for a new character, then the
-    decoder's weights tuned with the code on that character's occupancy samples alone (``steps`` Adam
+def read_tuned(shape_model, fitted_code, bare, truth_parts, steps: int = 300, lr: float = 5e-4) -> dict:
+    """What the decoder's *form* can do on ``bare``: from its code fitted as for a new character
+    (``fitted_code``), the decoder's weights tuned with the code on that character's occupancy samples alone (``steps`` Adam
     steps of 4,000 of the fit's 10,000 samples). IoU on the held samples of :func:`read_copy` and the
     part head's accuracy after tuning. A bound, not a method: the tuned decoder knows one shape."""
     import copy
@@ -106,11 +107,10 @@ def read_tuned(shape_model, init_codes, bare, truth_parts, steps: int = 300, lr:
 
     from zpt_lib.geometry import sample_occupancy
     from zpt_lib.metrics import part_accuracy
-    from zpt_lib.shape import fit_character, occupancy_iou, predict_parts
+    from zpt_lib.shape import occupancy_iou, predict_parts
 
-    fit = fit_character(shape_model, bare, init=init_codes, cache=False)
     tuned = copy.deepcopy(shape_model)
-    code = torch.as_tensor(fit.code)[None].clone().requires_grad_(True)
+    code = torch.as_tensor(fitted_code)[None].clone().requires_grad_(True)
     for p in tuned.parameters():
         p.requires_grad_(True)
     opt = torch.optim.Adam(list(tuned.parameters()) + [code], lr=lr)
@@ -207,7 +207,7 @@ def main(argv=None) -> int:
     from benchmarks.rest_estimate import drawn_rests, rested_copy
     from benchmarks.shape_fit import validation_characters
     from zpt_lib.pipeline import load_models
-    from zpt_lib.shape import load_shape
+    from zpt_lib.shape import fit_character, load_shape
 
     shipped = load_models()
     decoders = {"shipped": (shipped.shape, shipped.shape_codes)}
@@ -221,9 +221,11 @@ def main(argv=None) -> int:
     for pool, character, kind, angles in tqdm(copies, desc="rested copies"):
         bare, _ = rested_copy(character, angles, f"{character.name}_{kind}")
         row = {"pool": pool, "character": character.name, "rest": kind, "angles": angles}
-        row.update({name: read_copy(model, codes, bare, character.parts) for name, (model, codes) in decoders.items()})
-        if args.tuned:
-            row["shipped_tuned"] = read_tuned(shipped.shape, shipped.shape_codes, bare, character.parts)
+        fits = {name: fit_character(model, bare, init=codes, cache=False) for name, (model, codes) in decoders.items()}
+        row.update({name: read_copy(model, codes, bare, character.parts, fits[name])
+                    for name, (model, codes) in decoders.items()})
+        if args.tuned:  # from the shipped decoder's own fit of the copy
+            row["shipped_tuned"] = read_tuned(shipped.shape, fits["shipped"].code, bare, character.parts)
         if args.unpose and kind == "A":
             for name, weights in (("unposed", None), ("unposed_own_weights", character.skin_weights)):
                 row[name] = read_copy(shipped.shape, shipped.shape_codes, unposed(shipped, bare, weights),

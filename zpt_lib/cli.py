@@ -560,8 +560,6 @@ def _train_pose(args) -> int:
 
 def _positive_int(text: str) -> int:
     """An argparse type: a whole number of at least 1 (a size, a count)."""
-    import argparse
-
     try:
         value = int(text)
     except ValueError:
