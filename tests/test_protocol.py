@@ -173,6 +173,10 @@ def test_training_and_watching_it_read_no_test_data(tiny_data, monkeypatch, tmp_
         without_games = load_pose_data(data_dir, tmp_path / "shape.pt", prior, profile_name="quick", game_pairs=False,
                                        progress=False)  # the game-like copies in the shape data only
         assert without_games.names == [n for n in pose_data.names if "#game" not in n and "#fitted_rest" not in n]
+        without_rests = load_pose_data(data_dir, tmp_path / "shape.pt", prior, profile_name="quick", rest_pairs=False,
+                                       progress=False)  # every body at its T-pose
+        assert without_rests.names == [n for n in pose_data.names if "#rest" not in n and "#fitted_rest" not in n]
+        assert without_rests.rests is None
         fitted = load_pose_data(data_dir, tmp_path / "shape.pt", prior, profile_name="quick", game_pairs=False,
                                 fitted_codes=True, progress=False)  # the codes as a new character gets them
         assert fitted.names == without_games.names

@@ -525,7 +525,8 @@ def _train_pose(args) -> int:
         prior, _ = load_prior(args.prior or f"checkpoints/pose_prior_{category}.pt")
         shape_model, _, _ = load_shape(shape_path)
         data = load_pose_data(data_dir, shape_path, prior, profile_name=name, rest_copies=args.rest_copies,
-                              game_pairs=not args.no_game_pairs, fitted_codes=args.fitted_codes)
+                              game_pairs=not args.no_game_pairs, rest_pairs=not args.no_rest_pairs,
+                              fitted_codes=args.fitted_codes)
     except (CheckpointError, FileNotFoundError) as err:
         print(f"zpt: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -746,6 +747,10 @@ def main(argv=None) -> int:
     pose.add_argument("--no-game-pairs", action="store_true",
                       help="leave out the game-like copies the shape checkpoint was trained on (zpt train shape "
                            "--game-copies): the field trains on the other bodies, through a shape module that knows both")
+    pose.add_argument("--no-rest-pairs", action="store_true",
+                      help="leave out the drawn-rest copies the shape checkpoint was trained on (zpt train shape "
+                           "--rest-copies): the field sees every body at its T-pose, through a shape module that "
+                           "knows other rests")
     pose.add_argument("--fitted-codes", action="store_true",
                       help="give every training body the shape code fitted to it as to a new character (what the "
                            "field is handed at test time) instead of the code learnt for it in training")

@@ -541,8 +541,8 @@ class PoseTrainData:
 
 
 def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full", seed: int = 0,
-                   rest_copies: int = 0, game_pairs: bool = True, fitted_codes: bool = False,
-                   progress: bool = True) -> PoseTrainData:
+                   rest_copies: int = 0, game_pairs: bool = True, rest_pairs: bool = True,
+                   fitted_codes: bool = False, progress: bool = True) -> PoseTrainData:
     """Rigged training bodies with their shape codes, and the pose library encoded by ``prior``.
 
     When ``data_dir`` holds every body the shape checkpoint was trained on (the full dataset), the
@@ -558,7 +558,9 @@ def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full"
 
     ``game_pairs=False`` leaves out the game-like copies the shape checkpoint was trained on
     (``ShapeTrainConfig.game_copies``): the field then trains on the other bodies alone, read through
-    a shape module that has seen game-like ones.
+    a shape module that has seen game-like ones. ``rest_pairs=False`` likewise leaves out the
+    drawn-rest copies it was trained on (``ShapeTrainConfig.rest_copies``): a field that sees every
+    body at its T-pose, read through a shape module that knows other rests.
 
     ``fitted_codes=True`` gives every body the code the shape module fits to it as to a new character
     (:func:`zpt_lib.shape.fit_character`, cached on disk) in place of the one learnt for it in training:
@@ -586,7 +588,7 @@ def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full"
     if all((data_dir / f).is_file() for f in body_files):
         manifest = json.loads((data_dir / "manifest.json").read_text())  # the game copies' seeds
         for i, (name, is_body) in enumerate(zip(names, labelled)):
-            if not is_body or ("#game" in name and not game_pairs):
+            if not is_body or ("#game" in name and not game_pairs) or ("#rest" in name and not rest_pairs):
                 continue
             at_rest = None
             if "#rest" in name:  # a drawn-rest copy of the entry named before it (made by load_shape_data)
