@@ -68,6 +68,19 @@ and now for one reason only: (1) the real parts +7.4 [-2.8, +21.2] points over 7
 walker keeping the decoder's parts (the rig's real PMD +0.00 [-0.01, +0.03], ours -0.00 [-0.02, +0.01]; the rig's
 game-like +0.04 [+0.00, +0.09], not above zero); (2) passes (game-like parts +1.8 [+0.0, +4.9], stylized and
 clothed +0.0). The control moved by 0.00.
+
+Session 38's reading of the rested models on the real suite (``zpt eval --profile full --suites real --route``: a
+character whose estimated rest turns a limb is read by ``checkpoints/rested/``, the rest training route of #18 item 2,
+which asks for both routes measured on the real set), written before the run was read: it does not choose the default,
+which validation already decided (``rest_training_routed.json``: the A-posed PMD measurably lower, but the ELS clause
+missed). Reported as it comes, against ``eval.json`` (8350bb8; main's code since differs from it by nothing a
+non-routed case runs): per method (``ours``, ``ours_no_ttt``, ``rig_export``) the real suite's paired PMD and ELS
+differences, and the part accuracy's; every character the estimate does not route must move by 0.00 (the control).
+Result (``eval_route_real.{json,md}``, ``eval_compare_session38_route_real_*.json``): 6 of 11 routed, the other five
+moved by 0.00; ours -0.36 [-2.24, +1.73], no measurable difference, ELS -0.014 [-0.026, -0.003], measurably lower;
+the rig -0.46 [-2.23, +1.29], ELS -0.039 [-0.079, -0.011]; ``ours_no_ttt`` -0.33 [-1.97, +1.15]; parts +11.5 [-2.3,
++25.8] points over 7 (30.6% -> 42.2%). Five routed characters lower (the Bee astronaut 17.63 -> 10.72), the red panda
+astronaut higher (9.39 -> 17.43).
 """
 
 from __future__ import annotations

@@ -14,6 +14,9 @@ rig posed from its T-pose. Methods, all with test-time training (the category's 
 * ``candidate``: the candidate field, the mesh as it rests (``prepare(rest="t-pose")``: no
   estimate, the field reads the rest off the mesh);
 * ``candidate_estimate``: the candidate field with the rest estimated and undone;
+* ``routed`` (session 38): the estimate chooses the models: the shipped ones where it reads the
+  character as resting in our T-pose (no limb turned, or no human body fits it), the candidate's
+  with the rest undone where it turns a limb;
 * ``do_nothing``.
 
 The rule, fixed before the run: a candidate method replaces ``shipped_estimate`` when on the
@@ -23,7 +26,13 @@ difference's lower end is above -0.002; of the two candidate methods, the lower 
 those that pass.
 
     python benchmarks/rest_training.py --candidate checkpoints/experiments/rest_copies [--characters 12] [--frames 4]
-        [--record rest_training]
+        [--skip 0] [--record rest_training]
+
+``routed`` was thought of after reading ``rest_training_narrow_rests_t_field.json``'s rows (the first
+12 validation characters: routed there, the A-posed copies -2.57 [-4.38, -0.77], the T-posed ones
++0.00, none of their estimates turning a limb), so it is judged by the same rule, fixed before its
+run, on characters those rows did not hold: ``--skip 12 --characters 24`` (validation characters
+12-35).
 
 Results: ``benchmarks/results/rest_training.json`` (the field trained from scratch on drawn rests, 7,000 steps) and
 ``rest_training_finetuned.json`` (the shipped field trained 1,500 steps more on them, ``zpt train pose --start-from``).
@@ -44,17 +53,19 @@ from benchmarks._record import record  # noqa: E402
 T_POSE_MARGIN = 0.01  # share of shipped_estimate's PMD a method may cost on T-posed copies
 ELS_MARGIN = -0.002  # lowest ELS difference (lower end of the interval) allowed
 REFERENCE = "shipped_estimate"
-CANDIDATES = ("candidate", "candidate_estimate")
+CANDIDATES = ("candidate", "candidate_estimate", "routed")
 
 
 def score(models, bare, codes, truth, rest: str) -> tuple:
-    """(mean PMD, mean ELS) of ``bare`` posed by ``codes`` (absolute) through the pipeline."""
+    """(mean PMD, mean ELS, whether the rest was read as other than our T-pose) of ``bare`` posed by
+    ``codes`` (absolute) through the pipeline."""
     from zpt_lib.metrics import els, pmd
     from zpt_lib.pipeline import prepare, transfer
 
     ready = prepare(bare, models, rest=rest)
     posed = transfer(ready, codes, models=models, frame="normalised")
-    return float(pmd(posed, truth)), float(els(posed, truth, bare.faces))
+    turned = ready.rest is not None and bool(ready.rest.turned(models.prior))
+    return float(pmd(posed, truth)), float(els(posed, truth, bare.faces)), turned
 
 
 def summarise(rows, methods) -> dict:
@@ -86,6 +97,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--candidate", required=True, help="folder with pose_human.pt and driving_body_human.npz")
     parser.add_argument("--characters", type=int, default=12)
+    parser.add_argument("--skip", type=int, default=0, help="leave out the first SKIP validation characters")
     parser.add_argument("--frames", type=int, default=4)
     parser.add_argument("--record", default="rest_training", help="record name under benchmarks/results/")
     args = parser.parse_args(argv)
@@ -102,7 +114,8 @@ def main(argv=None) -> int:
     own_shape = Path(args.candidate) / "shape_human.pt"  # a candidate trained with its own shape decoder
     candidate = load_models(args.candidate, shape=own_shape if own_shape.is_file() else
                             Path(DEFAULT_CHECKPOINTS) / "shape_human.pt")
-    characters, rotations = validation_pairs(args.characters, args.frames)
+    characters, rotations = validation_pairs(args.skip + args.characters, args.frames)
+    characters = characters[args.skip:]
     codes = encode(shipped.prior, rotations)
     methods = {"shipped_estimate": (shipped, "estimate"), "shipped_t_pose": (shipped, "t-pose"),
                "candidate": (candidate, "t-pose"), "candidate_estimate": (candidate, "estimate")}
@@ -114,14 +127,15 @@ def main(argv=None) -> int:
         still = np.broadcast_to(bare.vertices, truth.shape)
         scores = {"do_nothing": (float(pmd(still, truth)), float(els(still, truth, bare.faces)))}
         scores.update({m: score(models, bare, codes, truth, rest) for m, (models, rest) in methods.items()})
+        scores["routed"] = scores["candidate_estimate" if scores["shipped_estimate"][2] else "shipped_estimate"]
         rows.append({"character": character.name, "rest": kind, "angles": angles, "scores": scores})
-    summary = summarise(rows, ["do_nothing", *methods])
+    summary = summarise(rows, ["do_nothing", *methods, "routed"])
     passing = [m for m in CANDIDATES if passes(summary, m)]
     chosen = min(passing, key=lambda m: summary["A"][m]["pmd"]) if passing else None
     written = record(args.record, {
         "candidate": str(args.candidate),
         "pool": "stylized validation characters, each at a drawn rest (A) and at its T-pose (T), x validation clip frames",
-        "characters": args.characters, "frames": args.frames,
+        "characters": args.characters, "skipped": args.skip, "frames": args.frames,
         "rule": f"a candidate method replaces {REFERENCE} when its A-posed paired PMD interval is below zero, its "
                 f"T-posed upper end within +{T_POSE_MARGIN:.0%} of {REFERENCE}'s PMD, and its ELS lower ends above "
                 f"{ELS_MARGIN} on both; the lower A-posed PMD of those that pass",

@@ -84,13 +84,14 @@ def test_a_mesh_no_human_body_fits_and_the_human_option(realdata, capsys):
 
 def test_the_rest_of_the_arms_told(small_obj, tmp_path, capsys):
     """``--rest-arms`` tells the rest: ``zpt prepare`` says so; beside ``--rest t-pose`` or out of range it
-    is refused before anything is read or written."""
+    is refused before anything is read or written, and so is ``--route`` beside ``--rest t-pose``."""
     path, _, _ = small_obj
     assert main(["prepare", str(path), "--rest-arms", "30"]) == 0
     assert "  rest: told, upper arms 30 / 30 degrees below horizontal" in capsys.readouterr().out
     out = tmp_path / "posed.obj"
     for wrong, said in ((["--rest", "t-pose", "--rest-arms", "30"], "goes with --rest estimate"),
-                        (["--rest-arms", "95"], "from -15 to 90 degrees")):
+                        (["--rest-arms", "95"], "from -15 to 90 degrees"),
+                        (["--rest", "t-pose", "--route"], "--route lets a human's estimated rest choose")):
         assert main(["transfer", str(path), "--pose-from", "nowhere.bvh", "-o", str(out), *wrong]) == 2
         assert said in capsys.readouterr().err and not out.exists()
 

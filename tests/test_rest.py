@@ -337,3 +337,34 @@ def test_a_told_rest_turns_the_arms_it_is_told(bodies, models):
     for wrong, said in (({"rest": "t-pose", "rest_arms": 30.0}, "needs rest='estimate'"), ({"rest_arms": -40.0}, "from -15 to 90")):
         with pytest.raises(ValueError, match=said):
             pipeline.prepare(body, models, **wrong)
+
+
+def test_the_estimated_rest_chooses_the_models_that_read_a_character_at_its_own_rest(bodies, models):
+    """``prepare(route=True)``: a held-out body resting with its arms 45 degrees down has its limbs
+    turned, so its code and features are fitted again by the rested models (``checkpoints/rested``),
+    which :func:`zpt_lib.pipeline.transfer` then poses it with; at its T-pose, or read as one, or with
+    no rested models beside the given ones, the given models do it all, as without ``route``."""
+    from dataclasses import replace
+
+    from zpt_lib import pipeline
+    from zpt_lib.character import Character
+
+    body = bodies[-1]
+    rested = pipeline.rested_models(models)
+    assert rested is not None and rested.folder.name == pipeline.RESTED_FOLDER and rested.shape is not models.shape
+    a_posed = Character(_rested(body, models.prior.config.joint_names, 45.0), body.faces, name="a_posed")
+    ready = pipeline.prepare(a_posed, models, route=True)
+    assert ready.meta["models"] == "rested" and ready.models is rested
+    assert pipeline.models_of(ready, models) is rested
+    plain = pipeline.prepare(a_posed, models)  # route=False: the default (pipeline.ROUTE)
+    assert plain.meta["models"] == "given" and plain.models is None
+    assert not np.array_equal(ready.code, plain.code)  # fitted by another decoder
+    code = np.zeros((1, models.prior.config.latent_dim), np.float32)
+    posed = pipeline.transfer(ready, code, ttt=False, models=models, frame="normalised")
+    assert posed.shape == (1, *a_posed.vertices.shape) and np.isfinite(posed).all()
+    for character, kwargs in ((body, {}), (a_posed, {"rest": "t-pose"})):
+        given = pipeline.prepare(character, models, route=True, **kwargs)
+        assert given.meta["models"] == "given" and given.models is None
+    elsewhere = replace(models, folder=models.folder / "nowhere")
+    assert pipeline.rested_models(elsewhere) is None
+    assert pipeline.prepare(a_posed, elsewhere, route=True).meta["models"] == "given"

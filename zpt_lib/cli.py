@@ -32,9 +32,12 @@ def _error(message, code=EXIT_BAD_INPUT) -> int:
 
 
 def _rest_options_error(args) -> str | None:
-    """What is wrong with ``--rest-arms`` beside the other options, in words (None: nothing)."""
+    """What is wrong with ``--rest-arms`` or ``--route`` beside the other options, in words (None: nothing)."""
     from zpt_lib.rest import check_told_arms
 
+    if args.route and (args.rest != "estimate" or args.category != "human"):
+        return (f"--route lets a human's estimated rest choose the models: it goes with --rest estimate and "
+                f"--category human, not --rest {args.rest} --category {args.category}")
     if args.rest_arms is None:
         return None
     if args.rest != "estimate":
@@ -101,7 +104,7 @@ def _prepare(args) -> int:
         return _error(err, EXIT_NO_MODELS)
     prepared = prepare(character, models, progress=True, rest=args.rest, joints=args.joints, weights=args.weights,
                        no_human_rest="estimate" if args.human else None, rest_arms=args.rest_arms,
-                       parts=args.parts)
+                       parts=args.parts, route=args.route)
     part_names = CATEGORY_PART_NAMES[args.category]
     counts = np.bincount(prepared.parts, minlength=len(part_names))
     print(f"{args.file}: {character.n_vertices} vertices, shape code fitted in {prepared.seconds:.1f} s"
@@ -109,6 +112,8 @@ def _prepare(args) -> int:
     print("  parts" + PARTS_IN_WORDS[prepared.meta["parts"]]
           + ": " + ", ".join(f"{part_names[k]} {c}" for k, c in enumerate(counts) if c))
     print("  " + prepared.rest_in_words(models.prior))
+    if prepared.meta.get("models") == "rested":
+        print("  models: the rested ones (checkpoints/rested/), which read a character at its own rest")
     print("  joints: " + ("fitted on the surface (zpt_lib.joint_fit)" if prepared.meta["joints"] == "fit"
                           else "as the pose field finds them"))
     print("  skin weights: " + {"carried": "the pose field's, mixed with the fitted body's carried over",
@@ -133,6 +138,10 @@ def _add_rest_option(parser) -> None:
     parser.add_argument("--rest-arms", type=float, default=None, metavar="DEGREES",
                         help="how far the character's upper arms hang below horizontal at rest, when you know it "
                              "(0: a T-pose, about 45: an A-pose; humans, --rest estimate): told, not read off the mesh")
+    parser.add_argument("--route", action="store_true",
+                        help="humans, --rest estimate: where the rest read turns a limb, read the character by the "
+                             "rested models (checkpoints/rested/, trained on bodies at drawn rests; an experiment, "
+                             "see the README)")
     parser.add_argument("--human", action="store_true",
                         help="read the rest of a mesh that no human body fits (a human in a bulky costume) as any "
                              "other's; without it such a mesh is read as resting in a T-pose")
@@ -248,7 +257,7 @@ def _transfer(args) -> int:
         return _error(err, EXIT_NO_MODELS)
     prepared = prepare(character, models, progress=True, rest=args.rest, joints=args.joints, weights=args.weights,
                        no_human_rest="estimate" if args.human else None, rest_arms=args.rest_arms,
-                       parts=args.parts, on_stage=stages.done)
+                       parts=args.parts, on_stage=stages.done, route=args.route)
     print("  " + prepared.rest_in_words(models.prior))
     once = args.all_frames and len(codes) > 1 and not args.ttt_every_frame
     ttt_config = None if args.ttt_steps is None else TTTConfig.for_category(models.category, steps=args.ttt_steps)
@@ -329,7 +338,7 @@ def _rig(args) -> int:
         return _error(err, EXIT_NO_MODELS)
     prepared = prepare(character, models, progress=True, rest=args.rest, joints=args.joints, weights=args.weights,
                        no_human_rest="estimate" if args.human else None, rest_arms=args.rest_arms,
-                       parts=args.parts, on_stage=stages.done)
+                       parts=args.parts, on_stage=stages.done, route=args.route)
     print("  " + prepared.rest_in_words(models.prior))
     result = rig(prepared, clips, models, names=args.names, ttt=not args.no_ttt, joints_per_vertex=args.joints_per_vertex)
     stages.done("joints, weights" + ("" if args.no_ttt else " (tuned by test-time training)") + " and clips")
@@ -417,20 +426,21 @@ def _eval(args) -> int:
     # the full report is the recorded one; a quick run goes beside the other outputs
     # (a run of some suites only, or of other models, goes beside the other outputs too)
     other_models = Path(args.checkpoints).resolve() != _default_checkpoints().resolve()
-    recorded = name == "full" and not args.suites and not other_models and args.rest == "estimate"
-    out = Path(args.out or (REPO_ROOT / ("benchmarks/results" if recorded else
-                                         f"out/eval_{name}" + ("" if args.rest == "estimate" else f"_{args.rest}"))))
+    variant = ("" if args.rest == "estimate" else f"_{args.rest}") + ("_route" if args.route else "")
+    recorded = name == "full" and not args.suites and not other_models and not variant
+    out = Path(args.out or (REPO_ROOT / ("benchmarks/results" if recorded else f"out/eval_{name}{variant}")))
     suites = args.suites.split(",") if args.suites else None
     try:
         metrics = evaluate(name, folder=args.checkpoints, log=out / "eval_rows.jsonl", resume=args.resume,
-                           suites=suites, rest=args.rest)
+                           suites=suites, rest=args.rest, route=args.route)
     except FileNotFoundError as err:
         return _error(err, EXIT_NO_MODELS)
     except ValueError as err:
         return _error(err, EXIT_BAD_INPUT)
     command = (f"zpt eval --profile {name}" + (f" --suites {args.suites}" if args.suites else "")
                + (f" --checkpoints {args.checkpoints}" if other_models else "")
-               + (f" --rest {args.rest}" if args.rest != "estimate" else "") + (" --resume" if args.resume else ""))
+               + (f" --rest {args.rest}" if args.rest != "estimate" else "") + (" --route" if args.route else "")
+               + (" --resume" if args.resume else ""))
     paths = write_report(metrics, out, command=command)
     print(Path(paths["markdown"]).read_text().split("## per character")[0].rstrip())
     print("wrote", ", ".join(str(p) for p in paths.values()))
@@ -681,6 +691,10 @@ def main(argv=None) -> int:
                     help="how ours reads a human character's rest: estimate (default: poses taken relative to it) "
                          "or unpose (the rest undone on the mesh first; an experiment, see the README); "
                          "a run with unpose writes to out/eval_<profile>_unpose/")
+    ev.add_argument("--route", action="store_true",
+                    help="let the estimated rest choose the models: a human whose rest turns a limb is read by the "
+                         "rested models (checkpoints/rested/: trained on drawn rests; an experiment, see the "
+                         "README); writes to out/eval_<profile>_route/")
     ev.set_defaults(func=_eval)
 
     train = sub.add_parser("train", help="train a module on a dataset built by 'python -m data_gen build'")

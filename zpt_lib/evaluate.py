@@ -159,9 +159,12 @@ class Context:
     #: how ``ours`` (and its variants, the exported rig) read a character's rest: ``prepare``'s ``rest``
     #: (:data:`zpt_lib.pipeline.REST_CHOICES`; ``zpt eval --rest``)
     rest: str = "estimate"
+    #: whether ours (and its variants, the exported rig) let the estimated rest choose the models:
+    #: ``prepare``'s ``route`` (``zpt eval --route``)
+    route: bool = False
 
     @classmethod
-    def load(cls, folder=None, category: str = "human", rest: str = "estimate") -> "Context":
+    def load(cls, folder=None, category: str = "human", rest: str = "estimate", route: bool = False) -> "Context":
         from zpt_lib.baselines import SkinningTransfer
         from zpt_lib.pipeline import DEFAULT_CHECKPOINTS, load_models
         from zpt_lib.pose import load_pose_field
@@ -176,7 +179,7 @@ class Context:
         paper_shape_path = paper_path.with_name(PAPER_MLP_SHAPE.format(category=category))
         paper_shape = load_shape(paper_shape_path)[:2] if paper_field is not None and paper_shape_path.is_file() else None
         return cls(models, no_inverse, SkinningTransfer.from_subject(models.driving_body), paper_field, paper_shape,
-                   rest)
+                   rest, route)
 
 
 def prepare_for(ctx: Context, character) -> dict:
@@ -191,7 +194,8 @@ def prepare_for(ctx: Context, character) -> dict:
     from zpt_lib.shape import fit_character
 
     runs = {"ours": ctx.models, "ours_no_inverse": ctx.no_inverse}
-    prepared = {name: prepare(character, models, rest=ctx.rest) for name, models in runs.items() if models is not None}
+    prepared = {name: prepare(character, models, rest=ctx.rest, route=ctx.route)
+                for name, models in runs.items() if models is not None}
     if ctx.rest != "estimate":
         prepared["ours_estimate"] = prepare(character, ctx.models)
     if ctx.paper_shape is not None:
@@ -211,6 +215,7 @@ def posed_by_methods(ctx: Context, character, codes, methods, prepared: dict | N
     ``skinning_transfer`` (the peer as it is: it binds the driving body's weights at a T-pose)."""
     import torch
 
+    from zpt_lib.pipeline import models_of
     from zpt_lib.ttt import TTTConfig, deform_with, fine_tune
 
     prepared = prepare_for(ctx, character) if prepared is None else prepared
@@ -246,13 +251,14 @@ def posed_by_methods(ctx: Context, character, codes, methods, prepared: dict | N
                 ours = prepared["ours"]
                 if undo_rest:
                     rotations = ours.pose_rotations(rotations, prior)
-                rig = character_rig(ctx.models, ours.subject, ours.parts, tuning_poses(field_codes("ours")))
+                rig = character_rig(models_of(ours, ctx.models), ours.subject, ours.parts,
+                                    tuning_poses(field_codes("ours")))
                 posed[name] = rig.pose(rotations)
         else:
             key = {"ours_no_inverse": "ours_no_inverse", "ours_t_pose_rest": _estimated(prepared)}.get(name, "ours")
             if key not in prepared:
                 continue
-            models = ctx.no_inverse if key == "ours_no_inverse" else ctx.models
+            models = models_of(prepared[key], ctx.no_inverse if key == "ours_no_inverse" else ctx.models)
             subject = prepared[key].subject
             codes = absolute if name == "ours_t_pose_rest" else field_codes(key)
             params = None
@@ -598,7 +604,7 @@ def real_clip_row(suite: str, character, ctx: Context, clip: str, source, frames
         from zpt_lib.pipeline import prepare
 
         if "ours_arms_told" not in prepared:  # once per character: ``prepared`` is the character's, for every clip
-            prepared["ours_arms_told"] = prepare(bare, ctx.models, rest_arms=rig_arm_degrees(targets))
+            prepared["ours_arms_told"] = prepare(bare, ctx.models, rest_arms=rig_arm_degrees(targets), route=ctx.route)
         posed["ours_arms_told"] = posed_by_methods(ctx, bare, codes, ("ours",),
                                                    {"ours": prepared["ours_arms_told"]})["ours"]
     if JOINT_REFERENCE in methods:
@@ -645,7 +651,8 @@ class RowLog:
     first line says which code, models and profile wrote the rows; a log of other ones is started
     afresh. ``path`` None: no log."""
 
-    def __init__(self, path, profile_name: str, folder=None, resume: bool = False, rest: str = "estimate"):
+    def __init__(self, path, profile_name: str, folder=None, resume: bool = False, rest: str = "estimate",
+                 route: bool = False):
         import json
 
         from zpt_lib.io import atomic_path
@@ -657,6 +664,8 @@ class RowLog:
         header = {"profile": profile_name, "fingerprint": code_fingerprint(folder)}
         if rest != "estimate":  # rows of another rest reading are other rows (the default's header as it was)
             header["rest"] = rest
+        if route:
+            header["route"] = True
         lines = self.path.read_text().splitlines() if resume and self.path.is_file() else []
         if lines and _json_or_none(lines[0]) == header:
             entries = [_json_or_none(line) for line in lines[1:]]
@@ -695,12 +704,13 @@ def _json_or_none(line: str):
 
 
 def evaluate(profile_name: str = "quick", folder=None, progress: bool = True, log=None,
-             resume: bool = False, suites=None, rest: str = "estimate") -> dict:
+             resume: bool = False, suites=None, rest: str = "estimate", route: bool = False) -> dict:
     """Run every suite of the profile (``suites``: only those of :data:`RUNNABLE_SUITES`); returns
     the report's metrics (see :func:`write_report`). The quadruped suites run when the quadruped
     checkpoints are in ``folder``. ``log``: a :class:`RowLog` path that every case's rows are
     written to as it ends; ``resume``: go on from the cases it already holds (the same code, models
-    and profile only). ``rest``: how ours reads a character's rest (:attr:`Context.rest`)."""
+    and profile only). ``rest``: how ours reads a character's rest (:attr:`Context.rest`); ``route``:
+    whether that rest chooses the models (:attr:`Context.route`)."""
     from tqdm.auto import tqdm
 
     chosen = set(RUNNABLE_SUITES if suites is None else suites)
@@ -708,10 +718,10 @@ def evaluate(profile_name: str = "quick", folder=None, progress: bool = True, lo
         raise ValueError(f"unknown suite(s) {', '.join(sorted(chosen - set(RUNNABLE_SUITES)))}: "
                          f"choose among {', '.join(RUNNABLE_SUITES)}")
     prof = PROFILES[profile_name]
-    ctx = Context.load(folder, rest=rest)
+    ctx = Context.load(folder, rest=rest, route=route)
     quad = quadruped_context(folder) if chosen & set(QUADRUPED_SUITES) else None
     rows = {suite: [] for suite in (*SUITE_METHODS, "parts")}
-    row_log = RowLog(log, profile_name, folder, resume, rest)
+    row_log = RowLog(log, profile_name, folder, resume, rest, route)
 
     def add(found: dict):
         for suite, suite_rows in found.items():

@@ -46,6 +46,21 @@ class Models:
 _LOADED: dict = {}
 
 
+def rested_models(models: Models) -> Models | None:
+    """The models for characters of ``models``' category that rest other than in our T-pose
+    (:data:`RESTED_FOLDER` beside them), or None where there are none (animals, another folder)."""
+    folder = Path(models.folder) / RESTED_FOLDER
+    if not (folder / f"pose_{models.category}.pt").is_file():
+        return None
+    return load_models(folder, category=models.category)
+
+
+def models_of(prepared: "Prepared", models: Models | None = None) -> Models:
+    """The models a prepared character is posed with: those it was prepared with (its features are
+    theirs), else ``models``, else the shipped ones."""
+    return prepared.models or models or load_models()
+
+
 def load_models(folder=DEFAULT_CHECKPOINTS, shape=None, category: str = "human") -> Models:
     """Load ``shape_<category>.pt`` (or the shape checkpoint ``shape``), ``pose_<category>.pt``
     (which holds the prior's decoder) and ``driving_body_<category>.npz`` from ``folder``, once
@@ -83,6 +98,10 @@ class Prepared:
     #: with ``rest="unpose"``: the rest estimate that was undone on the mesh (the subject is the mesh
     #: taken back to a T-pose, and poses are absolute), or None
     undone_rest: object = None
+    #: the :class:`Models` it was prepared with and is posed with (:func:`models_of`) where they are
+    #: not the ones given to :func:`prepare`: the rested ones, where its estimated rest chose them
+    #: (``prepare(route=True)``); else None
+    models: object = None
 
     def pose_codes(self, codes, prior) -> np.ndarray:
         """The pose codes (B, latent) the pose field is given for absolute poses ``codes``: taken
@@ -163,11 +182,20 @@ DEFAULT_PARTS = "decoder"
 #: way (:func:`zpt_lib.joint_fit.inpainted_weights`). Measured on the validation pools:
 #: ``benchmarks/candidate_field.py``.
 UNPOSE = {"rounds": 1, "joints": "refit", "weights": "carried"}
+#: Where the models for characters that rest other than in our T-pose live, beside the shipped ones: a
+#: shape decoder trained with a drawn-rest copy of every labelled body from the start and a pose field
+#: trained on its T-posed bodies (``checkpoints/rested/``; ``benchmarks/rest_training.py``, session 38).
+RESTED_FOLDER = "rested"
+#: Whether :func:`prepare` lets the rest estimate choose the models by default: the rested ones
+#: (:func:`rested_models`) where it turns a limb of a human that a human body fits, the given ones
+#: otherwise.
+ROUTE = False
 
 
 def prepare(character, models: Models | None = None, progress: bool = False, rest: str = "estimate",
             on_stage=None, joints: str = "fit", weights: str = "field", unpose: dict | None = None,
-            parts: str = DEFAULT_PARTS, no_human_rest: str | None = None, rest_arms: float | None = None) -> Prepared:
+            parts: str = DEFAULT_PARTS, no_human_rest: str | None = None, rest_arms: float | None = None,
+            route: bool | None = None) -> Prepared:
     """Fit the character's shape code and parts (cached on disk by mesh hash), compute the pose
     field's features and joints for its vertices, and (humans) estimate how it rests: with
     ``rest="estimate"`` poses are then given relative to that rest, and with ``joints="fit"`` the
@@ -187,7 +215,10 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
     the check changed it, ``meta["rest_asked"]`` the one asked for. ``rest_arms`` (humans, with
     ``rest="estimate"``): the upper arms' rest told in degrees below horizontal
     (:func:`zpt_lib.rest.told_rest`, ``meta["rest_arms"]``), not read; the estimate's fit still
-    places the body for the joint fit, and a mesh no human body fits keeps the told rest."""
+    places the body for the joint fit, and a mesh no human body fits keeps the told rest. ``route``
+    (None: :data:`ROUTE`; with ``rest="estimate"``): where the rest read turns a limb of a mesh a
+    human body fits, the shape code and features are fitted again with :func:`rested_models` (when
+    there are), which the character is then posed with (``meta["models"]``: "rested" or "given")."""
     from zpt_lib.rest import check_told_arms, estimate_rest, fits_a_human, told_rest
     from zpt_lib.shape import fit_character
     from zpt_lib.ttt import make_subject
@@ -253,6 +284,15 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
                 rest = "t-pose"
     if rest_arms is not None:  # the user's word on how the arms rest, flagged mesh or not
         estimate, meta["rest_arms"] = told_rest(estimate, models.prior, rest_arms), float(rest_arms)
+    meta["models"] = "given"
+    rested = rested_models(models) if (ROUTE if route is None else route) and human and rest == "estimate" else None
+    if rested is not None and estimate.turned(models.prior):
+        # read at its own rest, by the decoder and field that know other rests than ours
+        models, meta["models"] = rested, "rested"
+        fit = fit_character(models.shape, character, init=models.shape_codes, progress=progress)
+        subject = make_subject(models.field, character.vertices, character.faces, fit.code, parts=fit.parts)
+        meta["cached"] = fit.meta.get("cached", False)
+        on_stage("fit the shape code and parts of a character at its own rest" + (" (cached)" if meta["cached"] else ""))
     fitted = None
     if estimate is not None and joints == "fit":
         fitted = fit_joints_of(subject, character, models, estimate)
@@ -270,7 +310,8 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
         found = subject.parts
         on_stage("read the parts off the joints")
     return Prepared(character, fit.code, found, subject, fit.seconds, meta,
-                    estimate if rest == "estimate" else None, fitted)
+                    estimate if rest == "estimate" else None, fitted,
+                    models=models if meta["models"] == "rested" else None)
 
 
 def decoder_part_probabilities(subject, models: Models) -> np.ndarray:
@@ -395,7 +436,7 @@ def transfer(prepared: Prepared, pose, ttt: bool = True, models: Models | None =
     vertex order (``frame="normalised"`` for the normalised frame). ``ttt``: test-time training.
     The pose is absolute (from a T-pose, as clips give it); it is taken relative to the
     character's estimated rest (:meth:`Prepared.pose_codes`)."""
-    models = models or load_models()
+    models = models_of(prepared, models)
     codes = prepared.pose_codes(as_pose_codes(pose, models.prior), models.prior)
     posed = _posed(prepared, codes, ttt, models, ttt_config, frame)
     return posed[0] if np.asarray(pose).ndim in (1, 3) else posed
@@ -431,7 +472,7 @@ def transfer_clip(prepared: Prepared, codes, ttt: bool = True, batch: int = 8, m
 
     from zpt_lib.ttt import CLIP_KEYS, CLIP_SOFTNESS, blend_heads, deform_with, key_pose_weights, key_poses
 
-    models = models or load_models()
+    models = models_of(prepared, models)
     codes = prepared.pose_codes(np.asarray(codes, np.float32), models.prior)
     out = []
     with tqdm(total=len(codes), desc=f"posing {prepared.character.name}", unit="frame", disable=not progress) as bar:
@@ -480,7 +521,7 @@ def rig(prepared: Prepared, clips: dict | None = None, models: Models | None = N
     from zpt_lib import rig_export as X
     from zpt_lib.ttt import tuning_poses
 
-    models = models or load_models()
+    models = models_of(prepared, models)
     character, prior = prepared.character, models.prior
     clips = {name: np.asarray(codes, np.float32).reshape(-1, prior.config.latent_dim) for name, codes in (clips or {}).items()}
     # the rig is bound at the character's rest: tuned, and its clips played, relative to it
