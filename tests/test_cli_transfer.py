@@ -59,7 +59,8 @@ def test_prepare_command_and_its_cache(small_obj, tmp_path, capsys):
     assert main(["prepare", str(path), "--parts-out", str(out)]) == 0
     assert np.load(out).shape == (body.n_vertices,)
     assert main(["prepare", str(path)]) == 0
-    assert "(cached)" in capsys.readouterr().out
+    said = capsys.readouterr().out
+    assert "(cached)" in said and "--route" not in said  # at our T-pose: nothing to route
     skeletons = tmp_path / "parts_bones.npy"  # --parts bones: a human's parts narrowed by its fitted skeleton's
     assert main(["prepare", str(path), "--parts", "bones", "--parts-out", str(skeletons)]) == 0
     assert "narrowed by the fitted skeleton's" in capsys.readouterr().out
@@ -87,7 +88,11 @@ def test_the_rest_of_the_arms_told(small_obj, tmp_path, capsys):
     is refused before anything is read or written, and so is ``--route`` beside ``--rest t-pose``."""
     path, _, _ = small_obj
     assert main(["prepare", str(path), "--rest-arms", "30"]) == 0
-    assert "  rest: told, upper arms 30 / 30 degrees below horizontal" in capsys.readouterr().out
+    said = capsys.readouterr().out
+    assert "  rest: told, upper arms 30 / 30 degrees below horizontal" in said
+    assert "  models: the shipped ones; --route would read it" in said  # its arms turned: the rested models could
+    assert main(["prepare", str(path), "--rest-arms", "30", "--route"]) == 0
+    assert "  models: the rested ones" in capsys.readouterr().out
     out = tmp_path / "posed.obj"
     for wrong, said in ((["--rest", "t-pose", "--rest-arms", "30"], "goes with --rest estimate"),
                         (["--rest-arms", "95"], "from -15 to 90 degrees"),

@@ -358,13 +358,15 @@ def test_the_estimated_rest_chooses_the_models_that_read_a_character_at_its_own_
     assert pipeline.models_of(ready, models) is rested
     plain = pipeline.prepare(a_posed, models)  # route=False: the default (pipeline.ROUTE)
     assert plain.meta["models"] == "given" and plain.models is None
+    assert ready.meta["routable"] and plain.meta["routable"]  # said even where route is not asked for
     assert not np.array_equal(ready.code, plain.code)  # fitted by another decoder
     code = np.zeros((1, models.prior.config.latent_dim), np.float32)
     posed = pipeline.transfer(ready, code, ttt=False, models=models, frame="normalised")
     assert posed.shape == (1, *a_posed.vertices.shape) and np.isfinite(posed).all()
     for character, kwargs in ((body, {}), (a_posed, {"rest": "t-pose"})):
         given = pipeline.prepare(character, models, route=True, **kwargs)
-        assert given.meta["models"] == "given" and given.models is None
+        assert given.meta["models"] == "given" and given.models is None and not given.meta["routable"]
     elsewhere = replace(models, folder=models.folder / "nowhere")
     assert pipeline.rested_models(elsewhere) is None
-    assert pipeline.prepare(a_posed, elsewhere, route=True).meta["models"] == "given"
+    nowhere = pipeline.prepare(a_posed, elsewhere, route=True)
+    assert nowhere.meta["models"] == "given" and not nowhere.meta["routable"]

@@ -114,6 +114,9 @@ def _prepare(args) -> int:
     print("  " + prepared.rest_in_words(models.prior))
     if prepared.meta.get("models") == "rested":
         print("  models: the rested ones (checkpoints/rested/), which read a character at its own rest")
+    elif prepared.meta.get("routable"):
+        print("  models: the shipped ones; --route would read it, resting as it does, with the rested ones "
+              "(an experiment, not the default: the README's rest section)")
     print("  joints: " + ("fitted on the surface (zpt_lib.joint_fit)" if prepared.meta["joints"] == "fit"
                           else "as the pose field finds them"))
     print("  skin weights: " + {"carried": "the pose field's, mixed with the fitted body's carried over",

@@ -49,10 +49,14 @@ _LOADED: dict = {}
 def rested_models(models: Models) -> Models | None:
     """The models for characters of ``models``' category that rest other than in our T-pose
     (:data:`RESTED_FOLDER` beside them), or None where there are none (animals, another folder)."""
+    folder = _rested_folder(models)
+    return None if folder is None else load_models(folder, category=models.category)
+
+
+def _rested_folder(models: Models) -> Path | None:
+    """Where :func:`rested_models` loads from, or None where there are none (nothing is loaded)."""
     folder = Path(models.folder) / RESTED_FOLDER
-    if not (folder / f"pose_{models.category}.pt").is_file():
-        return None
-    return load_models(folder, category=models.category)
+    return folder if (folder / f"pose_{models.category}.pt").is_file() else None
 
 
 def models_of(prepared: "Prepared", models: Models | None = None) -> Models:
@@ -218,7 +222,8 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
     places the body for the joint fit, and a mesh no human body fits keeps the told rest. ``route``
     (None: :data:`ROUTE`; with ``rest="estimate"``): where the rest read turns a limb of a mesh a
     human body fits, the shape code and features are fitted again with :func:`rested_models` (when
-    there are), which the character is then posed with (``meta["models"]``: "rested" or "given")."""
+    there are), which the character is then posed with (``meta["models"]``: "rested" or "given";
+    ``meta["routable"]``: whether ``route=True`` does or would, asked for or not)."""
     from zpt_lib.rest import check_told_arms, estimate_rest, fits_a_human, told_rest
     from zpt_lib.shape import fit_character
     from zpt_lib.ttt import make_subject
@@ -285,10 +290,12 @@ def prepare(character, models: Models | None = None, progress: bool = False, res
     if rest_arms is not None:  # the user's word on how the arms rest, flagged mesh or not
         estimate, meta["rest_arms"] = told_rest(estimate, models.prior, rest_arms), float(rest_arms)
     meta["models"] = "given"
-    rested = rested_models(models) if (ROUTE if route is None else route) and human and rest == "estimate" else None
-    if rested is not None and estimate.turned(models.prior):
+    # whether route=True reads it with the rested models (said even where it is not asked for)
+    meta["routable"] = bool(human and rest == "estimate" and estimate.turned(models.prior)
+                            and _rested_folder(models) is not None)
+    if meta["routable"] and (ROUTE if route is None else route):
         # read at its own rest, by the decoder and field that know other rests than ours
-        models, meta["models"] = rested, "rested"
+        models, meta["models"] = rested_models(models), "rested"
         fit = fit_character(models.shape, character, init=models.shape_codes, progress=progress)
         subject = make_subject(models.field, character.vertices, character.faces, fit.code, parts=fit.parts)
         meta["cached"] = fit.meta.get("cached", False)
