@@ -150,7 +150,7 @@ def test_an_unmappable_skeleton_is_refused(tmp_path, small_obj, capsys):
 
 
 @pytest.mark.parametrize("name", REAL)
-def test_realdata_characters_through_zpt_transfer(name, realdata, tmp_path):
+def test_realdata_characters_through_zpt_transfer(name, realdata, tmp_path, capsys):
     from zpt_lib.io import load_character, read_mesh
 
     source = realdata / name
@@ -158,6 +158,8 @@ def test_realdata_characters_through_zpt_transfer(name, realdata, tmp_path):
     out = tmp_path / "bvh.glb"
     assert main(["transfer", str(source), "--pose-from", str(realdata / "cmu" / "131_01.bvh"), "--frame", "300",
                  "-o", str(out)]) == 0
+    if name == REAL[0]:  # the Knight rests with his arms down: the rested models could read him (--route)
+        assert "  models: the shipped ones; --route would read it" in capsys.readouterr().out
     v, f = read_mesh(out)
     assert v.shape == (rest.n_vertices, 3) and np.array_equal(f, rest.faces)
     other = "khronos/CesiumMan.glb" if "quaternius" in name else "quaternius/KnightCharacter.glb"

@@ -112,11 +112,7 @@ def _prepare(args) -> int:
     print("  parts" + PARTS_IN_WORDS[prepared.meta["parts"]]
           + ": " + ", ".join(f"{part_names[k]} {c}" for k, c in enumerate(counts) if c))
     print("  " + prepared.rest_in_words(models.prior))
-    if prepared.meta.get("models") == "rested":
-        print("  models: the rested ones (checkpoints/rested/), which read a character at its own rest")
-    elif prepared.meta.get("routable"):
-        print("  models: the shipped ones; --route would read it, resting as it does, with the rested ones "
-              "(an experiment, not the default: the README's rest section)")
+    _print_models(prepared)
     print("  joints: " + ("fitted on the surface (zpt_lib.joint_fit)" if prepared.meta["joints"] == "fit"
                           else "as the pose field finds them"))
     print("  skin weights: " + {"carried": "the pose field's, mixed with the fitted body's carried over",
@@ -234,6 +230,15 @@ class _Stages:
             print(f"zpt: total: {self.clock() - self.start:.2f} s", file=sys.stderr)
 
 
+def _print_models(prepared) -> None:
+    """Which models read the character, where its estimated rest chose them or could (``--route``)."""
+    if prepared.meta.get("models") == "rested":
+        print("  models: the rested ones (checkpoints/rested/), which read a character at its own rest")
+    elif prepared.meta.get("routable"):
+        print("  models: the shipped ones; --route would read it, resting as it does, with the rested ones "
+              "(an experiment, not the default: the README's rest section)")
+
+
 def _transfer(args) -> int:
     from zpt_lib.bvh import BVHError
     from zpt_lib.character import MeshError
@@ -262,6 +267,7 @@ def _transfer(args) -> int:
                        no_human_rest="estimate" if args.human else None, rest_arms=args.rest_arms,
                        parts=args.parts, on_stage=stages.done, route=args.route)
     print("  " + prepared.rest_in_words(models.prior))
+    _print_models(prepared)
     once = args.all_frames and len(codes) > 1 and not args.ttt_every_frame
     ttt_config = None if args.ttt_steps is None else TTTConfig.for_category(models.category, steps=args.ttt_steps)
     frames = transfer_clip(prepared, codes, ttt=not args.no_ttt, batch=args.batch, models=models, ttt_config=ttt_config,
@@ -343,6 +349,7 @@ def _rig(args) -> int:
                        no_human_rest="estimate" if args.human else None, rest_arms=args.rest_arms,
                        parts=args.parts, on_stage=stages.done, route=args.route)
     print("  " + prepared.rest_in_words(models.prior))
+    _print_models(prepared)
     result = rig(prepared, clips, models, names=args.names, ttt=not args.no_ttt, joints_per_vertex=args.joints_per_vertex)
     stages.done("joints, weights" + ("" if args.no_ttt else " (tuned by test-time training)") + " and clips")
     save_rigged_glb(out, result)
