@@ -335,26 +335,34 @@ def real_characters(names=REAL_HUMANOIDS, category: str = "human") -> list:
     with GT parts from their skin weights merged by bone name. A rig whose bone names say nothing
     (a robot's ``Leg1.L``, a mech's ``Body``: the name tables do not find its limbs) gets no GT
     parts (``parts`` None): its pairs are scored, its part accuracy is not."""
-    from zpt_lib import parts as P
     from zpt_lib.io import load_character
-    from zpt_lib.retarget import HUMAN_SKELETON, QUADRUPED_SKELETON, UnmappedJointsError, match_joints
 
-    table, part_names = ((P.QUADRUPED_RIG_BONE_TO_PART, P.QUADRUPED_PART_NAMES) if category == "quadruped"
-                         else (P.OTHER_RIG_BONE_TO_PART, P.PART_NAMES))
-    skeleton = QUADRUPED_SKELETON if category == "quadruped" else HUMAN_SKELETON
     out = []
     for name in names:
         if (REALDATA / name).is_file():
             c = load_character(REALDATA / name, category=category)
-            try:
-                match_joints(c.joint_names, name, skeleton)  # do the names tell the limbs apart?
-            except UnmappedJointsError:
-                c.parts = None
-            else:
-                bone_to_part = P.rig_bone_to_part(c.joint_names, c.joint_parents, table)
-                c.parts = P.parts_from_weights(c.skin_weights, c.joint_names, bone_to_part, part_names)
+            c.parts = rig_parts(c, category)
             out.append(c)
     return out
+
+
+def rig_parts(character, category: str = "human"):
+    """A rigged character's GT parts: its skin weights merged into our parts by bone name; None where it
+    has no skin weights or its rig's bone names do not tell the limbs apart."""
+    from zpt_lib import parts as P
+    from zpt_lib.retarget import HUMAN_SKELETON, QUADRUPED_SKELETON, UnmappedJointsError, match_joints
+
+    table, part_names = ((P.QUADRUPED_RIG_BONE_TO_PART, P.QUADRUPED_PART_NAMES) if category == "quadruped"
+                         else (P.OTHER_RIG_BONE_TO_PART, P.PART_NAMES))
+    if character.skin_weights is None:
+        return None
+    try:
+        match_joints(character.joint_names, character.name,
+                     QUADRUPED_SKELETON if category == "quadruped" else HUMAN_SKELETON)
+    except UnmappedJointsError:
+        return None
+    bone_to_part = P.rig_bone_to_part(character.joint_names, character.joint_parents, table)
+    return P.parts_from_weights(character.skin_weights, character.joint_names, bone_to_part, part_names)
 
 
 def _yaw(left: np.ndarray) -> float:
