@@ -144,11 +144,17 @@ def validation_poses(models, frames: int = 4, category: str = "human"):
 def validation_characters(count: int, category: str = "human") -> list:
     """Validation characters: stylized humans, (``category="quadruped"``) stylized hippos,
     (``"hippo"``) plain hippo bodies of the animals' validation pool, (``"clothed"``) clothed
-    humans of the clothed validation pool, or (``"game"``) game-like characters."""
+    humans of the clothed validation pool, (``"game"``) game-like characters or (``"suited"``)
+    astronaut-like suited ones (``data_gen.game.sample_suited_recipe``)."""
     if category == "game":
         from data_gen import game
 
         return [game.make_game(game.sample_game_recipe(s, "validation")) for s in game.pool_seeds("validation", count)]
+    if category == "suited":
+        from data_gen import game
+
+        return [game.make_game(game.sample_suited_recipe(s, "validation"), name=f"suited_validation_{s}")
+                for s in game.suited_pool_seeds("validation", count)]
     if category == "human":
         from data_gen import stylized
 

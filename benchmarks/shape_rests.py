@@ -55,6 +55,18 @@ start do it, not the width.
 decoder's weights tuned on each copy alone fit it to IoU 0.76-0.77 at a drawn rest (the fitted code: 0.44-0.50) and
 0.81-0.83 at the T-pose (0.65-0.68); the part head gains +2.7 [+0.7, +4.9] and +3.3 [-1.6, +7.9] points at the drawn
 rests. The network's form can draw these shapes; its codes cannot reach them.
+
+Session 40, the suited pool (``--pools suited --candidate checkpoints/rested/shape_human.pt --record
+shape_rests_suited_rested``, 12 characters): ``data_gen.game.sample_suited_recipe``'s astronaut-like characters, made
+for the case no validation pool held (session 39: the rested decoder misread the red-panda astronaut of the real suite,
+its parts 25.4% -> 10.3%, while on 24 A-posed validation copies it was never more than a point worse). The reading,
+written before the run: if the rested decoder's parts on the suited copies at a drawn rest are measurably lower than
+the shipped decoder's (the paired interval below 0), the pool foresees that misread and a routing rule must be judged
+on it too; if not, the misread is something the suited generator does not draw yet. Result (4 min): both decoders
+read the suited copies far worse than the other pools' (shipped: parts 47.0% at a drawn rest, 64.0% T-posed); at a
+drawn rest the rested decoder is better in the mean (+16.4 [+3.0, +29.7]), so by the reading the pool does not foresee
+it; yet 2 of its 12 drawn-rest copies lose more than 10 points under it (135005 61.2 -> 39.3, 135011 59.0 -> 48.1) and
+3 of 12 T-posed copies more than 20 (mean -5.9 [-13.7, +0.8]): the red panda's kind of misread, per character.
 """
 
 from __future__ import annotations
@@ -70,7 +82,7 @@ import numpy as np  # noqa: E402
 from benchmarks._record import record  # noqa: E402
 
 #: The pools a copy is drawn from: ``--pools`` name -> ``validation_characters``' category.
-POOLS = {"stylized": "human", "game": "game"}
+POOLS = {"stylized": "human", "game": "game", "suited": "suited"}
 #: The rule for a candidate decoder (session 37, written before its run): on every pool's copies at
 #: a drawn rest (A) its part accuracy is measurably higher (the paired interval above 0), and on
 #: every pool's T-posed copies its parts and IoU are not lower beyond a margin (the intervals' lower

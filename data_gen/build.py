@@ -344,13 +344,14 @@ def summary(manifest: dict, out) -> str:
 
 
 SHOW_CHOICES = ("bodies", "stylized-train", "stylized-test", "clothed-test", "game-train", "game-validation",
-                "game-test")
+                "game-test", "suited-validation")
 
 
 def show(data, out, what: str = "bodies") -> str:
     """Render part of a built dataset to the PNG ``out``: ``bodies`` (some at rest and in clip
     poses), or 12 characters of a pool (``stylized-train``, ``stylized-test``, ``clothed-test``; the
-    game-like pools, ``game-train``, ``game-validation`` and ``game-test``, are made on the spot)."""
+    game-like pools, ``game-train``, ``game-validation`` and ``game-test``, and the suited astronaut-like
+    ``suited-validation`` are made on the spot)."""
     from zpt_lib import viz
 
     data = Path(data)
@@ -361,11 +362,15 @@ def show(data, out, what: str = "bodies") -> str:
     if what not in SHOW_CHOICES:
         raise ValueError(f"what must be one of {', '.join(SHOW_CHOICES)}, got {what!r}")
     manifest = json.loads(manifest_path.read_text())
-    if what.startswith("game-"):
+    if what.startswith(("game-", "suited-")):
         from data_gen import game
 
-        pool = what.split("-")[1]
-        chars = [game.make_game(game.sample_game_recipe(s, pool)) for s in game.pool_seeds(pool, 12)]
+        family, pool = what.split("-")
+        if family == "game":
+            chars = [game.make_game(game.sample_game_recipe(s, pool)) for s in game.pool_seeds(pool, 12)]
+        else:
+            chars = [game.make_game(game.sample_suited_recipe(s, pool), name=f"suited_{pool}_{s}")
+                     for s in game.suited_pool_seeds(pool, 12)]
         titles = [", ".join([c.meta["recipe"]["style"] + (" faceted" if c.meta["recipe"]["faceted"] else "")]
                             + [a["kind"] for a in c.meta["recipe"]["accessories"]]) for c in chars]
         viz.gallery([(c.vertices, c.faces, c.parts) for c in chars], out, titles=titles, columns=6)

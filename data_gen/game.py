@@ -20,6 +20,14 @@ Three pools like ``data_gen.stylized``: ``train`` and ``validation`` draw the sa
 adds kinds that never occur in the other two (:data:`TEST_ONLY_STYLES`, :data:`TEST_ONLY_KINDS`).
 :func:`game_copy` makes a labelled game-like copy of a training body (the shape and pose modules'
 training set, like the proportioned copies of ``data_gen.stylized``).
+
+**Suited characters** (:func:`sample_suited_recipe`, pools of their own: :data:`SUITED_SEEDS`) are the
+developer set's space astronauts as a generator draws them: a bulky suit (``style="suit"``: a puffed
+capsule per limb segment, rounded torso and head, a ring cuff at every elbow, wrist, knee and ankle),
+a collar ring, a backpack, a big animal-like head (ears, antennae or a snout) and, on most, a blaster
+in the right hand. None of it is in the game-like pools' draws (which are unchanged) nor in any
+training set: they are a validation pool for the shapes the real suite fails on and training never
+saw (the rested decoder's misread of the red-panda astronaut, session 39).
 """
 
 from __future__ import annotations
@@ -40,10 +48,15 @@ TEST_ONLY_STYLES = ["capsule"]  # rounded toy-robot segments (capsules and ellip
 TRAIN_KINDS = ["great_sword", "axe", "round_shield", "big_helmet", "horns", "backpack", "cape", "ears"]
 TEST_ONLY_KINDS = ["hammer", "tower_shield", "bucket_helmet"]
 HEADGEAR = {"big_helmet", "bucket_helmet", "horns", "ears"}
+#: The suited characters' style and kinds (:func:`sample_suited_recipe`): none of them is drawn by
+#: :func:`sample_game_recipe`, so the game-like pools stay what they were.
+SUIT_STYLE = "suit"
+SUIT_HEADS = ["ears", "antennae", "snout", None]
 
 #: Seed ranges of the pools (disjoint from every other generator's and from each other).
 POOL_SEEDS = {"train": 100_000, "validation": 105_000, "test": 110_000}
 POOL_SIZE = 5_000
+SUITED_SEEDS = {"train": 130_000, "validation": 135_000, "test": 140_000}
 
 _J = {n: i for i, n in enumerate(JOINT_NAMES)}
 _FINGERS = {"Left": ("LThumb", "LeftFingerBase", "LeftHandFinger1"),
@@ -124,6 +137,40 @@ def pool_seeds(pool: str, count: int) -> list[int]:
     return stylized.pool_seeds(pool, count, POOL_SEEDS, POOL_SIZE)
 
 
+def suited_proportions(rng: np.random.Generator) -> dict:
+    """An astronaut's proportions: a big head, short arms and legs, thick limbs, a round belly."""
+    return {
+        "head": round(float(rng.uniform(1.6, 2.6)), 3),
+        "arm_length": round(float(rng.uniform(0.6, 0.9)), 3),
+        "leg_length": round(float(rng.uniform(0.5, 0.8)), 3),
+        "limb_thickness": round(float(rng.uniform(1.4, 2.0)), 3),
+        "belly": round(float(rng.uniform(1.2, 1.6)), 3),
+        "waist": 1.0,
+        "hands": round(float(rng.uniform(1.4, 2.0)), 3),
+        "feet": round(float(rng.uniform(1.3, 1.9)), 3),
+    }
+
+
+def sample_suited_recipe(seed: int, pool: str) -> GameRecipe:
+    """Draw a suited (astronaut-like) character for ``pool`` from ``seed`` (deterministic): the suit,
+    its cuffs, collar and backpack always, a head feature of :data:`SUIT_HEADS` and, on four in five,
+    a blaster. Its seeds are :func:`suited_pool_seeds`'."""
+    if pool not in SUITED_SEEDS:
+        raise ValueError(f"pool must be one of {', '.join(SUITED_SEEDS)}, got {pool!r}")
+    rng = np.random.default_rng([seed, 31])
+    head = SUIT_HEADS[int(rng.integers(len(SUIT_HEADS)))]
+    kinds = ["cuffs", "collar", "backpack"] + ([head] if head else []) + (["blaster"] if rng.random() < 0.8 else [])
+    accessories = [{"kind": k, "size": round(float(rng.uniform(0.85, 1.3)), 3)} for k in kinds]
+    faceted = bool(rng.random() < 0.5)
+    return GameRecipe(seed, pool, body_lib.sample_body_params(seed), suited_proportions(rng), SUIT_STYLE, faceted,
+                      0, accessories)
+
+
+def suited_pool_seeds(pool: str, count: int) -> list[int]:
+    """Seeds of the first ``count`` suited characters of ``pool``."""
+    return stylized.pool_seeds(pool, count, SUITED_SEEDS, POOL_SIZE)
+
+
 # ---------------------------------------------------------------------------------------------
 # The body: scaled, mittens, then smooth or built of primitives
 # ---------------------------------------------------------------------------------------------
@@ -168,6 +215,15 @@ def _primitive(style: str, axis_given: bool, half: np.ndarray, rng):
     import trimesh
 
     c = trimesh.creation
+    if style == SUIT_STYLE:  # a puffed suit: fat capsules on the limbs, round torso and head
+        if axis_given:
+            radius = 1.1 * float(np.mean(half[1:]))
+            mesh = c.capsule(height=max(2 * half[0] - 2 * radius, 1e-3), radius=radius, count=[8, 8])
+            mesh.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [0, 1, 0]))
+        else:
+            mesh = c.icosphere(subdivisions=1)
+            mesh.apply_scale(half * 1.1)
+        return np.asarray(mesh.vertices, float), np.asarray(mesh.faces, np.int64)
     if style == "blocky" or (style == "mech" and not axis_given):
         mesh = c.box(extents=2 * half).subdivide()  # flat still, with a few more vertices a side
     elif style == "mech":  # a cylinder along the segment's axis (the frame's first row is x here)
@@ -289,7 +345,92 @@ def make_game_accessory(spec: dict, anatomy: stylized.Anatomy) -> stylized.Piece
             v, f = stylized._place(c.cylinder(radius=max(half[0], half[2]) * 1.15, height=height, sections=10), mid,
                                    stylized._rot([1, 0, 0], 90))
         return stylized.Piece(kind, v, f, stylized._one_hot(len(v), "Head"), "head")
+    if kind in SUIT_KINDS:
+        return _suit_accessory(kind, size, anatomy)
     raise ValueError(f"unknown game accessory kind {kind!r}")
+
+
+#: The suited characters' own accessories (:func:`_suit_accessory`; the cuffs: :func:`cuffs`).
+SUIT_KINDS = ("collar", "antennae", "snout", "blaster")
+#: Where the suit's cuffs sit: the joint, the segment that ends there (a cuff is its sleeve's end)
+#: and the one that starts there.
+_CUFFS = [(f"{side}{joint}", f"{side}{parent}", f"{side.lower()}_{part}", f"{side.lower()}_{child}")
+          for side in ("Left", "Right")
+          for joint, parent, part, child in (("ForeArm", "Arm", "upper_arm", "lower_arm"),
+                                             ("Hand", "ForeArm", "lower_arm", "hand"),
+                                             ("Leg", "UpLeg", "upper_leg", "lower_leg"),
+                                             ("Foot", "Leg", "lower_leg", "foot"))]
+
+
+def _ring(centre, axis, major: float, minor: float):
+    """A torus about ``axis`` through ``centre``."""
+    import trimesh
+
+    ring = trimesh.creation.torus(major_radius=major, minor_radius=minor, major_sections=16, minor_sections=6)
+    return stylized._place(ring, centre, _frame(axis).T[:, [1, 2, 0]])  # the torus's own axis is z
+
+
+def _radius_at(points, at, axis, reach: float) -> float:
+    """How far the surface ``points`` within ``reach`` of ``at`` (along ``axis``) lie off the axis."""
+    rel = points - at
+    near = rel[np.abs(rel @ axis) < reach]
+    return float(np.percentile(np.linalg.norm(near - np.outer(near @ axis, axis), axis=1), 90)) if len(near) >= 4 else np.inf
+
+
+def cuffs(size: float, anatomy: stylized.Anatomy) -> list:
+    """A ring cuff at every elbow, wrist, knee and ankle of a suit, the end of the sleeve that reaches
+    the joint (rigid to the upper arm, forearm, thigh, shin), as thick as the thinner of the two
+    segments that meet there."""
+    pieces = []
+    for joint, bone, part, child in _CUFFS:
+        at, start = anatomy.joint(joint), anatomy.joint(bone)
+        axis = (at - start) / np.linalg.norm(at - start)
+        reach = 0.25 * np.linalg.norm(at - start)
+        radius = min(_radius_at(anatomy.part_vertices(p), at, axis, reach) for p in (part, child))
+        radius = radius if np.isfinite(radius) else 0.04
+        v, f = _ring(at - 0.1 * radius * axis, axis, radius, 0.3 * radius * size)
+        pieces.append(stylized.Piece("cuff", v, f, stylized._one_hot(len(v), bone), part))
+    return pieces
+
+
+def _suit_accessory(kind: str, size: float, anatomy: stylized.Anatomy) -> stylized.Piece:
+    """A collar ring under the head, antennae or a snout on the head, or a blaster in the right
+    fist: each rigid to one bone, as the astronauts' are."""
+    import trimesh
+
+    c = trimesh.creation
+    centre, half = anatomy.head
+    r = float(half[0])
+    if kind == "collar":  # a thick ring round the neck, on the shoulders
+        neck = anatomy.joint("Neck")
+        major = max(float(half[0]), float(half[2])) * 1.05
+        v, f = _ring(neck + [0, 0.01, 0], [0, 1, 0], major, 0.3 * major * size)
+        return stylized.Piece(kind, v, f, stylized._one_hot(len(v), "Spine1"), "chest")
+    if kind == "antennae":
+        top = anatomy.part_vertices("head")[:, 1].max()
+        parts = []
+        for side in (-1, 1):
+            base = np.array([centre[0] + side * 0.4 * r, top - 0.1 * r, centre[2]])
+            tip = base + np.array([side * 0.4, 1.0, 0.1]) * 0.9 * r * size
+            parts.append(stylized._mesh(c.cylinder(radius=0.06 * r, segment=[base, tip], sections=8)))
+            parts.append(stylized._place(c.icosphere(subdivisions=1, radius=0.16 * r), tip))
+        v, f = stylized._concat(parts)
+        return stylized.Piece(kind, v, f, stylized._one_hot(len(v), "Head"), "head")
+    if kind == "snout":  # a muzzle or a beak in front of the face
+        front = anatomy.part_vertices("head")[:, 2].max()
+        muzzle = c.icosphere(subdivisions=2)
+        muzzle.apply_scale([0.45 * r, 0.3 * r, 0.55 * r * size])
+        v, f = stylized._place(muzzle, [centre[0], centre[1] - 0.25 * half[1], front + 0.2 * r * size])
+        return stylized.Piece(kind, v, f, stylized._one_hot(len(v), "Head"), "head")
+    # blaster: a body along the fist's forward direction and a barrel in front of it
+    hand = anatomy.joint("RightHand")
+    grip = (hand + anatomy.joint("RightHandFinger1")) / 2
+    length = 0.22 * size
+    parts = [stylized._place(c.box(extents=[0.05 * size, 0.08 * size, length]), grip + [0, 0.03, length / 2 - 0.04]),
+             stylized._place(c.cylinder(radius=0.018 * size, height=0.1 * size, sections=8),
+                             grip + [0, 0.05, length - 0.04 + 0.05 * size])]
+    v, f = stylized._concat(parts)
+    return stylized.Piece(kind, v, f, stylized._one_hot(len(v), "RightHand"), "right_hand")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -318,7 +459,8 @@ def make_game(recipe: GameRecipe, body: Character | None = None, name: str | Non
         vertices, faces, weights = primitive_body(vertices, weights, joints, recipe.style, rng)
         anatomy = stylized.Anatomy(vertices, faces, weights, joints, parts_from_weights(weights, JOINT_NAMES))
         pieces = []
-    pieces += [make_game_accessory(spec, anatomy) for spec in recipe.accessories]
+    pieces += [piece for spec in recipe.accessories for piece in
+               (cuffs(spec["size"], anatomy) if spec["kind"] == "cuffs" else [make_game_accessory(spec, anatomy)])]
     all_v, all_f = stylized._concat([(vertices, faces)] + [(p.vertices, p.faces) for p in pieces])
     all_w = np.concatenate([weights] + [p.weights for p in pieces])
     parts = np.concatenate([anatomy.parts] + [np.full(len(p.vertices), PART_NAMES.index(p.part)) for p in pieces])

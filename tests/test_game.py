@@ -77,3 +77,38 @@ def test_recipes_and_copies_are_deterministic(bodies):
     one, again = G.game_copy(bodies[0], 0, 1), G.game_copy(bodies[0], 0, 1)
     assert np.array_equal(one.vertices, again.vertices) and one.meta["kind"] == "game"
     assert not np.array_equal(one.vertices[:10], G.game_copy(bodies[0], 0, 2).vertices[:10])
+
+
+def test_suited_characters_are_astronaut_like_and_rigged():
+    from zpt_lib.skeleton import pose_character
+
+    seeds = G.suited_pool_seeds("validation", 3)
+    assert not set(seeds) & set(G.pool_seeds("validation", G.POOL_SIZE))  # a pool of its own
+    for seed in seeds:
+        recipe = G.sample_suited_recipe(seed, "validation")
+        c = G.make_game(recipe, name=f"suited_validation_{seed}")
+        kinds = c.meta["accessories"]
+        assert recipe.style == G.SUIT_STYLE and kinds.count("cuff") == 8 and {"collar", "backpack"} <= set(kinds)
+        assert np.allclose(c.skin_weights.sum(1), 1, atol=1e-4) and (c.skin_weights.max(1) > 0.999).all()
+        assert c.parts.shape == (c.n_vertices,) and c.parts.max() < K
+        eye = np.tile(np.eye(3), (31, 1, 1))
+        assert np.abs(pose_character(c, eye) - c.vertices).max() < 1e-5
+        assert _head_share(c) > 0.15  # a big head
+    # the suited draws leave the game-like pools as they were: no suit, no suit accessory there
+    recipes = [G.sample_game_recipe(s, pool) for pool in G.POOL_SEEDS for s in G.pool_seeds(pool, 100)]
+    assert not {r.style for r in recipes} & {G.SUIT_STYLE}
+    assert not {a["kind"] for r in recipes for a in r.accessories} & {"cuffs", *G.SUIT_KINDS}
+    with pytest.raises(ValueError, match="pool"):
+        G.sample_suited_recipe(5, "holdout")
+
+
+def test_a_cuff_sits_on_its_joint_and_moves_with_its_sleeve():
+    from data_gen.poses import JOINT_NAMES, J, euler_to_rotmat
+    from zpt_lib.skeleton import pose_character
+
+    c = G.make_game(G.sample_suited_recipe(G.SUITED_SEEDS["validation"], "validation"))
+    forearm = c.skin_weights[:, JOINT_NAMES.index("LeftForeArm")] > 0.999
+    euler = np.zeros((J, 3))
+    euler[JOINT_NAMES.index("LeftArm")] = [0, 0, 60]
+    moved = np.linalg.norm(pose_character(c, euler_to_rotmat(euler)) - c.vertices, axis=1)
+    assert forearm.sum() > 20 and moved[forearm].min() > 0.01  # the wrist's cuff goes with the forearm
