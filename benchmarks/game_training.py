@@ -30,6 +30,13 @@ of the shipped PMD, and parts not lower by more than 3 points. Under it the four
 before would all still fail (their stylized upper ends +27% to +45% of the shipped PMD).
 
     python benchmarks/game_training.py --candidate checkpoints/experiments/game [--characters 12] [--frames 4]
+        [--target game|suited]
+
+``--target suited`` (session 40, written before its first run, for a candidate trained with suited copies, ``zpt
+train shape --suited-copies``): the pool the change is meant for is then the suited validation pool
+(``data_gen.game.sample_suited_recipe``, astronaut-like, unseen seeds); the same rule, the suited pool in the game
+pool's place, and the game-like pool joins the stylized one as a pool where it must not cost (upper end of the PMD
+interval below +10% of the shipped PMD on each; parts not lower by more than 3 points on any of the three).
 
 Result: ``benchmarks/results/game_training.json`` (``--record`` another name).
 """
@@ -51,13 +58,16 @@ METHODS = ("ours", "ours_no_ttt")
 RULE = {"game_pmd_below": 0.0, "stylized_pmd_share_below": 0.10, "parts_points_above": -3.0}
 
 
-def validation_pools(characters: int, frames: int) -> tuple[dict, np.ndarray]:
+def validation_pools(characters: int, frames: int, target: str = "game") -> tuple[dict, np.ndarray]:
+    """The target pool first, then the pools where the candidate must not cost."""
     from benchmarks.shape_fit import validation_characters
     from benchmarks.ttt_sweep import validation_pairs
 
     stylized_chars, rotations = validation_pairs(characters, frames)
-    game_chars = validation_characters(characters, "game")
-    return {"game": game_chars, "stylized": stylized_chars}, rotations
+    pools = {target: validation_characters(characters, target)}
+    if target != "game":
+        pools["game"] = validation_characters(characters, "game")
+    return {**pools, "stylized": stylized_chars}, rotations
 
 
 def measure(ctx, character, rotations) -> dict:
@@ -92,10 +102,12 @@ def main(argv=None) -> int:
     parser.add_argument("--characters", type=int, default=12, help="validation characters per pool")
     parser.add_argument("--frames", type=int, default=4, help="validation clip frames per character")
     parser.add_argument("--record", default="game_training", help="results/NAME.json")
+    parser.add_argument("--target", default="game", choices=["game", "suited"],
+                        help="the validation pool the candidate is meant for (the others: must not cost)")
     args = parser.parse_args(argv)
     folders = {"shipped": Path(DEFAULT_CHECKPOINTS), "candidate": Path(args.candidate)}
     contexts = {name: Context.load(folder) for name, folder in folders.items()}
-    pools, rotations = validation_pools(args.characters, args.frames)
+    pools, rotations = validation_pools(args.characters, args.frames, args.target)
     rows = {pool: [] for pool in pools}
     with tqdm(total=sum(map(len, pools.values())), desc="validation characters") as bar:
         for pool, characters in pools.items():
@@ -105,12 +117,15 @@ def main(argv=None) -> int:
                 bar.update()
     summary = {pool: {"pmd": {m: paired(r, "pmd", m) for m in METHODS}, "els": {m: paired(r, "els", m) for m in METHODS},
                       "parts": paired(r, "parts", None)} for pool, r in rows.items()}
-    game_pmd, sty_pmd = summary["game"]["pmd"]["ours"], summary["stylized"]["pmd"]["ours"]
-    verdict = {"game PMD lower": game_pmd["interval"][1] < RULE["game_pmd_below"],
-               f"stylized PMD within +{RULE['stylized_pmd_share_below']:.0%}":
-                   sty_pmd["interval"][1] < RULE["stylized_pmd_share_below"] * sty_pmd["shipped"],
-               f"parts not lower by {-RULE['parts_points_above']:g} points":
-                   all(summary[p]["parts"]["interval"][0] > RULE["parts_points_above"] for p in pools)}
+    target_pmd = summary[args.target]["pmd"]["ours"]
+    verdict = {f"{args.target} PMD lower": target_pmd["interval"][1] < RULE["game_pmd_below"]}
+    for pool in pools:
+        if pool != args.target:
+            pmd = summary[pool]["pmd"]["ours"]
+            verdict[f"{pool} PMD within +{RULE['stylized_pmd_share_below']:.0%}"] = \
+                pmd["interval"][1] < RULE["stylized_pmd_share_below"] * pmd["shipped"]
+    verdict[f"parts not lower by {-RULE['parts_points_above']:g} points"] = \
+        all(summary[p]["parts"]["interval"][0] > RULE["parts_points_above"] for p in pools)
     verdict["candidate better"] = all(verdict.values())
     for pool, s in summary.items():
         for key in ("pmd", "els"):
@@ -122,8 +137,9 @@ def main(argv=None) -> int:
               f"difference {d['mean']:+.1f} [{d['interval'][0]:+.1f}, {d['interval'][1]:+.1f}]")
     print(verdict)
     path = record(args.record, {"folders": {k: str(v) for k, v in folders.items()}, "rule": RULE,
-                                "pools": f"{args.characters} game-like and {args.characters} stylized validation "
-                                         f"characters x {args.frames} validation clip frames",
+                                "target": args.target,
+                                "pools": f"{args.characters} validation characters of each of {', '.join(pools)} "
+                                         f"x {args.frames} validation clip frames",
                                 "summary": summary, "verdict": verdict, "rows": rows})
     print(f"wrote {path}")
     return 0

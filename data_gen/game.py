@@ -478,6 +478,17 @@ def make_game(recipe: GameRecipe, body: Character | None = None, name: str | Non
 GAME_COPY_SEED = 120_000
 
 
+#: Seeds of the suited training copies (disjoint from every pool, the suited ones included).
+SUITED_COPY_SEED = 145_000
+
+
+def suited_copy(body: Character, index: int, copy: int) -> Character:
+    """The ``copy``-th labelled suited (astronaut-like) copy of training body number ``index``
+    (deterministic): a train-pool suited recipe drawn from its own seed, built on that body."""
+    seed = SUITED_COPY_SEED + 16 * index + copy
+    return make_game(sample_suited_recipe(seed, "train"), body=body, name=f"{body.name}_suited{copy}")
+
+
 def game_copy(body: Character, index: int, copy: int) -> Character:
     """The ``copy``-th labelled game-like copy of training body number ``index`` (deterministic):
     a train-pool recipe drawn from its own seed, built on that body."""

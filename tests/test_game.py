@@ -77,6 +77,11 @@ def test_recipes_and_copies_are_deterministic(bodies):
     one, again = G.game_copy(bodies[0], 0, 1), G.game_copy(bodies[0], 0, 1)
     assert np.array_equal(one.vertices, again.vertices) and one.meta["kind"] == "game"
     assert not np.array_equal(one.vertices[:10], G.game_copy(bodies[0], 0, 2).vertices[:10])
+    suited = G.suited_copy(bodies[0], 0, 0)
+    assert np.array_equal(suited.vertices, G.suited_copy(bodies[0], 0, 0).vertices)
+    assert suited.meta["recipe"]["style"] == G.SUIT_STYLE and suited.meta["recipe"]["pool"] == "train"
+    copy_seeds = {G.SUITED_COPY_SEED + 16 * i + k for i in range(40) for k in range(16)}
+    assert not copy_seeds & {s for pool in G.SUITED_SEEDS for s in G.suited_pool_seeds(pool, G.POOL_SIZE)}
 
 
 def test_suited_characters_are_astronaut_like_and_rigged():

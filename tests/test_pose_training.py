@@ -52,3 +52,24 @@ def test_a_field_of_another_configuration_is_refused(tiny, tmp_path):
     with pytest.raises(ZptError, match="another configuration"):
         train_pose(data, prior, shape_model, replace(config, hidden=24), cfg, progress=False,
                    start_from=tmp_path / "a.pt")
+
+
+def test_heads_can_start_from_a_field_on_another_shape_decoder(tiny, tmp_path):
+    from dataclasses import replace
+
+    import torch
+
+    from zpt_lib.errors import ZptError
+    from zpt_lib.train import train_pose
+
+    prior, shape_model, config, data, cfg = tiny
+    first = train_pose(data, prior, shape_model, config, cfg, out=tmp_path / "a.pt", progress=False)["field"]
+    tuned = type(shape_model)(shape_model.config)  # the same configuration, other weights (a fine-tuned decoder)
+    tuned.load_state_dict({k: v + 0.01 for k, v in shape_model.state_dict().items()})
+    with pytest.raises(ZptError, match="not the one given"):
+        train_pose(data, prior, tuned, config, cfg, progress=False, start_from=tmp_path / "a.pt")
+    again = train_pose(data, prior, tuned, config, replace(cfg, lr=0.0), progress=False, start_from=tmp_path / "a.pt",
+                       start_other_shape=True)["field"]
+    mine, theirs = first.state_dict(), again.state_dict()
+    assert all(torch.equal(mine[k], theirs[k]) for k in mine if not k.startswith("shape."))  # the heads start
+    assert all(torch.equal(theirs[f"shape.{k}"], v) for k, v in tuned.state_dict().items())  # the given decoder inside

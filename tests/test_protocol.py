@@ -55,6 +55,8 @@ def forbid_test_data(monkeypatch):
     refuse_pool(stylized, "sample_recipe", 1)
     refuse_pool(game, "pool_seeds", 0)
     refuse_pool(game, "sample_game_recipe", 1)
+    refuse_pool(game, "suited_pool_seeds", 0)
+    refuse_pool(game, "sample_suited_recipe", 1)
     refuse_pool(quadrupeds, "quadruped_pool_seeds", 0)
     refuse_pool(quadrupeds, "sample_quadruped_params", 1)
     refuse_pool(stylized_quadrupeds, "quadruped_recipe_seeds", 0)
@@ -155,7 +157,7 @@ def test_training_and_watching_it_read_no_test_data(tiny_data, monkeypatch, tmp_
     assert (data_dir / "stylized" / "test").is_dir()  # there to be read by mistake
     with forbid_test_data(monkeypatch):
         data = load_shape_data(data_dir, surface_points=1000, occupancy_points=1000, game_copies=1, rest_copies=1,
-                               real_characters=REAL_SHAPE_TRAINING)  # the real ones kept for training, no other
+                               suited_copies=1, real_characters=REAL_SHAPE_TRAINING)  # the real ones kept for training, no other
         assert data.names[-1] == "realdata/" + REAL_SHAPE_TRAINING[-1] and not data.labelled[-1]
         config = ShapeConfig(code_dim=8, hidden=32, embed_dim=16, layers=2, n_frequencies=2, n_parts=len(data.part_names))
         train_shape(data, config, ShapeTrainConfig(steps=3, characters_per_step=2, occupancy_points=128,
@@ -167,6 +169,7 @@ def test_training_and_watching_it_read_no_test_data(tiny_data, monkeypatch, tmp_
         pose_data = load_pose_data(data_dir, tmp_path / "shape.pt", prior, profile_name="quick", rest_copies=1,
                                    progress=False)
         assert any(name.endswith("#game0") for name in pose_data.names)  # rebuilt from the train pool's recipes
+        assert any(name.endswith("#suited0") for name in pose_data.names)  # the suited ones likewise
         assert any(name.endswith("#game0#rest0") for name in pose_data.names)  # and the shape data's drawn rests
         assert any(name.endswith("#fitted_rest0") for name in pose_data.names)  # and drawn rests of its own
         check_rest_copies_rebuilt(data, pose_data)

@@ -475,13 +475,16 @@ def _train_shape(args) -> int:
         cfg = replace(cfg, proportion_copies=args.proportion_copies)
     if args.game_copies is not None:
         cfg = replace(cfg, game_copies=args.game_copies)
+    if args.suited_copies is not None:
+        cfg = replace(cfg, suited_copies=args.suited_copies)
     if args.real_characters:
         cfg = replace(cfg, real_characters=REAL_SHAPE_TRAINING)
     if args.rest_copies is not None:
         cfg = replace(cfg, rest_copies=args.rest_copies)
     try:
         data = load_shape_data(data_dir, proportion_copies=cfg.proportion_copies, game_copies=cfg.game_copies,
-                               real_characters=cfg.real_characters, rest_copies=cfg.rest_copies)
+                               real_characters=cfg.real_characters, rest_copies=cfg.rest_copies,
+                               suited_copies=cfg.suited_copies)
     except (FileNotFoundError, ValueError) as err:
         print(f"zpt: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -562,8 +565,12 @@ def _train_pose(args) -> int:
     eval_set = pose_eval_set(data_dir, shape_model, prior, n_bodies=3, frame_stride=40, n_vertices=2000)
     print(f"training {'the paper MLP' if paper else 'the'} pose field ({category}s) on {len(data.bodies)} bodies "
           f"and {len(data.library_codes)} library poses (plus prior samples) for {cfg.steps} steps")
+    if args.other_shape and not args.start_from:
+        print("zpt: error: --other-shape says the --start-from field was trained on another shape decoder; "
+              "give --start-from", file=sys.stderr)
+        return EXIT_BAD_INPUT
     record = train_pose(data, prior, shape_model, field_config, cfg=cfg, out=out, eval_set=eval_set,
-                        start_from=args.start_from)
+                        start_from=args.start_from, start_other_shape=args.other_shape)
     import torch.distributed as dist
 
     if dist.is_initialized() and dist.get_rank() != 0:
@@ -722,6 +729,9 @@ def main(argv=None) -> int:
     shape.add_argument("--game-copies", type=int, default=None,
                        help="labelled game-like copies of each body: chibi, blocky, mech, low-poly, weapons "
                             "(data_gen.game; default: the profile's)")
+    shape.add_argument("--suited-copies", type=int, default=None,
+                       help="labelled suited (astronaut-like) copies of each body: puffed suit, cuffs, collar, "
+                            "backpack, big head, blaster (data_gen.game.suited_copy; default: the profile's, 0)")
     shape.add_argument("--real-characters", action="store_true",
                        help="add the developer set's real characters kept for training (zpt_lib.train."
                             "REAL_SHAPE_TRAINING) as unlabelled shape data")
@@ -764,6 +774,9 @@ def main(argv=None) -> int:
     pose.add_argument("--start-from", default=None,
                       help="a pose-field checkpoint of the same configuration to start from (fine-tuning; the "
                            "optimiser and learning-rate schedule start afresh)")
+    pose.add_argument("--other-shape", action="store_true",
+                      help="the --start-from field was trained on another shape decoder of the same configuration "
+                           "(e.g. the one --shape was fine-tuned from): its heads start, --shape's decoder goes inside")
     pose.add_argument("--rest-copies", type=int, default=0,
                       help="copies of each body at a rest drawn from the range real characters rest in (arms 0-60 "
                            "degrees down, elbows and knees bent; data_gen.rests), codes fitted; the target pose "

@@ -34,6 +34,9 @@ class ShapeTrainConfig:
     #: extra labelled game-like copies of each training body (``data_gen.game``: chibi, blocky, mech,
     #: low-poly, weapons; 0: none, the shipped decoder's setting)
     game_copies: int = 0
+    #: extra labelled suited (astronaut-like) copies of each training body (``data_gen.game.suited_copy``:
+    #: a puffed suit with cuffs, collar, backpack, big head, blaster; 0: none, the shipped decoder's setting)
+    suited_copies: int = 0
     #: real characters of the developer set added as unlabelled shape data (occupancy only, as the
     #: paper adds RigNet's and Mixamo's characters): :data:`REAL_SHAPE_TRAINING` or none, the shipped
     #: decoder's setting. ``zpt eval`` leaves them out of the ``real`` suite (``zpt_lib.evaluate.real_suite``).
@@ -68,6 +71,7 @@ def shape_train_config(profile_name: str, category: str = "human") -> ShapeTrain
 #: occupancy samples (their recipes have seeds of their own, ``data_gen.game.GAME_COPY_SEED``).
 PROPORTION_SEED = 60_000
 GAME_OCCUPANCY_SEED = 61_000
+SUITED_OCCUPANCY_SEED = 63_000
 #: Seeds of the drawn-rest copies, the shape data's and the pose field's own (:func:`rested_copy`).
 REST_COPY_SEED = 62_000
 
@@ -112,19 +116,20 @@ def _surface_with_parts(character, n, rng, labelled: bool):
 
 def load_shape_data(data_dir, surface_points: int = 20_000, seed: int = 0, proportion_copies: int = 0,
                     occupancy_points: int = 20_000, game_copies: int = 0, real_characters=(),
-                    rest_copies: int = 0) -> ShapeData:
+                    rest_copies: int = 0, suited_copies: int = 0) -> ShapeData:
     """Read the labelled training bodies and the unlabelled stylized training pool of a dataset.
 
     ``proportion_copies`` adds, per training body, that many labelled copies with cartoon
     proportions (bones scaled as in ``data_gen.stylized``; no accessories): labelled human bodies
     over a wider range of proportions. ``game_copies`` adds that many labelled game-like copies
-    (:func:`data_gen.game.game_copy`). ``rest_copies`` adds, per labelled body (copies included),
+    (:func:`data_gen.game.game_copy`), ``suited_copies`` that many suited ones
+    (:func:`data_gen.game.suited_copy`). ``rest_copies`` adds, per labelled body (copies included),
     that many labelled copies at a drawn rest (:func:`rested_copy`). ``real_characters`` (paths under ``examples/realdata``, of
     :data:`REAL_SHAPE_TRAINING` only) adds those meshes unlabelled. The stylized characters' own
     labels are never read, nor the real characters' rigs.
     """
     from data_gen.build import load_character_file
-    from data_gen.game import game_copy
+    from data_gen.game import game_copy, suited_copy
     from data_gen.stylized import proportioned_body, random_proportions
     from zpt_lib.geometry import sample_occupancy
 
@@ -134,9 +139,10 @@ def load_shape_data(data_dir, surface_points: int = 20_000, seed: int = 0, propo
         raise FileNotFoundError(f"{data_dir}: no manifest.json; build the data first: "
                                 f"python -m data_gen build --out {data_dir}")
     manifest = json.loads(manifest_path.read_text())
-    if (proportion_copies or game_copies or rest_copies) and manifest.get("category", "human") != "human":
-        raise ValueError(f"{data_dir}: proportion, game and rest copies are made of human bodies; this dataset holds "
-                         f"{manifest['category']}s (use proportion_copies=0, game_copies=0, rest_copies=0)")
+    if (proportion_copies or game_copies or suited_copies or rest_copies) and manifest.get("category", "human") != "human":
+        raise ValueError(f"{data_dir}: proportion, game, suited and rest copies are made of human bodies; this dataset "
+                         f"holds {manifest['category']}s (use proportion_copies=0, game_copies=0, suited_copies=0, "
+                         f"rest_copies=0)")
     entries = [(e["file"], True) for e in manifest["bodies"]["train"]]
     entries += [(e["file"], False) for e in manifest.get("stylized", {}).get("train", [])]
     rng = np.random.default_rng(seed)
@@ -163,13 +169,15 @@ def load_shape_data(data_dir, surface_points: int = 20_000, seed: int = 0, propo
                 add(f"{file}#proportions{k}", copy, pts, inside, True)
                 labelled_flags.append(True)
                 group.append((f"{file}#proportions{k}", copy))
-            for k in range(game_copies):
-                copy = game_copy(c, body_index(manifest, file), k)
-                aug_rng = np.random.default_rng([GAME_OCCUPANCY_SEED, len(data.names), k])
-                pts, inside = sample_occupancy(copy.vertices, copy.faces, occupancy_points, aug_rng)
-                add(f"{file}#game{k}", copy, pts, inside, True)
-                labelled_flags.append(True)
-                group.append((f"{file}#game{k}", copy))
+            for kind, copies, make, seed in (("game", game_copies, game_copy, GAME_OCCUPANCY_SEED),
+                                             ("suited", suited_copies, suited_copy, SUITED_OCCUPANCY_SEED)):
+                for k in range(copies):
+                    copy = make(c, body_index(manifest, file), k)
+                    aug_rng = np.random.default_rng([seed, len(data.names), k])
+                    pts, inside = sample_occupancy(copy.vertices, copy.faces, occupancy_points, aug_rng)
+                    add(f"{file}#{kind}{k}", copy, pts, inside, True)
+                    labelled_flags.append(True)
+                    group.append((f"{file}#{kind}{k}", copy))
             for name, body in group:
                 for k in range(rest_copies):
                     copy = rested_copy(body, len(data.names), k).body
@@ -568,7 +576,7 @@ def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full"
     tuned with the parts too, a fitted one to the occupancy alone; ``benchmarks/candidate_field.py``).
     """
     from data_gen.build import load_character_file
-    from data_gen.game import game_copy
+    from data_gen.game import game_copy, suited_copy
     from data_gen.poses import euler_to_rotmat
     from data_gen.stylized import proportioned_body, random_proportions
     from zpt_lib.prior import encode
@@ -601,6 +609,9 @@ def load_pose_data(data_dir, shape_checkpoint, prior, profile_name: str = "full"
             elif "#game" in name:
                 file, k = name.split("#game")
                 body = game_copy(base, body_index(manifest, file), int(k))
+            elif "#suited" in name:
+                file, k = name.split("#suited")
+                body = suited_copy(base, body_index(manifest, file), int(k))
             else:
                 body = base = load_character_file(data_dir / name)
             by_name[name] = body
@@ -801,14 +812,16 @@ def _distributed():
 
 def train_pose(data: PoseTrainData, prior, shape_model, field_config=None, cfg: PoseTrainConfig = PoseTrainConfig(),
                out=None, eval_set: PoseEvalSet | None = None, progress: bool = True, resume: bool = True,
-               start_from=None) -> dict:
+               start_from=None, start_other_shape: bool = False) -> dict:
     """Train M (with the frozen ``prior`` and ``shape_model`` inside) on pairs made on the fly, or, when
     ``field_config`` is a :class:`zpt_lib.pose.PaperFieldConfig`, the paper's plain MLP on the same
     pairs; resumable from ``out + '.state'`` (written every ``checkpoint_every`` steps). Under ``torchrun`` every process draws its own pairs and
     DistributedDataParallel averages the gradients, so all processes hold the same weights; only
     rank 0 evaluates and writes. The record has the loss curve and PMD against training time.
     ``start_from``: a pose-field checkpoint of the same configuration whose weights training starts
-    from (fine-tuning; the optimiser and the learning-rate schedule start afresh)."""
+    from (fine-tuning; the optimiser and the learning-rate schedule start afresh); with
+    ``start_other_shape`` that field may have been trained on another shape decoder of the same
+    configuration (a fine-tuned one): its heads start, ``shape_model`` stays inside."""
     import torch
 
     from zpt_lib.io import atomic_path
@@ -820,7 +833,7 @@ def train_pose(data: PoseTrainData, prior, shape_model, field_config=None, cfg: 
     torch.manual_seed(cfg.seed)  # the same initial weights in every process
     field = build_pose_field(field_config, prior, shape_model)
     if start_from:
-        _start_from(field, field_config, start_from)
+        _start_from(field, field_config, start_from, start_other_shape)
     field = field.to(device)
     plain = is_paper_field(field)
     model = field
@@ -830,7 +843,8 @@ def train_pose(data: PoseTrainData, prior, shape_model, field_config=None, cfg: 
     opt = torch.optim.Adam(params, lr=cfg.lr)
     rng = np.random.default_rng([cfg.seed, rank])
     record = new_record(curve={"step": [], "seconds": [], "pmd": []}, world_size=world,
-                        started_from=str(start_from) if start_from else None)
+                        started_from=str(start_from) if start_from else None,
+                        started_on_other_shape=bool(start_from and start_other_shape))
     state_path = Path(str(out) + ".state") if out else None
     if resume and state_path and state_path.is_file():
         state = torch.load(state_path, map_location="cpu", weights_only=False)
@@ -875,8 +889,10 @@ def train_pose(data: PoseTrainData, prior, shape_model, field_config=None, cfg: 
     return record
 
 
-def _start_from(field, field_config, path) -> None:
-    """Load the weights of the pose field at ``path`` into ``field``; its configuration must match."""
+def _start_from(field, field_config, path, other_shape: bool = False) -> None:
+    """Load the weights of the pose field at ``path`` into ``field``; its configuration must match,
+    and so must its frozen prior and shape decoder, but for the shape decoder with ``other_shape``
+    (``field``'s own is kept: the heads start from a field trained on another decoder's features)."""
     from zpt_lib.pose import load_pose_field
 
     import torch
@@ -887,11 +903,13 @@ def _start_from(field, field_config, path) -> None:
     if start.config.to_dict() != field_config.to_dict():
         raise ZptError(f"{path}: a pose field of another configuration (layers, sizes, prior or shape decoder) "
                        "than the one to train; fine-tuning needs the same one")
-    theirs = start.state_dict()
+    theirs, ours = start.state_dict(), field.state_dict()
     frozen = [k for k, p in field.named_parameters() if not p.requires_grad]
-    if any(not torch.equal(field.state_dict()[k], theirs[k]) for k in frozen):
-        raise ZptError(f"{path}: its frozen prior or shape decoder is not the one given; fine-tuning needs the same")
-    field.load_state_dict(theirs, strict=True)
+    kept = [k for k in frozen if other_shape and k.startswith("shape.")]
+    if any(not torch.equal(ours[k], theirs[k]) for k in frozen if k not in kept):
+        raise ZptError(f"{path}: its frozen prior or shape decoder is not the one given; fine-tuning needs the same"
+                       + ("" if other_shape else " (or say the shape decoder is another one: start_other_shape)"))
+    field.load_state_dict({**theirs, **{k: ours[k] for k in kept}}, strict=True)
 
 
 def _gather_rngs(rng, world):
