@@ -81,6 +81,14 @@ moved by 0.00; ours -0.36 [-2.24, +1.73], no measurable difference, ELS -0.014 [
 the rig -0.46 [-2.23, +1.29], ELS -0.039 [-0.079, -0.011]; ``ours_no_ttt`` -0.33 [-1.97, +1.15]; parts +11.5 [-2.3,
 +25.8] points over 7 (30.6% -> 42.2%). Five routed characters lower (the Bee astronaut 17.63 -> 10.72), the red panda
 astronaut higher (9.39 -> 17.43).
+
+Session 40's reading of ``checkpoints/experiments/suited`` on the real suite (after its choice on the validation
+pools, ``game_training_suited.json``; ``zpt eval --profile full --suites real --checkpoints
+checkpoints/experiments/suited --out out/eval_suited_real``, against ``eval.json``), written before the run: a report,
+not the gate to a default (the other suites are not re-run in this session). Read: ours' paired PMD difference over
+the real humanoids below zero over its whole interval = the suited copies help real characters; above zero = they
+cost; otherwise no measurable difference. ELS, the rig's PMD and the parts are read the same way, and per character
+for the five that share the astronauts' rig (the four astronauts and the Space enemy).
 """
 
 from __future__ import annotations

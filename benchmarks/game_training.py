@@ -37,6 +37,9 @@ train shape --suited-copies``): the pool the change is meant for is then the sui
 (``data_gen.game.sample_suited_recipe``, astronaut-like, unseen seeds); the same rule, the suited pool in the game
 pool's place, and the game-like pool joins the stylized one as a pool where it must not cost (upper end of the PMD
 interval below +10% of the shipped PMD on each; parts not lower by more than 3 points on any of the three).
+Result (``game_training_suited.json``, ``--candidate checkpoints/experiments/suited --target suited``): **better by
+the rule**, suited PMD -0.80 [-1.03, -0.58] (lower on 12 of 12), game-like -0.05 [-0.12, +0.01], stylized -0.04
+[-0.17, +0.10]; parts +15.7, +1.1, +0.8 points; ELS higher on all three.
 
 Result: ``benchmarks/results/game_training.json`` (``--record`` another name).
 """
