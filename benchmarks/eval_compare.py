@@ -89,6 +89,10 @@ not the gate to a default (the other suites are not re-run in this session). Rea
 the real humanoids below zero over its whole interval = the suited copies help real characters; above zero = they
 cost; otherwise no measurable difference. ELS, the rig's PMD and the parts are read the same way, and per character
 for the five that share the astronauts' rig (the four astronauts and the Space enemy).
+Result (``eval_suited_real.json``, ``eval_compare_session40_suited_real_*.json``): ours -0.14 [-1.20, +0.80], no
+measurable difference; ELS -0.018 [-0.045, +0.006]; the rig -0.01 [-1.27, +1.08] with ELS -0.029 [-0.059, -0.002]
+(lower); parts +12.2 [+7.8, +16.0] points (higher). Bee astronaut 17.63 -> 13.10, flamingo 11.56 -> 9.46, frog
+24.68 -> 26.92, red panda 9.39 -> 9.40, Space enemy 11.52 -> 12.10; the Knight 11.46 -> 13.05.
 """
 
 from __future__ import annotations
