@@ -153,7 +153,7 @@ def validation_characters(count: int, category: str = "human") -> list:
     if category == "suited":
         from data_gen import game
 
-        return [game.make_game(game.sample_suited_recipe(s, "validation"), name=f"suited_validation_{s}")
+        return [game.make_game(game.sample_suited_recipe(s, "validation"))
                 for s in game.suited_pool_seeds("validation", count)]
     if category == "human":
         from data_gen import stylized

@@ -369,7 +369,7 @@ def show(data, out, what: str = "bodies") -> str:
         if family == "game":
             chars = [game.make_game(game.sample_game_recipe(s, pool)) for s in game.pool_seeds(pool, 12)]
         else:
-            chars = [game.make_game(game.sample_suited_recipe(s, pool), name=f"suited_{pool}_{s}")
+            chars = [game.make_game(game.sample_suited_recipe(s, pool))
                      for s in game.suited_pool_seeds(pool, 12)]
         titles = [", ".join([c.meta["recipe"]["style"] + (" faceted" if c.meta["recipe"]["faceted"] else "")]
                             + [a["kind"] for a in c.meta["recipe"]["accessories"]]) for c in chars]

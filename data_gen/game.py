@@ -468,7 +468,8 @@ def make_game(recipe: GameRecipe, body: Character | None = None, name: str | Non
         all_v, all_f, all_w, parts = facet(all_v, all_f, all_w, parts)
     normalised, transform = normalise(all_v)
     return Character(
-        normalised, all_f, name=name or f"game_{recipe.pool}_{recipe.seed}", transform=transform,
+        normalised, all_f, name=name or f"{'suited' if recipe.style == SUIT_STYLE else 'game'}_{recipe.pool}_{recipe.seed}",
+        transform=transform,
         parts=parts.astype(np.int64), skin_weights=all_w.astype(np.float32), joints=transform.to_normalised(joints),
         joint_names=list(JOINT_NAMES), joint_parents=body.joint_parents,
         meta={"kind": "game", "recipe": recipe.to_dict(), "accessories": [p.kind for p in pieces]})

@@ -91,7 +91,8 @@ def test_suited_characters_are_astronaut_like_and_rigged():
     assert not set(seeds) & set(G.pool_seeds("validation", G.POOL_SIZE))  # a pool of its own
     for seed in seeds:
         recipe = G.sample_suited_recipe(seed, "validation")
-        c = G.make_game(recipe, name=f"suited_validation_{seed}")
+        c = G.make_game(recipe)
+        assert c.name == f"suited_validation_{seed}"
         kinds = c.meta["accessories"]
         assert recipe.style == G.SUIT_STYLE and kinds.count("cuff") == 8 and {"collar", "backpack"} <= set(kinds)
         assert np.allclose(c.skin_weights.sum(1), 1, atol=1e-4) and (c.skin_weights.max(1) > 0.999).all()

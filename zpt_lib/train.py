@@ -169,11 +169,11 @@ def load_shape_data(data_dir, surface_points: int = 20_000, seed: int = 0, propo
                 add(f"{file}#proportions{k}", copy, pts, inside, True)
                 labelled_flags.append(True)
                 group.append((f"{file}#proportions{k}", copy))
-            for kind, copies, make, seed in (("game", game_copies, game_copy, GAME_OCCUPANCY_SEED),
+            for kind, copies, make, occupancy_seed in (("game", game_copies, game_copy, GAME_OCCUPANCY_SEED),
                                              ("suited", suited_copies, suited_copy, SUITED_OCCUPANCY_SEED)):
                 for k in range(copies):
                     copy = make(c, body_index(manifest, file), k)
-                    aug_rng = np.random.default_rng([seed, len(data.names), k])
+                    aug_rng = np.random.default_rng([occupancy_seed, len(data.names), k])
                     pts, inside = sample_occupancy(copy.vertices, copy.faces, occupancy_points, aug_rng)
                     add(f"{file}#{kind}{k}", copy, pts, inside, True)
                     labelled_flags.append(True)
@@ -908,7 +908,7 @@ def _start_from(field, field_config, path, other_shape: bool = False) -> None:
     kept = [k for k in frozen if other_shape and k.startswith("shape.")]
     if any(not torch.equal(ours[k], theirs[k]) for k in frozen if k not in kept):
         raise ZptError(f"{path}: its frozen prior or shape decoder is not the one given; fine-tuning needs the same"
-                       + ("" if other_shape else " (or say the shape decoder is another one: start_other_shape)"))
+                       + ("" if other_shape else " (or say the shape decoder is another one: zpt train pose --other-shape)"))
     field.load_state_dict({**theirs, **{k: ours[k] for k in kept}}, strict=True)
 
 
